@@ -1,0 +1,238 @@
+//! The `cellflow` command line: run, check and list.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+use clap::{Parser, Subcommand};
+
+use cellflow::error::ScenarioError;
+use cellflow::output::Outputs;
+use cellflow::output::progress::Progress;
+use cellflow::prelude::*;
+use cellflow::scenario::{self, Body, Loaded};
+use cellflow::sim::Status;
+
+/// Exit codes.
+const EXIT_FAILED: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+const EXIT_INTERRUPTED: u8 = 130;
+
+#[derive(Parser)]
+#[command(name = "cellflow", version, about = "2D red blood cells, vesicles and rigid particles in microchannel flow")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario, writing its outputs to a folder.
+    ///
+    /// Exit codes: 0 done, 1 the simulation failed, 2 bad input, 130 interrupted (Ctrl-C).
+    Run {
+        /// The scenario file (RON).
+        scenario: PathBuf,
+        /// Output folder [default: out/<scenario name>/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scenario value by its path, in the file's units:
+        /// `--set time.stop=2e-3`, `--set bodies[0].swelling_ratio=0.7`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// Stop after N steps, whatever the scenario's stop criterion says.
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Worker threads [default: all cores]. Results are identical for any count.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress and no timing table.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scenario and print the resolved setup in SI.
+    Check {
+        scenario: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+    },
+    /// List every registered system with its parameters, units and defaults.
+    Systems,
+}
+
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+static SIGNALS: AtomicUsize = AtomicUsize::new(0);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let registry = Registry::builtin();
+    match cli.command {
+        Command::Systems => {
+            print_systems(&registry);
+            ExitCode::SUCCESS
+        }
+        Command::Check { scenario, sets } => match scenario::load(&scenario, &sets, &registry) {
+            Ok(loaded) => {
+                print_setup(&loaded);
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_input(&e),
+        },
+        Command::Run { scenario, out, sets, steps, threads, quiet } => {
+            run(&scenario, out, &sets, steps, threads, quiet, &registry)
+        }
+    }
+}
+
+fn bad_input(e: &ScenarioError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(EXIT_BAD_INPUT)
+}
+
+fn run(
+    file: &Path,
+    out: Option<PathBuf>,
+    sets: &[String],
+    steps: Option<u64>,
+    threads: Option<usize>,
+    quiet: bool,
+    registry: &Registry,
+) -> ExitCode {
+    if let Some(n) = threads {
+        if n == 0 || rayon::ThreadPoolBuilder::new().num_threads(n).build_global().is_err() {
+            eprintln!("error: --threads {n}: expected a thread count of at least 1");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
+    let loaded = match scenario::load(file, sets, registry) {
+        Ok(l) => l,
+        Err(e) => return bad_input(&e),
+    };
+    let dir = out.unwrap_or_else(|| Path::new("out").join(&loaded.setup.name));
+    let total = steps.unwrap_or_else(|| loaded.setup.time.total_steps());
+    let mut sim = match Simulation::new(loaded) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {}: {e}", file.display());
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let mut outputs = match Outputs::create(&dir, &sim, rayon::current_num_threads()) {
+        Ok(o) => o,
+        Err(e) => return bad_input(&e),
+    };
+    // First Ctrl-C: stop after the current step with every output intact.
+    // A second one exits at once.
+    let _ = ctrlc::set_handler(|| {
+        INTERRUPT.store(true, Ordering::SeqCst);
+        if SIGNALS.fetch_add(1, Ordering::SeqCst) >= 1 {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+    });
+    let mut progress = Progress::new(total, quiet, Duration::from_secs(10));
+    let result = sim.run(total, Some(&mut outputs), &INTERRUPT, &mut progress);
+    if !quiet {
+        print_timing(&sim);
+        eprintln!("outputs in {}", dir.display());
+    }
+    match result {
+        Ok(Status::Done) => ExitCode::SUCCESS,
+        Ok(Status::Interrupted) => {
+            eprintln!("interrupted at step {}; outputs are complete up to it", sim.res.clock.step);
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: simulation failed: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+fn print_timing(sim: &Simulation) {
+    let rows = sim.pipeline.timings();
+    let total: f64 = rows.iter().map(|r| r.timing.seconds).sum();
+    let steps = sim.res.clock.step;
+    eprintln!(
+        "\n{steps} steps in {:.3} s ({:.1} steps/s)",
+        sim.wall_seconds,
+        steps as f64 / sim.wall_seconds.max(1e-12)
+    );
+    eprintln!("{:<24} {:>10} {:>12} {:>8} {:>14}", "system", "calls", "time [s]", "share", "items/s");
+    for r in rows {
+        let t = r.timing;
+        let rate = if t.seconds > 0.0 && t.items > 0 {
+            format!("{:.3e}", t.items as f64 / t.seconds)
+        } else {
+            "-".into()
+        };
+        eprintln!(
+            "{:<24} {:>10} {:>12.4} {:>7.1}% {:>14}",
+            r.system,
+            t.calls,
+            t.seconds,
+            100.0 * t.seconds / total.max(1e-300),
+            rate
+        );
+    }
+}
+
+fn print_systems(registry: &Registry) {
+    for r in registry.iter() {
+        println!("{}  [stage {}]", r.name, r.stage);
+        println!("    {}", r.doc);
+        println!("    defaults: {}", r.defaults());
+        for p in r.params {
+            println!("    - {} [{}]: {}", p.name, p.dim.si_unit(), p.doc);
+        }
+    }
+}
+
+fn print_setup(loaded: &Loaded) {
+    let s = &loaded.setup;
+    let d = &s.domain;
+    println!("scenario   {} ({})", s.name, s.file.display());
+    if !s.description.is_empty() {
+        println!("           {}", s.description);
+    }
+    for o in &s.overrides {
+        println!("override   {o}");
+    }
+    println!(
+        "domain     {:e} x {:e} m, origin ({:e}, {:e}) m, periodic x: {}, y: {}",
+        d.size.x, d.size.y, d.origin.x, d.origin.y, d.periodic[0], d.periodic[1]
+    );
+    let n = d.nodes();
+    println!("grid       h = {:e} m, {} x {} cells, {} x {} velocity nodes", d.h, d.cells[0], d.cells[1], n[0], n[1]);
+    println!("fluid      {:?}", s.fluid);
+    let t = &s.time;
+    println!(
+        "time       dt = {:e} s, stop = {}, max_steps = {}, {} steps",
+        t.dt,
+        t.stop.map_or("-".into(), |x| format!("{x:e} s")),
+        t.max_steps.map_or("-".into(), |x| x.to_string()),
+        t.total_steps()
+    );
+    for (name, limit) in &s.stability {
+        println!("stability  {name}: dt <= {limit:e} s (dt is {:.3} of it)", t.dt / limit);
+    }
+    println!("bodies     {}", s.bodies.len());
+    for (i, b) in s.bodies.iter().enumerate() {
+        match b {
+            Body::Cell(c) => println!(
+                "  [{i}] cell   material {}, R0 = {:e} m, N = {}, s* = {}, centre ({:e}, {:e}) m; rest shape: {} iterations, area error {:.2e}, perimeter error {:.2e}",
+                c.material_name, c.radius, c.nodes, c.swelling_ratio, c.centre.x, c.centre.y,
+                c.rest_shape.iterations, c.rest_shape.area_error, c.rest_shape.perimeter_error
+            ),
+            Body::Particle(p) => println!(
+                "  [{i}] particle {:?}, centre ({:e}, {:e}) m, density {} kg/m^3",
+                p.shape, p.centre.x, p.centre.y, p.density
+            ),
+        }
+    }
+    let o = &s.outputs;
+    println!("outputs    csv: {:?}, vtk: {:?}, png: {:?}", o.csv, o.vtk, o.png);
+    println!("pipeline   (run order)");
+    print!("{}", loaded.pipeline);
+}

@@ -1,0 +1,69 @@
+//! Progress on stderr: a bar on a terminal, plain periodic lines otherwise.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::sim::{Observer, Simulation, Status};
+
+/// Reports steps, simulated time, steps/s and the ETA.
+pub struct Progress {
+    bar: Option<ProgressBar>,
+    start: Instant,
+    last_line: Instant,
+    every: Duration,
+    quiet: bool,
+}
+
+impl Progress {
+    /// A bar when stderr is a terminal, plain lines every `every` otherwise,
+    /// nothing when `quiet`.
+    pub fn new(total_steps: u64, quiet: bool, every: Duration) -> Self {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = ProgressBar::new(total_steps);
+            b.set_style(
+                ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  ETA {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            b
+        });
+        Progress {
+            bar,
+            start: Instant::now(),
+            last_line: Instant::now(),
+            every,
+            quiet,
+        }
+    }
+
+    fn rate(&self, steps: u64) -> f64 {
+        steps as f64 / self.start.elapsed().as_secs_f64().max(1e-9)
+    }
+}
+
+impl Observer for Progress {
+    fn on_step(&mut self, sim: &Simulation, total: u64) {
+        let c = &sim.res.clock;
+        if let Some(b) = &self.bar {
+            if c.step % 16 == 0 || c.step == total {
+                b.set_position(c.step);
+                b.set_message(format!("t = {:.4e} s  {:.0} steps/s", c.time, self.rate(c.step)));
+            }
+        } else if !self.quiet && self.last_line.elapsed() >= self.every {
+            self.last_line = Instant::now();
+            let rate = self.rate(c.step);
+            let eta = (total.saturating_sub(c.step)) as f64 / rate.max(1e-9);
+            eprintln!(
+                "step {}/{}  t = {:.4e} s  {:.0} steps/s  ETA {:.0} s",
+                c.step, total, c.time, rate, eta
+            );
+        }
+    }
+
+    fn on_end(&mut self, _sim: &Simulation, _status: &Status) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+    }
+}

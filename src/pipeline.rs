@@ -1,0 +1,321 @@
+//! Systems and the scheduled pipeline that runs them, timing each one.
+//!
+//! A step runs the stages in a fixed order; within a stage, systems run in
+//! insertion order. Parallelism lives inside systems (rayon), never between
+//! them, so the order of every floating-point operation is fixed. After each
+//! system the pipeline checks that what it declares it writes is finite, so a
+//! blow-up is reported by the system that caused it.
+
+use std::fmt;
+use std::time::Instant;
+
+use hecs::World;
+use serde::Serialize;
+
+use crate::components::{CellId, Membrane, ParticleId, RigidParticle};
+use crate::error::SimError;
+use crate::resources::Resources;
+
+/// The stages of a step, in run order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub enum Stage {
+    ClearForces,
+    Forces,
+    Spread,
+    Fluid,
+    Interpolate,
+    Integrate,
+    Domain,
+    Diagnostics,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 8] = [
+        Stage::ClearForces,
+        Stage::Forces,
+        Stage::Spread,
+        Stage::Fluid,
+        Stage::Interpolate,
+        Stage::Integrate,
+        Stage::Domain,
+        Stage::Diagnostics,
+    ];
+}
+
+impl fmt::Display for Stage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self, f)
+    }
+}
+
+/// What a system writes, so the finite check after it looks only there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Writes(u8);
+
+impl Writes {
+    pub const NOTHING: Writes = Writes(0);
+    /// Membrane positions, velocities or forces.
+    pub const MEMBRANES: Writes = Writes(1);
+    /// Rigid particle poses or velocities.
+    pub const PARTICLES: Writes = Writes(2);
+    /// Grid velocity or force density.
+    pub const FLUID: Writes = Writes(4);
+    pub const ALL: Writes = Writes(7);
+
+    pub fn contains(self, other: Writes) -> bool {
+        self.0 & other.0 == other.0
+    }
+}
+
+impl std::ops::BitOr for Writes {
+    type Output = Writes;
+    fn bitor(self, o: Writes) -> Writes {
+        Writes(self.0 | o.0)
+    }
+}
+
+/// What a system sees while it runs: the world and the resources.
+pub struct StepCtx<'a> {
+    pub world: &'a mut World,
+    pub res: &'a mut Resources,
+    items: u64,
+}
+
+impl<'a> StepCtx<'a> {
+    pub fn new(world: &'a mut World, res: &'a mut Resources) -> Self {
+        StepCtx { world, res, items: 0 }
+    }
+
+    /// Reports `n` items processed (nodes, grid points): the timing table's throughput.
+    pub fn processed(&mut self, n: usize) {
+        self.items += n as u64;
+    }
+}
+
+/// One unit of work in the step.
+///
+/// Force systems only add (`+=`) to force accumulators; `ClearForces` zeroes them.
+pub trait System: Send {
+    /// The name used in scenario files, timers and benches.
+    fn name(&self) -> &'static str;
+
+    /// Called once, after every body is spawned and before the first step.
+    fn setup(&mut self, _world: &mut World, _res: &mut Resources) -> Result<(), SimError> {
+        Ok(())
+    }
+
+    /// One step's work.
+    fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError>;
+
+    /// What `run` writes (checked for non-finite values after it runs).
+    fn writes(&self) -> Writes {
+        Writes::ALL
+    }
+}
+
+/// Wall time, calls and items processed of one system.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Timing {
+    pub calls: u64,
+    pub seconds: f64,
+    pub items: u64,
+}
+
+impl Timing {
+    fn add(&mut self, seconds: f64, items: u64) {
+        self.calls += 1;
+        self.seconds += seconds;
+        self.items += items;
+    }
+}
+
+struct Entry {
+    stage: Stage,
+    system: Box<dyn System>,
+    /// The resolved parameters, for `check` and summary.json.
+    params: String,
+    timing: Timing,
+}
+
+/// The ordered systems of a simulation.
+pub struct Pipeline {
+    entries: Vec<Entry>,
+    /// Check for non-finite values after each system (on by default).
+    pub nan_check: bool,
+    nan_timing: Timing,
+}
+
+impl Default for Pipeline {
+    fn default() -> Self {
+        Pipeline {
+            entries: Vec::new(),
+            nan_check: true,
+            nan_timing: Timing::default(),
+        }
+    }
+}
+
+/// One row of the timing table.
+#[derive(Clone, Debug, Serialize)]
+pub struct TimingRow {
+    pub system: String,
+    pub stage: Option<Stage>,
+    #[serde(flatten)]
+    pub timing: Timing,
+}
+
+impl Pipeline {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds `system` at the end of `stage`.
+    pub fn add(&mut self, stage: Stage, system: Box<dyn System>, params: String) {
+        let at = self
+            .entries
+            .iter()
+            .position(|e| e.stage > stage)
+            .unwrap_or(self.entries.len());
+        self.entries.insert(
+            at,
+            Entry {
+                stage,
+                system,
+                params,
+                timing: Timing::default(),
+            },
+        );
+    }
+
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Names in run order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.entries.iter().map(|e| e.system.name()).collect()
+    }
+
+    pub fn contains(&self, name: &str) -> bool {
+        self.entries.iter().any(|e| e.system.name() == name)
+    }
+
+    /// `(stage, name, params)` in run order.
+    pub fn schedule(&self) -> Vec<(Stage, &'static str, &str)> {
+        self.entries
+            .iter()
+            .map(|e| (e.stage, e.system.name(), e.params.as_str()))
+            .collect()
+    }
+
+    pub fn setup(&mut self, world: &mut World, res: &mut Resources) -> Result<(), SimError> {
+        for e in &mut self.entries {
+            e.system.setup(world, res)?;
+        }
+        Ok(())
+    }
+
+    /// Runs every system once, in order. The clock is advanced by the caller.
+    pub fn run_step(&mut self, world: &mut World, res: &mut Resources) -> Result<(), SimError> {
+        for e in &mut self.entries {
+            let t0 = Instant::now();
+            let mut ctx = StepCtx::new(world, res);
+            e.system.run(&mut ctx)?;
+            let items = ctx.items;
+            e.timing.add(t0.elapsed().as_secs_f64(), items);
+            if self.nan_check {
+                let t1 = Instant::now();
+                check_finite(world, res, e.system.writes(), e.system.name())?;
+                self.nan_timing.add(t1.elapsed().as_secs_f64(), 0);
+            }
+        }
+        Ok(())
+    }
+
+    /// Per-system timing in run order, then the finite check.
+    pub fn timings(&self) -> Vec<TimingRow> {
+        let mut rows: Vec<TimingRow> = self
+            .entries
+            .iter()
+            .map(|e| TimingRow {
+                system: e.system.name().to_string(),
+                stage: Some(e.stage),
+                timing: e.timing,
+            })
+            .collect();
+        if self.nan_check {
+            rows.push(TimingRow {
+                system: "NanCheck".into(),
+                stage: None,
+                timing: self.nan_timing,
+            });
+        }
+        rows
+    }
+}
+
+impl fmt::Display for Pipeline {
+    /// The schedule, one system per line: `stage  name  params`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, (stage, name, params)) in self.schedule().into_iter().enumerate() {
+            writeln!(f, "{:>3}. {:<12} {:<22} {}", i + 1, stage.to_string(), name, params)?;
+        }
+        if self.nan_check {
+            writeln!(f, "     (NanCheck after each system)")?;
+        }
+        Ok(())
+    }
+}
+
+/// Finds the first non-finite value among what `writes` covers.
+pub fn check_finite(
+    world: &mut World,
+    res: &Resources,
+    writes: Writes,
+    system: &str,
+) -> Result<(), SimError> {
+    let fail = |entity: String| SimError::NonFinite {
+        system: system.to_string(),
+        entity,
+        step: res.clock.step,
+    };
+    if writes.contains(Writes::MEMBRANES) {
+        for (id, m) in world.query_mut::<(&CellId, &Membrane)>() {
+            let s: f64 = m
+                .positions
+                .iter()
+                .chain(&m.velocities)
+                .chain(&m.forces)
+                .map(|v| v.x + v.y)
+                .sum();
+            if !s.is_finite() {
+                return Err(fail(format!("cell {}", id.0)));
+            }
+        }
+    }
+    if writes.contains(Writes::PARTICLES) {
+        for (id, p) in world.query_mut::<(&ParticleId, &RigidParticle)>() {
+            let s = p.centre.x + p.centre.y + p.angle + p.velocity.x + p.velocity.y + p.angular_velocity;
+            if !s.is_finite() {
+                return Err(fail(format!("particle {}", id.0)));
+            }
+        }
+    }
+    if writes.contains(Writes::FLUID) {
+        let s: f64 = res
+            .fluid
+            .velocity
+            .iter()
+            .chain(&res.fluid.force)
+            .map(|v| v.x + v.y)
+            .sum();
+        if !s.is_finite() {
+            return Err(fail("the fluid grid".to_string()));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,632 @@
+//! Scenario files: parse, apply `--set` overrides, validate, convert to SI.
+//!
+//! [`load`] turns a RON file into a [`Loaded`] scenario: the resolved
+//! [`Setup`] (SI, every range checked, rest shapes generated) and the
+//! [`Pipeline`] of systems built by the [`Registry`]. Every problem is a
+//! [`ScenarioError`] naming the file, line:column (or the `--set` argument),
+//! the field path and what was expected.
+
+pub mod doc;
+pub mod registry;
+pub mod schema;
+pub mod units;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::DVec2;
+use serde::Serialize;
+
+use crate::components::{Material, ParticleShape};
+use crate::error::{Location, ScenarioError};
+use crate::membrane::{RestShape, ShapeCache};
+use crate::pipeline::{Pipeline, Stage};
+use crate::resources::Domain;
+use doc::{Doc, FieldPath, Kind};
+use registry::Registry;
+use schema::{BodySpec, Every, FluidSpec, ScenarioFile, ShapeSpec};
+use units::{Dim, Units};
+
+/// RON options used for every scenario text: `implicit_some`, so an optional
+/// field is written as its value (`stop: 2e-3`, not `stop: Some(2e-3)`).
+pub fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
+/// The fluid model, resolved.
+#[derive(Clone, Debug, Serialize)]
+pub enum FluidModel {
+    FreeDraining {
+        /// γ [Pa·s]
+        drag: f64,
+    },
+}
+
+/// A cell, resolved: its generated rest shape placed at its centre and angle.
+#[derive(Clone, Debug, Serialize)]
+pub struct CellSetup {
+    pub material_name: String,
+    pub material: Material,
+    /// R0 [m]
+    pub radius: f64,
+    pub nodes: usize,
+    pub swelling_ratio: f64,
+    pub centre: DVec2,
+    pub angle: f64,
+    /// How the rest shape was generated.
+    pub rest_shape: RestShape,
+    /// Node positions in the lab frame [m].
+    #[serde(skip)]
+    pub positions: Vec<DVec2>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ParticleSetup {
+    pub shape: ParticleShape,
+    pub centre: DVec2,
+    pub angle: f64,
+    /// ρs [kg/m³]
+    pub density: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub enum Body {
+    Cell(CellSetup),
+    Particle(ParticleSetup),
+}
+
+/// When an output is written.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Schedule {
+    Steps(u64),
+    /// Simulated time [s].
+    Time(f64),
+}
+
+impl Schedule {
+    /// Whether a sample is due after the step that ended at (`step`, `time`),
+    /// `dt` being the step.
+    pub fn due(&self, step: u64, time: f64, dt: f64) -> bool {
+        match *self {
+            Schedule::Steps(n) => step % n == 0,
+            // due when a multiple of `every` lies in (t − dt, t]
+            Schedule::Time(every) => {
+                let k = (time / every + 1e-9).floor();
+                k * every > time - dt + 1e-12 * every
+            }
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct OutputsSetup {
+    pub csv: Option<Schedule>,
+    pub vtk: Option<Schedule>,
+    pub png: Option<(Schedule, u32)>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TimeSetup {
+    /// Δt [s]
+    pub dt: f64,
+    /// Stop time [s].
+    pub stop: Option<f64>,
+    pub max_steps: Option<u64>,
+}
+
+impl TimeSetup {
+    /// The step count the stop criteria give (the smaller of the two).
+    pub fn total_steps(&self) -> u64 {
+        let by_time = self.stop.map(|t| (t / self.dt - 1e-9).ceil().max(0.0) as u64);
+        match (by_time, self.max_steps) {
+            (Some(a), Some(b)) => a.min(b),
+            (Some(a), None) => a,
+            (None, Some(b)) => b,
+            (None, None) => 0,
+        }
+    }
+}
+
+/// A validated scenario in SI.
+#[derive(Clone, Debug, Serialize)]
+pub struct Setup {
+    pub name: String,
+    pub description: String,
+    /// The file it came from.
+    pub file: PathBuf,
+    /// The scenario text with overrides applied (written to `scenario.ron`).
+    #[serde(skip)]
+    pub text: String,
+    /// The `--set` arguments applied, in order.
+    pub overrides: Vec<String>,
+    pub units: UnitsReport,
+    pub domain: Domain,
+    pub fluid: FluidModel,
+    pub bodies: Vec<Body>,
+    pub time: TimeSetup,
+    pub outputs: OutputsSetup,
+    pub nan_check: bool,
+    /// Stability estimates: name → largest stable Δt [s].
+    pub stability: BTreeMap<String, f64>,
+}
+
+/// The conversion factors used, for the record.
+#[derive(Clone, Debug, Serialize)]
+pub struct UnitsReport {
+    pub length: f64,
+    pub time: f64,
+    pub velocity: f64,
+    pub rate: f64,
+    pub density: f64,
+    pub viscosity: f64,
+    pub force: f64,
+}
+
+/// A loaded scenario: its setup and its pipeline.
+pub struct Loaded {
+    pub setup: Setup,
+    pub pipeline: Pipeline,
+}
+
+/// Builds errors that point into the file, or at the `--set` that set a value.
+struct Locator<'a> {
+    file: &'a Path,
+    doc: &'a Doc,
+    /// (path, argument) of each override.
+    sets: &'a [(FieldPath, String)],
+}
+
+impl Locator<'_> {
+    fn at(&self, path: &FieldPath, message: impl Into<String>) -> ScenarioError {
+        let set = self.sets.iter().rev().find(|(p, _)| p.is_prefix_of(path) || path.is_prefix_of(p));
+        let location = match set {
+            Some((p, arg)) if p.is_prefix_of(path) => Location::Set(arg.clone()),
+            _ => {
+                let (line, col) = self.doc.position_of(path);
+                Location::File { line, col }
+            }
+        };
+        ScenarioError::Invalid {
+            file: self.file.to_path_buf(),
+            location,
+            path: path.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+fn root() -> FieldPath {
+    FieldPath::default()
+}
+
+/// Reads, overrides, validates and resolves a scenario file.
+///
+/// `sets` are `PATH=VALUE` strings, the value in RON syntax and the file's units.
+pub fn load(file: &Path, sets: &[String], registry: &Registry) -> Result<Loaded, ScenarioError> {
+    let src = std::fs::read_to_string(file).map_err(|source| ScenarioError::Read {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    load_str(file, &src, sets, registry)
+}
+
+/// [`load`] from text already read; `file` names it in errors.
+pub fn load_str(file: &Path, src: &str, sets: &[String], registry: &Registry) -> Result<Loaded, ScenarioError> {
+    let invalid = |location, path: String, message: String| ScenarioError::Invalid {
+        file: file.to_path_buf(),
+        location,
+        path,
+        message,
+    };
+    // 1. the file as written
+    parse_typed(src).map_err(|(off, msg)| {
+        let (line, col) = doc::line_col(src, off);
+        let path = Doc::parse(src).map(|d| d.path_at(off).to_string()).unwrap_or_default();
+        invalid(Location::File { line, col }, path, msg)
+    })?;
+    // 2. overrides, one at a time, each re-checked
+    let mut text = src.to_string();
+    let mut applied = Vec::new();
+    for arg in sets {
+        let here = |path: String, msg: String| invalid(Location::Set(arg.clone()), path, msg);
+        let (p, v) = arg
+            .split_once('=')
+            .ok_or_else(|| here(String::new(), "expected PATH=VALUE".into()))?;
+        let path = FieldPath::parse(p).map_err(|m| here(p.trim().into(), format!("bad path: {m}")))?;
+        let d = Doc::parse(&text).map_err(|e| here(String::new(), e.message))?;
+        let next = d
+            .with_value(&path, v.trim())
+            .map_err(|m| here(path.to_string(), format!("unknown path: {m}")))?;
+        parse_typed(&next).map_err(|(_, msg)| here(path.to_string(), format!("bad value `{}`: {msg}", v.trim())))?;
+        text = next;
+        applied.push((path, arg.clone()));
+    }
+    let d = Doc::parse(&text).map_err(|e| {
+        let (line, col) = doc::line_col(&text, e.offset);
+        invalid(Location::File { line, col }, String::new(), e.message)
+    })?;
+    let typed = parse_typed(&text).map_err(|(_, m)| invalid(Location::Whole, String::new(), m))?;
+    let loc = Locator { file, doc: &d, sets: &applied };
+    resolve(typed, &loc, registry, text.clone(), sets.to_vec())
+}
+
+/// Parses the typed schema; the error is (byte offset, message).
+fn parse_typed(text: &str) -> Result<ScenarioFile, (usize, String)> {
+    ron_options().from_str::<ScenarioFile>(text).map_err(|e| {
+        let off = doc::offset_of(text, e.span.start.line, e.span.start.col);
+        (off, e.code.to_string())
+    })
+}
+
+fn check(ok: bool, loc: &Locator, path: FieldPath, msg: impl FnOnce() -> String) -> Result<(), ScenarioError> {
+    if ok { Ok(()) } else { Err(loc.at(&path, msg())) }
+}
+
+fn positive(x: f64, loc: &Locator, path: FieldPath) -> Result<(), ScenarioError> {
+    check(x.is_finite() && x > 0.0, loc, path, || format!("expected a positive number, got {x}"))
+}
+
+fn resolve(
+    f: ScenarioFile,
+    loc: &Locator,
+    registry: &Registry,
+    text: String,
+    overrides: Vec<String>,
+) -> Result<Loaded, ScenarioError> {
+    let p = root();
+    check(
+        !f.name.is_empty() && f.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
+        loc,
+        p.clone().key("name"),
+        || format!("expected a folder name (letters, digits, `-`, `_`, `.`), got \"{}\"", f.name),
+    )?;
+    let u = Units::resolve(&f.units).map_err(|(field, msg)| loc.at(&p.clone().key("units").key(field), msg))?;
+
+    // domain
+    let dp = p.clone().key("domain");
+    let size = f.domain.size * u.length;
+    positive(f.domain.size.x, loc, dp.clone().key("size"))?;
+    positive(f.domain.size.y, loc, dp.clone().key("size"))?;
+    positive(f.domain.h, loc, dp.clone().key("h"))?;
+    let h = f.domain.h * u.length;
+    let mut cells = [0usize; 2];
+    for (d, len) in [size.x, size.y].into_iter().enumerate() {
+        let c = len / h;
+        let axis = ["x (length)", "y (height)"][d];
+        check(
+            (c - c.round()).abs() < 1e-6 * c.max(1.0) && c.round() >= 4.0,
+            loc,
+            dp.clone().key("h"),
+            || format!("the domain's {axis} must be a whole number (at least 4) of h; it is {c:.6} h"),
+        )?;
+        cells[d] = c.round() as usize;
+    }
+    let domain = Domain {
+        size,
+        h,
+        cells,
+        periodic: [f.domain.periodic.0, f.domain.periodic.1],
+        origin: f.domain.origin * u.length,
+        shifts: 0,
+    };
+
+    // fluid
+    let fluid = match f.fluid {
+        FluidSpec::FreeDraining { drag } => {
+            positive(drag, loc, p.clone().key("fluid").key("drag"))?;
+            FluidModel::FreeDraining {
+                drag: u.si(Dim::Viscosity, drag),
+            }
+        }
+    };
+
+    // materials
+    let mut materials = BTreeMap::new();
+    for (name, m) in &f.materials {
+        let mp = p.clone().key("materials").key(name);
+        for (field, x) in [
+            ("stretch_stiffness", m.stretch_stiffness),
+            ("bending_stiffness", m.bending_stiffness),
+            ("area_stiffness", m.area_stiffness),
+        ] {
+            check(x.is_finite() && x >= 0.0, loc, mp.clone().key(field), || {
+                format!("expected a stiffness >= 0, got {x}")
+            })?;
+        }
+        materials.insert(
+            name.clone(),
+            Material {
+                stretch_stiffness: u.si(Dim::Force, m.stretch_stiffness),
+                bending_stiffness: u.si(Dim::Force, m.bending_stiffness),
+                area_stiffness: u.si(Dim::Force, m.area_stiffness),
+            },
+        );
+    }
+
+    // bodies
+    let mut shapes = ShapeCache::default();
+    let mut bodies = Vec::new();
+    for (i, b) in f.bodies.iter().enumerate() {
+        let bp = p.clone().key("bodies").index(i);
+        match b {
+            BodySpec::Cell { material, radius, nodes, swelling_ratio, centre, angle } => {
+                let mat = *materials.get(material).ok_or_else(|| {
+                    let known: Vec<&str> = materials.keys().map(String::as_str).collect();
+                    loc.at(
+                        &bp.clone().key("material"),
+                        format!("unknown material \"{material}\"; defined: {}", if known.is_empty() { "none".into() } else { known.join(", ") }),
+                    )
+                })?;
+                positive(*radius, loc, bp.clone().key("radius"))?;
+                check(*nodes >= 8, loc, bp.clone().key("nodes"), || format!("expected at least 8 nodes, got {nodes}"))?;
+                check(
+                    swelling_ratio.is_finite() && *swelling_ratio > 0.0 && *swelling_ratio <= 1.0,
+                    loc,
+                    bp.clone().key("swelling_ratio"),
+                    || format!("expected a swelling ratio in (0, 1], got {swelling_ratio}"),
+                )?;
+                let r0 = radius * u.length;
+                let shape = shapes.get(*nodes, r0, *swelling_ratio, &mat).clone();
+                let c = *centre * u.length;
+                let rot = DVec2::from_angle(*angle);
+                let positions: Vec<DVec2> = shape.nodes.iter().map(|q| c + rot.rotate(*q)).collect();
+                check_inside(&domain, &positions, loc, bp.clone().key("centre"), "cell")?;
+                bodies.push(Body::Cell(CellSetup {
+                    material_name: material.clone(),
+                    material: mat,
+                    radius: r0,
+                    nodes: *nodes,
+                    swelling_ratio: *swelling_ratio,
+                    centre: c,
+                    angle: *angle,
+                    rest_shape: shape,
+                    positions,
+                }));
+            }
+            BodySpec::Particle { shape, centre, angle, density } => {
+                let sp = bp.clone().key("shape");
+                let shape = match *shape {
+                    ShapeSpec::Disk { radius } => {
+                        positive(radius, loc, sp.clone().key("radius"))?;
+                        ParticleShape::Disk { radius: radius * u.length }
+                    }
+                    ShapeSpec::Ellipse { semi_major, semi_minor } => {
+                        positive(semi_major, loc, sp.clone().key("semi_major"))?;
+                        positive(semi_minor, loc, sp.clone().key("semi_minor"))?;
+                        ParticleShape::Ellipse {
+                            semi_major: semi_major * u.length,
+                            semi_minor: semi_minor * u.length,
+                        }
+                    }
+                };
+                let c = *centre * u.length;
+                check_inside(&domain, &shape.outline(c, *angle, 64), loc, bp.clone().key("centre"), "particle")?;
+                let density = match density {
+                    Some(d) => {
+                        positive(*d, loc, bp.clone().key("density"))?;
+                        u.si(Dim::Density, *d)
+                    }
+                    None => 1000.0,
+                };
+                bodies.push(Body::Particle(ParticleSetup { shape, centre: c, angle: *angle, density }));
+            }
+        }
+    }
+
+    // time
+    let tp = p.clone().key("time");
+    positive(f.time.dt, loc, tp.clone().key("dt"))?;
+    if let Some(s) = f.time.stop {
+        positive(s, loc, tp.clone().key("stop"))?;
+    }
+    if let Some(n) = f.time.max_steps {
+        check(n >= 1, loc, tp.clone().key("max_steps"), || "expected at least 1 step".into())?;
+    }
+    check(f.time.stop.is_some() || f.time.max_steps.is_some(), loc, tp.clone(), || {
+        "missing stop criterion: expected `stop` (simulated time) or `max_steps`".into()
+    })?;
+    let time = TimeSetup {
+        dt: u.si(Dim::Time, f.time.dt),
+        stop: f.time.stop.map(|s| u.si(Dim::Time, s)),
+        max_steps: f.time.max_steps,
+    };
+
+    // stability of the explicit membrane update
+    let mut stability = BTreeMap::new();
+    let FluidModel::FreeDraining { drag } = fluid;
+    if let Some(limit) = free_draining_limit(&bodies, drag) {
+        stability.insert("free-draining membrane (explicit Euler)".to_string(), limit);
+        check(time.dt <= limit, loc, tp.clone().key("dt"), || {
+            format!(
+                "dt = {:e} s exceeds the explicit stability limit {limit:e} s of the membrane forces with drag {drag:e} Pa*s",
+                time.dt
+            )
+        })?;
+    }
+
+    // outputs
+    let op = p.clone().key("outputs");
+    let sched = |e: Every, path: FieldPath| -> Result<Schedule, ScenarioError> {
+        match e {
+            Every::Steps(n) => {
+                check(n >= 1, loc, path.clone(), || "expected Steps(n) with n >= 1".into())?;
+                Ok(Schedule::Steps(n))
+            }
+            Every::Time(t) => {
+                positive(t, loc, path.clone())?;
+                Ok(Schedule::Time(u.si(Dim::Time, t)))
+            }
+        }
+    };
+    let outputs = OutputsSetup {
+        csv: f.outputs.csv.map(|c| sched(c.every, op.clone().key("csv").key("every"))).transpose()?,
+        vtk: f.outputs.vtk.map(|c| sched(c.every, op.clone().key("vtk").key("every"))).transpose()?,
+        png: match f.outputs.png {
+            Some(c) => {
+                check((64..=8192).contains(&c.width), loc, op.clone().key("png").key("width"), || {
+                    format!("expected a width of 64 to 8192 pixels, got {}", c.width)
+                })?;
+                Some((sched(c.every, op.clone().key("png").key("every"))?, c.width))
+            }
+            None => None,
+        },
+    };
+
+    let pipeline = build_pipeline(&fluid, f.default_systems, f.nan_check, loc, registry, &u)?;
+    let setup = Setup {
+        name: f.name,
+        description: f.description,
+        file: loc.file.to_path_buf(),
+        text,
+        overrides,
+        units: UnitsReport {
+            length: u.length,
+            time: u.time,
+            velocity: u.velocity,
+            rate: u.rate,
+            density: u.density,
+            viscosity: u.viscosity,
+            force: u.force,
+        },
+        domain,
+        fluid,
+        bodies,
+        time,
+        outputs,
+        nan_check: f.nan_check,
+        stability,
+    };
+    Ok(Loaded { setup, pipeline })
+}
+
+fn check_inside(domain: &Domain, pts: &[DVec2], loc: &Locator, path: FieldPath, what: &str) -> Result<(), ScenarioError> {
+    let lo = domain.origin;
+    let hi = domain.origin + domain.size;
+    check(pts.iter().all(|q| domain.contains(*q)), loc, path, || {
+        format!(
+            "the {what} reaches outside the domain [{:e}, {:e}] x [{:e}, {:e}] m; expected it fully inside",
+            lo.x, hi.x, lo.y, hi.y
+        )
+    })
+}
+
+/// Largest stable forward-Euler step of free-draining membranes: 2γ/λ_max,
+/// with λ_max bounded by the spring (4 k_l/l0²), bending (16 k_b/l0², from
+/// tan²(θ/2) ≈ θ²/4 and θ ≈ (δ_{i−1} − 2δ_i + δ_{i+1})/l0) and area
+/// (k_s N l0²/se²) Hessians.
+fn free_draining_limit(bodies: &[Body], drag: f64) -> Option<f64> {
+    bodies
+        .iter()
+        .filter_map(|b| match b {
+            Body::Cell(c) => {
+                let l0 = c.rest_shape.rest_length;
+                let se = c.rest_shape.target_area;
+                let m = &c.material;
+                let lam = 4.0 * m.stretch_stiffness / (l0 * l0)
+                    + 16.0 * m.bending_stiffness / (l0 * l0)
+                    + m.area_stiffness * c.nodes as f64 * l0 * l0 / (se * se);
+                Some(2.0 * drag / lam)
+            }
+            Body::Particle(_) => None,
+        })
+        .reduce(f64::min)
+}
+
+/// The default systems of a fluid model, in order.
+pub fn default_systems(fluid: &FluidModel) -> &'static [&'static str] {
+    match fluid {
+        FluidModel::FreeDraining { .. } => &[
+            "ClearForces",
+            "SpringForce",
+            "BendingForce",
+            "AreaPenalty",
+            "FreeDrainingVelocity",
+            "IntegrateMembranes",
+        ],
+    }
+}
+
+fn build_pipeline(
+    fluid: &FluidModel,
+    use_defaults: bool,
+    nan_check: bool,
+    loc: &Locator,
+    registry: &Registry,
+    units: &Units,
+) -> Result<Pipeline, ScenarioError> {
+    let sp = root().key("systems");
+    // (name, params text, byte offset of the params text in the document)
+    let mut entries: Vec<(String, String, Option<(usize, FieldPath)>)> = Vec::new();
+    if use_defaults {
+        for name in default_systems(fluid) {
+            entries.push((name.to_string(), "()".into(), None));
+        }
+    }
+    if let Some(node) = loc.doc.find(&sp) {
+        let Kind::Seq { items } = &node.kind else {
+            return Err(loc.at(&sp, "expected a list of systems `[Name, Name(param: value)]`"));
+        };
+        for (i, it) in items.iter().enumerate() {
+            let ip = sp.clone().index(i);
+            let text = &loc.doc.src[it.start..it.end];
+            let (name, params, off) = match it.name() {
+                Some(n) => {
+                    let open = text.find('(').unwrap_or(text.len());
+                    (n.to_string(), text[open..].to_string(), it.start + open)
+                }
+                None if matches!(it.kind, Kind::Atom) => (text.to_string(), "()".to_string(), it.end),
+                None => return Err(loc.at(&ip, "expected a system `Name` or `Name(param: value)`")),
+            };
+            if registry.get(&name).is_none() {
+                return Err(loc.at(
+                    &ip,
+                    format!("unknown system `{name}`; registered: {}", registry.names().join(", ")),
+                ));
+            }
+            let entry = (name.clone(), params, Some((off, ip)));
+            match entries.iter().position(|e| e.0 == name && e.2.is_none()) {
+                Some(k) => entries[k] = entry,
+                None => entries.push(entry),
+            }
+        }
+    }
+    let mut pipeline = Pipeline::new();
+    pipeline.nan_check = nan_check;
+    for (name, params, at) in entries {
+        let reg = registry.get(&name).ok_or_else(|| {
+            loc.at(&sp, format!("the default system `{name}` is not registered"))
+        })?;
+        let built = reg.build(&params, units).map_err(|e| match &at {
+            Some((off, ip)) => {
+                let abs = e
+                    .at
+                    .map(|(l, c)| off + doc::offset_of(&params, l, c))
+                    .unwrap_or(*off);
+                let inner = loc.doc.path_at(abs);
+                let path = if ip.is_prefix_of(&inner) { inner } else { ip.clone() };
+                if loc.sets.iter().any(|(p, _)| p.is_prefix_of(&path) || path.is_prefix_of(p)) {
+                    loc.at(&path, e.message.clone())
+                } else {
+                    let (line, col) = doc::line_col(&loc.doc.src, abs);
+                    ScenarioError::Invalid {
+                        file: loc.file.to_path_buf(),
+                        location: Location::File { line, col },
+                        path: path.to_string(),
+                        message: e.message.clone(),
+                    }
+                }
+            }
+            None => loc.at(&sp, format!("{name}: {}", e.message)),
+        })?;
+        pipeline.add(reg.stage, built.system, built.params);
+    }
+    if pipeline.schedule().iter().all(|(s, _, _)| *s != Stage::ClearForces) && !pipeline.is_empty() {
+        // A pipeline without ClearForces would accumulate forces across steps.
+        let has_forces = pipeline.schedule().iter().any(|(s, _, _)| *s == Stage::Forces);
+        if has_forces {
+            return Err(loc.at(&sp, "force systems need `ClearForces` in the pipeline (or default_systems: true)"));
+        }
+    }
+    Ok(pipeline)
+}
+

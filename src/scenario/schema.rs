@@ -1,0 +1,229 @@
+//! The scenario file format, as written (file units). See `scenarios/README.md`.
+//!
+//! Every struct rejects unknown fields. Values carry the file's units; they are
+//! converted to SI once, in [`super::resolve`].
+
+use std::collections::BTreeMap;
+
+use glam::DVec2;
+use serde::Deserialize;
+
+use super::units::UnitsSpec;
+
+fn yes() -> bool {
+    true
+}
+
+/// `Scenario(name: ..., domain: ..., fluid: ..., time: ..., ...)`
+#[derive(Debug, Deserialize)]
+#[serde(rename = "Scenario", deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Names the default output folder `out/<name>/`.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Units of the numbers below; SI when absent.
+    #[serde(default)]
+    pub units: UnitsSpec,
+    pub domain: DomainSpec,
+    pub fluid: FluidSpec,
+    /// Named membrane materials, used by cells.
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialSpec>,
+    #[serde(default)]
+    pub bodies: Vec<BodySpec>,
+    /// Start from the fluid model's default pipeline (true) or from nothing.
+    #[serde(default = "yes")]
+    pub default_systems: bool,
+    /// Systems added to (or replacing, by name, those of) the default pipeline.
+    /// Each entry is `Name` or `Name(param: value, ...)`; they are built by the
+    /// registry from the file text, so this only checks the list's shape.
+    #[serde(default)]
+    pub systems: Vec<serde::de::IgnoredAny>,
+    pub time: TimeSpec,
+    #[serde(default)]
+    pub outputs: OutputsSpec,
+    /// Check every system's writes for non-finite values (default true).
+    #[serde(default = "yes")]
+    pub nan_check: bool,
+}
+
+/// `domain: (size: (L, H), h: ..., periodic: (true, false))`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// L × H [length]
+    pub size: DVec2,
+    /// Grid spacing h [length]; L/h and H/h must be whole numbers.
+    pub h: f64,
+    /// Periodic in (x, y); a non-periodic direction has walls.
+    #[serde(default)]
+    pub periodic: (bool, bool),
+    /// Lower-left corner [length].
+    #[serde(default)]
+    pub origin: DVec2,
+}
+
+/// The fluid model.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum FluidSpec {
+    /// No fluid solve: each membrane node moves at its force divided by `drag`
+    /// (overdamped, free-draining dynamics). The grid stays at rest.
+    FreeDraining {
+        /// γ [viscosity]: drag per unit length, node velocity = force / γ.
+        drag: f64,
+    },
+}
+
+/// Membrane elastic constants [force]; the defaults are the seed's (SPEC §2).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// k_l [force], eq. 3.2.6
+    #[serde(alias = "kl", default = "MaterialSpec::kl")]
+    pub stretch_stiffness: f64,
+    /// k_b [force], eq. 3.2.7
+    #[serde(alias = "kb", default = "MaterialSpec::kb")]
+    pub bending_stiffness: f64,
+    /// k_s [force], eq. 3.2.9
+    #[serde(alias = "ks", default = "MaterialSpec::ks")]
+    pub area_stiffness: f64,
+}
+
+impl MaterialSpec {
+    fn kl() -> f64 {
+        5e-8
+    }
+    fn kb() -> f64 {
+        5e-10
+    }
+    fn ks() -> f64 {
+        1e-5
+    }
+}
+
+fn default_nodes() -> usize {
+    76
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A body placed at the start.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum BodySpec {
+    /// A membrane generated from the N-gon in the circle of radius R0, shrunk to
+    /// the swelling ratio s* (SPEC §3).
+    Cell {
+        /// A key of `materials`.
+        material: String,
+        /// R0 [length]
+        radius: f64,
+        /// N, the number of nodes (and springs).
+        #[serde(default = "default_nodes")]
+        nodes: usize,
+        /// s* = se / (π R0²), in (0, 1].
+        #[serde(alias = "s_star", default = "one")]
+        swelling_ratio: f64,
+        /// Centroid [length].
+        centre: DVec2,
+        /// Rotation of the rest shape [rad].
+        #[serde(default)]
+        angle: f64,
+    },
+    /// A rigid particle.
+    Particle {
+        shape: ShapeSpec,
+        /// G [length]
+        centre: DVec2,
+        /// θ [rad]
+        #[serde(default)]
+        angle: f64,
+        /// ρs [density]; the fluid's density (neutrally buoyant) when absent.
+        #[serde(default)]
+        density: Option<f64>,
+    },
+}
+
+/// A rigid particle's shape [length].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ShapeSpec {
+    Disk { radius: f64 },
+    Ellipse { semi_major: f64, semi_minor: f64 },
+}
+
+/// `time: (dt: ..., stop: ...)`: at least one of `stop` and `max_steps`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Δt [time]
+    pub dt: f64,
+    /// Simulated time to stop at [time].
+    #[serde(default)]
+    pub stop: Option<f64>,
+    /// Steps to stop after.
+    #[serde(default)]
+    pub max_steps: Option<u64>,
+}
+
+/// How often an output is written.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+pub enum Every {
+    Steps(u64),
+    /// Simulated time [time].
+    Time(f64),
+}
+
+/// `outputs: (csv: (every: Steps(100)), vtk: ..., png: ...)`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsSpec {
+    /// cells.csv, particles.csv, domain.csv (default every 100 steps).
+    #[serde(default = "OutputsSpec::csv_default")]
+    pub csv: Option<FrameSpec>,
+    /// VTK XML frames (off by default).
+    #[serde(default)]
+    pub vtk: Option<FrameSpec>,
+    /// PNG frames (off by default).
+    #[serde(default)]
+    pub png: Option<PngSpec>,
+}
+
+impl OutputsSpec {
+    fn csv_default() -> Option<FrameSpec> {
+        Some(FrameSpec { every: Every::Steps(100) })
+    }
+}
+
+impl Default for OutputsSpec {
+    fn default() -> Self {
+        OutputsSpec {
+            csv: Self::csv_default(),
+            vtk: None,
+            png: None,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameSpec {
+    pub every: Every,
+}
+
+fn default_width() -> u32 {
+    1200
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PngSpec {
+    pub every: Every,
+    /// Image width in pixels; the height follows the domain's aspect ratio.
+    #[serde(default = "default_width")]
+    pub width: u32,
+}

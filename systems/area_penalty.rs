@@ -1,0 +1,50 @@
+//! `AreaPenalty`: keeps each membrane's enclosed area near its target.
+//!
+//! Γ_s = k_s/2 · ((s − se)/se)², s by the shoelace formula,
+//! ∂s/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1}) (SPEC §3, eq. 3.2.9).
+//!
+//! Reads: Membrane.positions, target_area, material. Writes: Membrane.forces (+=).
+
+use crate::prelude::*;
+
+/// Adds −∂Γ_s/∂r to `forces` and returns Γ_s [N].
+pub fn area_penalty(positions: &[DVec2], target_area: f64, stiffness: f64, forces: &mut [DVec2]) -> f64 {
+    let n = positions.len();
+    let s = polygon_area(positions);
+    let rel = (s - target_area) / target_area;
+    let k = stiffness * rel / target_area;
+    for i in 0..n {
+        let prev = positions[if i == 0 { n - 1 } else { i - 1 }];
+        let next = positions[if i + 1 == n { 0 } else { i + 1 }];
+        let ds = DVec2::new(next.y - prev.y, prev.x - next.x) * 0.5;
+        forces[i] -= ds * k;
+    }
+    0.5 * stiffness * rel * rel
+}
+
+/// Area penalty of every membrane, stiffness from its material.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AreaPenalty {}
+
+impl System for AreaPenalty {
+    fn name(&self) -> &'static str {
+        "AreaPenalty"
+    }
+
+    fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
+        let n = super::par_membranes(ctx.world, |m| {
+            area_penalty(&m.positions, m.target_area, m.material.area_stiffness, &mut m.forces);
+        });
+        ctx.processed(n);
+        Ok(())
+    }
+
+    fn writes(&self) -> Writes {
+        Writes::MEMBRANES
+    }
+}
+
+impl Configurable for AreaPenalty {
+    const DOC: &'static str = "area penalty, G_s = ks/2 ((s-se)/se)^2 (eq. 3.2.9); ks from the material";
+}

@@ -1,0 +1,31 @@
+//! `ClearForces`: zeroes every force accumulator at the start of a step.
+//!
+//! Reads: —. Writes: Membrane.forces, FluidGrid.force (= 0).
+
+use crate::prelude::*;
+
+/// Zeroes membrane node forces and the grid force density.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClearForces {}
+
+impl System for ClearForces {
+    fn name(&self) -> &'static str {
+        "ClearForces"
+    }
+
+    fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
+        let n = super::par_membranes(ctx.world, |m| m.forces.fill(DVec2::ZERO));
+        ctx.res.fluid.force.fill(DVec2::ZERO);
+        ctx.processed(n);
+        Ok(())
+    }
+
+    fn writes(&self) -> Writes {
+        Writes::NOTHING
+    }
+}
+
+impl Configurable for ClearForces {
+    const DOC: &'static str = "zeroes membrane node forces and the grid force density";
+}

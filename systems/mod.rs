@@ -1,0 +1,41 @@
+//! The built-in systems, compiled into the crate as `cellflow::systems`.
+//!
+//! Each file is one system (or a family of kernels it runs), imports only
+//! `crate::prelude::*` — the API a user's own systems get — and states what it
+//! reads and writes in its header.
+
+pub mod area_penalty;
+pub mod bending_force;
+pub mod clear_forces;
+pub mod free_draining_velocity;
+pub mod integrate_membranes;
+pub mod spring_force;
+
+pub use area_penalty::AreaPenalty;
+pub use bending_force::BendingForce;
+pub use clear_forces::ClearForces;
+pub use free_draining_velocity::FreeDrainingVelocity;
+pub use integrate_membranes::IntegrateMembranes;
+pub use spring_force::SpringForce;
+
+use crate::prelude::*;
+
+/// Registers every built-in system under its own name.
+pub fn register_builtin(r: &mut Registry) {
+    r.register::<ClearForces>("ClearForces", Stage::ClearForces)
+        .force::<SpringForce>("SpringForce")
+        .force::<BendingForce>("BendingForce")
+        .force::<AreaPenalty>("AreaPenalty")
+        .register::<FreeDrainingVelocity>("FreeDrainingVelocity", Stage::Interpolate)
+        .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate);
+}
+
+/// Runs `kernel` on every membrane in parallel (one task per cell, so the
+/// result does not depend on the thread count) and returns the node count.
+pub fn par_membranes(world: &mut World, kernel: impl Fn(&mut Membrane) + Sync) -> usize {
+    let mut cells: Vec<&mut Membrane> = world.query_mut::<&mut Membrane>().into_iter().collect();
+    cells.par_iter_mut().map(|m| {
+        kernel(m);
+        m.len()
+    }).sum()
+}
