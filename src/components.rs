@@ -56,18 +56,24 @@ impl Membrane {
 /// The shape of a rigid particle.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum ParticleShape {
-    Disk { radius: f64 },
+    Disk {
+        radius: f64,
+    },
     /// Semi-axes along the body's x and y axes.
-    Ellipse { semi_major: f64, semi_minor: f64 },
+    Ellipse {
+        semi_major: f64,
+        semi_minor: f64,
+    },
 }
 
 impl ParticleShape {
     pub fn area(&self) -> f64 {
         match *self {
             ParticleShape::Disk { radius } => std::f64::consts::PI * radius * radius,
-            ParticleShape::Ellipse { semi_major, semi_minor } => {
-                std::f64::consts::PI * semi_major * semi_minor
-            }
+            ParticleShape::Ellipse {
+                semi_major,
+                semi_minor,
+            } => std::f64::consts::PI * semi_major * semi_minor,
         }
     }
 
@@ -75,7 +81,10 @@ impl ParticleShape {
     pub fn bounding_radius(&self) -> f64 {
         match *self {
             ParticleShape::Disk { radius } => radius,
-            ParticleShape::Ellipse { semi_major, semi_minor } => semi_major.max(semi_minor),
+            ParticleShape::Ellipse {
+                semi_major,
+                semi_minor,
+            } => semi_major.max(semi_minor),
         }
     }
 
@@ -83,7 +92,10 @@ impl ParticleShape {
     pub fn outline(&self, centre: DVec2, angle: f64, n: usize) -> Vec<DVec2> {
         let (a, b) = match *self {
             ParticleShape::Disk { radius } => (radius, radius),
-            ParticleShape::Ellipse { semi_major, semi_minor } => (semi_major, semi_minor),
+            ParticleShape::Ellipse {
+                semi_major,
+                semi_minor,
+            } => (semi_major, semi_minor),
         };
         let rot = DVec2::from_angle(angle);
         (0..n)

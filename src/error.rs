@@ -62,7 +62,9 @@ pub enum SimError {
         entity: String,
         step: u64,
     },
-    #[error("{system} did not converge at step {step}: {iterations} iterations, residual {residual:e}")]
+    #[error(
+        "{system} did not converge at step {step}: {iterations} iterations, residual {residual:e}"
+    )]
     SolverDiverged {
         system: String,
         step: u64,

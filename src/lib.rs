@@ -51,7 +51,9 @@ pub use sim::Simulation;
 
 /// Everything a system (built-in or user) needs.
 pub mod prelude {
-    pub use crate::components::{CellId, Material, Membrane, ParticleId, ParticleShape, RigidParticle};
+    pub use crate::components::{
+        CellId, Material, Membrane, ParticleId, ParticleShape, RigidParticle,
+    };
     pub use crate::error::{ScenarioError, SimError};
     pub use crate::fluid::FluidGrid;
     pub use crate::membrane::{CellDiagnostics, centroid, perimeter, polygon_area};

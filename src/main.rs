@@ -20,7 +20,11 @@ const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_INTERRUPTED: u8 = 130;
 
 #[derive(Parser)]
-#[command(name = "cellflow", version, about = "2D red blood cells, vesicles and rigid particles in microchannel flow")]
+#[command(
+    name = "cellflow",
+    version,
+    about = "2D red blood cells, vesicles and rigid particles in microchannel flow"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -79,9 +83,14 @@ fn main() -> ExitCode {
             }
             Err(e) => bad_input(&e),
         },
-        Command::Run { scenario, out, sets, steps, threads, quiet } => {
-            run(&scenario, out, &sets, steps, threads, quiet, &registry)
-        }
+        Command::Run {
+            scenario,
+            out,
+            sets,
+            steps,
+            threads,
+            quiet,
+        } => run(&scenario, out, &sets, steps, threads, quiet, &registry),
     }
 }
 
@@ -100,7 +109,12 @@ fn run(
     registry: &Registry,
 ) -> ExitCode {
     if let Some(n) = threads {
-        if n == 0 || rayon::ThreadPoolBuilder::new().num_threads(n).build_global().is_err() {
+        if n == 0
+            || rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build_global()
+                .is_err()
+        {
             eprintln!("error: --threads {n}: expected a thread count of at least 1");
             return ExitCode::from(EXIT_BAD_INPUT);
         }
@@ -139,7 +153,10 @@ fn run(
     match result {
         Ok(Status::Done) => ExitCode::SUCCESS,
         Ok(Status::Interrupted) => {
-            eprintln!("interrupted at step {}; outputs are complete up to it", sim.res.clock.step);
+            eprintln!(
+                "interrupted at step {}; outputs are complete up to it",
+                sim.res.clock.step
+            );
             ExitCode::from(EXIT_INTERRUPTED)
         }
         Ok(_) => ExitCode::SUCCESS,
@@ -159,7 +176,10 @@ fn print_timing(sim: &Simulation) {
         sim.wall_seconds,
         steps as f64 / sim.wall_seconds.max(1e-12)
     );
-    eprintln!("{:<24} {:>10} {:>12} {:>8} {:>14}", "system", "calls", "time [s]", "share", "items/s");
+    eprintln!(
+        "{:<24} {:>10} {:>12} {:>8} {:>14}",
+        "system", "calls", "time [s]", "share", "items/s"
+    );
     for r in rows {
         let t = r.timing;
         let rate = if t.seconds > 0.0 && t.items > 0 {
@@ -204,7 +224,10 @@ fn print_setup(loaded: &Loaded) {
         d.size.x, d.size.y, d.origin.x, d.origin.y, d.periodic[0], d.periodic[1]
     );
     let n = d.nodes();
-    println!("grid       h = {:e} m, {} x {} cells, {} x {} velocity nodes", d.h, d.cells[0], d.cells[1], n[0], n[1]);
+    println!(
+        "grid       h = {:e} m, {} x {} cells, {} x {} velocity nodes",
+        d.h, d.cells[0], d.cells[1], n[0], n[1]
+    );
     println!("fluid      {:?}", s.fluid);
     let t = &s.time;
     println!(
@@ -215,15 +238,25 @@ fn print_setup(loaded: &Loaded) {
         t.total_steps()
     );
     for (name, limit) in &s.stability {
-        println!("stability  {name}: dt <= {limit:e} s (dt is {:.3} of it)", t.dt / limit);
+        println!(
+            "stability  {name}: dt <= {limit:e} s (dt is {:.3} of it)",
+            t.dt / limit
+        );
     }
     println!("bodies     {}", s.bodies.len());
     for (i, b) in s.bodies.iter().enumerate() {
         match b {
             Body::Cell(c) => println!(
                 "  [{i}] cell   material {}, R0 = {:e} m, N = {}, s* = {}, centre ({:e}, {:e}) m; rest shape: {} iterations, area error {:.2e}, perimeter error {:.2e}",
-                c.material_name, c.radius, c.nodes, c.swelling_ratio, c.centre.x, c.centre.y,
-                c.rest_shape.iterations, c.rest_shape.area_error, c.rest_shape.perimeter_error
+                c.material_name,
+                c.radius,
+                c.nodes,
+                c.swelling_ratio,
+                c.centre.x,
+                c.centre.y,
+                c.rest_shape.iterations,
+                c.rest_shape.area_error,
+                c.rest_shape.perimeter_error
             ),
             Body::Particle(p) => println!(
                 "  [{i}] particle {:?}, centre ({:e}, {:e}) m, density {} kg/m^3",
@@ -232,7 +265,10 @@ fn print_setup(loaded: &Loaded) {
         }
     }
     let o = &s.outputs;
-    println!("outputs    csv: {:?}, vtk: {:?}, png: {:?}", o.csv, o.vtk, o.png);
+    println!(
+        "outputs    csv: {:?}, vtk: {:?}, png: {:?}",
+        o.csv, o.vtk, o.png
+    );
     println!("pipeline   (run order)");
     print!("{}", loaded.pipeline);
 }

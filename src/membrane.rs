@@ -83,7 +83,11 @@ pub fn farthest_node_angle(p: &[DVec2]) -> f64 {
     let far = p
         .iter()
         .copied()
-        .max_by(|a, b| (*a - c).length_squared().total_cmp(&(*b - c).length_squared()))
+        .max_by(|a, b| {
+            (*a - c)
+                .length_squared()
+                .total_cmp(&(*b - c).length_squared())
+        })
         .unwrap_or(c);
     let d = far - c;
     wrap_axis(d.y.atan2(d.x))
@@ -117,7 +121,9 @@ pub fn dimensions(p: &[DVec2], angle: f64) -> ShapeDimensions {
     let c = centroid(p);
     let rot = DVec2::from_angle(-angle);
     let q: Vec<DVec2> = p.iter().map(|x| rot.rotate(*x - c)).collect();
-    let (xmin, xmax) = q.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.x), b.max(r.x)));
+    let (xmin, xmax) = q
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.x), b.max(r.x)));
     // thickness at abscissa x: the extent in y of the polygon's crossings of that line
     let thickness_at = |x: f64| -> f64 {
         let n = q.len();
@@ -193,13 +199,21 @@ pub const REST_SHAPE_TOLERANCE: f64 = 1e-10;
 /// minimum in far fewer steps. A small elliptic (mode-2) perturbation of the
 /// initial circle, 1e-3 R0, picks the two-fold (biconcave) buckling branch
 /// deterministically and puts the long axis along x.
-pub fn generate_rest_shape(n: usize, radius: f64, swelling_ratio: f64, material: &Material) -> RestShape {
+pub fn generate_rest_shape(
+    n: usize,
+    radius: f64,
+    swelling_ratio: f64,
+    material: &Material,
+) -> RestShape {
     let t0 = Instant::now();
     let l0 = rest_length(n, radius);
     let se = swelling_ratio * PI * radius * radius;
     // Work in units of R0 and k_l so the step sizes below are scale-free.
     let kl = material.stretch_stiffness.max(f64::MIN_POSITIVE);
-    let (kb, ks) = (material.bending_stiffness / kl, material.area_stiffness / kl);
+    let (kb, ks) = (
+        material.bending_stiffness / kl,
+        material.area_stiffness / kl,
+    );
     let (l0s, ses) = (l0 / radius, se / (radius * radius));
     let mut x: Vec<DVec2> = regular_polygon(n, 1.0)
         .into_iter()

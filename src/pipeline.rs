@@ -83,7 +83,11 @@ pub struct StepCtx<'a> {
 
 impl<'a> StepCtx<'a> {
     pub fn new(world: &'a mut World, res: &'a mut Resources) -> Self {
-        StepCtx { world, res, items: 0 }
+        StepCtx {
+            world,
+            res,
+            items: 0,
+        }
     }
 
     /// Reports `n` items processed (nodes, grid points): the timing table's throughput.
@@ -262,7 +266,14 @@ impl fmt::Display for Pipeline {
     /// The schedule, one system per line: `stage  name  params`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (i, (stage, name, params)) in self.schedule().into_iter().enumerate() {
-            writeln!(f, "{:>3}. {:<12} {:<22} {}", i + 1, stage.to_string(), name, params)?;
+            writeln!(
+                f,
+                "{:>3}. {:<12} {:<22} {}",
+                i + 1,
+                stage.to_string(),
+                name,
+                params
+            )?;
         }
         if self.nan_check {
             writeln!(f, "     (NanCheck after each system)")?;
@@ -299,7 +310,12 @@ pub fn check_finite(
     }
     if writes.contains(Writes::PARTICLES) {
         for (id, p) in world.query_mut::<(&ParticleId, &RigidParticle)>() {
-            let s = p.centre.x + p.centre.y + p.angle + p.velocity.x + p.velocity.y + p.angular_velocity;
+            let s = p.centre.x
+                + p.centre.y
+                + p.angle
+                + p.velocity.x
+                + p.velocity.y
+                + p.angular_velocity;
             if !s.is_finite() {
                 return Err(fail(format!("particle {}", id.0)));
             }

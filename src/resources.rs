@@ -93,7 +93,11 @@ pub struct Counter {
 
 impl Counter {
     pub fn mean(&self) -> f64 {
-        if self.samples == 0 { 0.0 } else { self.sum / self.samples as f64 }
+        if self.samples == 0 {
+            0.0
+        } else {
+            self.sum / self.samples as f64
+        }
     }
 }
 
@@ -106,7 +110,11 @@ impl Counters {
         let c = self.0.entry(name.to_string()).or_default();
         c.last = value;
         c.sum += value;
-        c.max = if c.samples == 0 { value } else { c.max.max(value) };
+        c.max = if c.samples == 0 {
+            value
+        } else {
+            c.max.max(value)
+        };
         c.samples += 1;
     }
 
@@ -127,11 +135,15 @@ impl TypeMap {
     }
 
     pub fn get<T: Any + Send + Sync>(&self) -> Option<&T> {
-        self.0.get(&TypeId::of::<T>()).and_then(|b| b.downcast_ref())
+        self.0
+            .get(&TypeId::of::<T>())
+            .and_then(|b| b.downcast_ref())
     }
 
     pub fn get_mut<T: Any + Send + Sync>(&mut self) -> Option<&mut T> {
-        self.0.get_mut(&TypeId::of::<T>()).and_then(|b| b.downcast_mut())
+        self.0
+            .get_mut(&TypeId::of::<T>())
+            .and_then(|b| b.downcast_mut())
     }
 }
 

@@ -50,7 +50,11 @@ pub struct Simulation {
 
 impl Simulation {
     /// Loads a scenario file (with `--set` overrides) using `registry`.
-    pub fn from_file(file: &Path, sets: &[String], registry: &Registry) -> Result<Self, ScenarioError> {
+    pub fn from_file(
+        file: &Path,
+        sets: &[String],
+        registry: &Registry,
+    ) -> Result<Self, ScenarioError> {
         let loaded = scenario::load(file, sets, registry)?;
         Self::new(loaded).map_err(|e| ScenarioError::Invalid {
             file: file.to_path_buf(),
@@ -62,7 +66,10 @@ impl Simulation {
 
     /// Spawns the bodies and sets the systems up.
     pub fn new(loaded: Loaded) -> Result<Self, SimError> {
-        let Loaded { setup, mut pipeline } = loaded;
+        let Loaded {
+            setup,
+            mut pipeline,
+        } = loaded;
         let mut world = World::new();
         let (mut ncell, mut npart) = (0u32, 0u32);
         for b in &setup.bodies {

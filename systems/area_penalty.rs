@@ -8,7 +8,12 @@
 use crate::prelude::*;
 
 /// Adds −∂Γ_s/∂r to `forces` and returns Γ_s [N].
-pub fn area_penalty(positions: &[DVec2], target_area: f64, stiffness: f64, forces: &mut [DVec2]) -> f64 {
+pub fn area_penalty(
+    positions: &[DVec2],
+    target_area: f64,
+    stiffness: f64,
+    forces: &mut [DVec2],
+) -> f64 {
     let n = positions.len();
     let s = polygon_area(positions);
     let rel = (s - target_area) / target_area;
@@ -34,7 +39,12 @@ impl System for AreaPenalty {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let n = super::par_membranes(ctx.world, |m| {
-            area_penalty(&m.positions, m.target_area, m.material.area_stiffness, &mut m.forces);
+            area_penalty(
+                &m.positions,
+                m.target_area,
+                m.material.area_stiffness,
+                &mut m.forces,
+            );
         });
         ctx.processed(n);
         Ok(())
@@ -46,5 +56,6 @@ impl System for AreaPenalty {
 }
 
 impl Configurable for AreaPenalty {
-    const DOC: &'static str = "area penalty, G_s = ks/2 ((s-se)/se)^2 (eq. 3.2.9); ks from the material";
+    const DOC: &'static str =
+        "area penalty, G_s = ks/2 ((s-se)/se)^2 (eq. 3.2.9); ks from the material";
 }

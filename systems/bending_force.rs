@@ -67,5 +67,6 @@ impl System for BendingForce {
 }
 
 impl Configurable for BendingForce {
-    const DOC: &'static str = "bending, E_b = kb/2 sum tan^2(theta/2) (eq. 3.2.7); kb from the material";
+    const DOC: &'static str =
+        "bending, E_b = kb/2 sum tan^2(theta/2) (eq. 3.2.7); kb from the material";
 }

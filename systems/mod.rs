@@ -34,8 +34,11 @@ pub fn register_builtin(r: &mut Registry) {
 /// result does not depend on the thread count) and returns the node count.
 pub fn par_membranes(world: &mut World, kernel: impl Fn(&mut Membrane) + Sync) -> usize {
     let mut cells: Vec<&mut Membrane> = world.query_mut::<&mut Membrane>().into_iter().collect();
-    cells.par_iter_mut().map(|m| {
-        kernel(m);
-        m.len()
-    }).sum()
+    cells
+        .par_iter_mut()
+        .map(|m| {
+            kernel(m);
+            m.len()
+        })
+        .sum()
 }

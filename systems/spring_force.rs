@@ -7,7 +7,12 @@
 use crate::prelude::*;
 
 /// Adds −∂E_l/∂r to `forces` and returns E_l [N].
-pub fn spring_force(positions: &[DVec2], rest_length: f64, stiffness: f64, forces: &mut [DVec2]) -> f64 {
+pub fn spring_force(
+    positions: &[DVec2],
+    rest_length: f64,
+    stiffness: f64,
+    forces: &mut [DVec2],
+) -> f64 {
     let n = positions.len();
     let inv_l0 = 1.0 / rest_length;
     let mut energy = 0.0;
@@ -37,7 +42,12 @@ impl System for SpringForce {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let n = super::par_membranes(ctx.world, |m| {
-            spring_force(&m.positions, m.rest_length, m.material.stretch_stiffness, &mut m.forces);
+            spring_force(
+                &m.positions,
+                m.rest_length,
+                m.material.stretch_stiffness,
+                &mut m.forces,
+            );
         });
         ctx.processed(n);
         Ok(())
@@ -49,5 +59,6 @@ impl System for SpringForce {
 }
 
 impl Configurable for SpringForce {
-    const DOC: &'static str = "stretching springs, E_l = kl/2 sum((l-l0)/l0)^2 (eq. 3.2.6); kl from the material";
+    const DOC: &'static str =
+        "stretching springs, E_l = kl/2 sum((l-l0)/l0)^2 (eq. 3.2.6); kl from the material";
 }

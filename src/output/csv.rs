@@ -9,7 +9,8 @@ use crate::error::SimError;
 use crate::membrane::CellDiagnostics;
 use crate::sim::Simulation;
 
-const CELLS_HEADER: &str = "t,step,cell,cx,cy,angle,angle_far,tt_velocity,area_rel_err,max_strain,perimeter";
+const CELLS_HEADER: &str =
+    "t,step,cell,cx,cy,angle,angle_far,tt_velocity,area_rel_err,max_strain,perimeter";
 const PARTICLES_HEADER: &str = "t,step,particle,gx,gy,theta,vx,vy,omega";
 const DOMAIN_HEADER: &str = "t,step,x_origin,shifts";
 
@@ -31,8 +32,12 @@ impl CsvFiles {
     /// Creates the files that have something to hold (cells.csv only with cells, …).
     pub fn create(dir: &Path, cells: bool, particles: bool) -> io::Result<Self> {
         Ok(CsvFiles {
-            cells: cells.then(|| open(dir, "cells.csv", CELLS_HEADER)).transpose()?,
-            particles: particles.then(|| open(dir, "particles.csv", PARTICLES_HEADER)).transpose()?,
+            cells: cells
+                .then(|| open(dir, "cells.csv", CELLS_HEADER))
+                .transpose()?,
+            particles: particles
+                .then(|| open(dir, "particles.csv", PARTICLES_HEADER))
+                .transpose()?,
             domain: open(dir, "domain.csv", DOMAIN_HEADER)?,
             row: String::new(),
         })
@@ -50,7 +55,15 @@ impl CsvFiles {
                 let _ = writeln!(
                     row,
                     "{t},{step},{},{},{},{},{},{},{},{},{}",
-                    id.0, d.cx, d.cy, d.angle, d.angle_far, d.tt_velocity, d.area_rel_err, d.max_strain, d.perimeter
+                    id.0,
+                    d.cx,
+                    d.cy,
+                    d.angle,
+                    d.angle_far,
+                    d.tt_velocity,
+                    d.area_rel_err,
+                    d.max_strain,
+                    d.perimeter
                 );
             });
             w.write_all(row.as_bytes())?;
@@ -63,7 +76,13 @@ impl CsvFiles {
                 let _ = writeln!(
                     row,
                     "{t},{step},{},{},{},{},{},{},{}",
-                    id.0, p.centre.x, p.centre.y, p.angle, p.velocity.x, p.velocity.y, p.angular_velocity
+                    id.0,
+                    p.centre.x,
+                    p.centre.y,
+                    p.angle,
+                    p.velocity.x,
+                    p.velocity.y,
+                    p.angular_velocity
                 );
             });
             w.write_all(row.as_bytes())?;
@@ -73,7 +92,6 @@ impl CsvFiles {
         writeln!(self.domain, "{t},{step},{},{}", d.origin.x, d.shifts)?;
         self.domain.flush()
     }
-
 }
 
 impl Writer for CsvFiles {

@@ -62,7 +62,10 @@ pub struct Outputs {
 impl Outputs {
     /// Creates `dir` and its files for `sim`'s setup.
     pub fn create(dir: &Path, sim: &Simulation, threads: usize) -> Result<Self, ScenarioError> {
-        let err = |source| ScenarioError::Output { dir: dir.to_path_buf(), source };
+        let err = |source| ScenarioError::Output {
+            dir: dir.to_path_buf(),
+            source,
+        };
         std::fs::create_dir_all(dir).map_err(err)?;
         let setup = &sim.setup;
         write_atomic(&dir.join("scenario.ron"), setup.text.as_bytes()).map_err(err)?;
@@ -76,20 +79,40 @@ impl Outputs {
             ended: None,
         };
         manifest.write(dir).map_err(err)?;
-        let has_cells = sim.world.query::<&crate::components::Membrane>().iter().next().is_some();
-        let has_particles = sim.world.query::<&crate::components::RigidParticle>().iter().next().is_some();
+        let has_cells = sim
+            .world
+            .query::<&crate::components::Membrane>()
+            .iter()
+            .next()
+            .is_some();
+        let has_particles = sim
+            .world
+            .query::<&crate::components::RigidParticle>()
+            .iter()
+            .next()
+            .is_some();
         let mut writers = Vec::new();
         let mut add = |every: Schedule, writer: Box<dyn Writer>| {
-            writers.push(Scheduled { every, last: None, writer })
+            writers.push(Scheduled {
+                every,
+                last: None,
+                writer,
+            })
         };
         if let Some(s) = setup.outputs.csv {
-            add(s, Box::new(csv::CsvFiles::create(dir, has_cells, has_particles).map_err(err)?));
+            add(
+                s,
+                Box::new(csv::CsvFiles::create(dir, has_cells, has_particles).map_err(err)?),
+            );
         }
         if let Some(s) = setup.outputs.vtk {
             add(s, Box::new(vtk::VtkWriter::create(dir).map_err(err)?));
         }
         if let Some((s, width)) = setup.outputs.png {
-            add(s, Box::new(png::PngWriter::create(dir, width).map_err(err)?));
+            add(
+                s,
+                Box::new(png::PngWriter::create(dir, width).map_err(err)?),
+            );
         }
         let o = Outputs {
             dir: dir.to_path_buf(),

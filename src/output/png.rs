@@ -18,7 +18,11 @@ static FONT: Once = Once::new();
 pub fn register_font() {
     FONT.call_once(|| {
         // the embedded font is valid; a failure would only lose the labels
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
     });
 }
 
@@ -33,7 +37,11 @@ impl PngWriter {
         let dir = run_dir.join("png");
         std::fs::create_dir_all(&dir)?;
         register_font();
-        Ok(PngWriter { dir, width, frame: 0 })
+        Ok(PngWriter {
+            dir,
+            width,
+            frame: 0,
+        })
     }
 }
 
@@ -69,7 +77,11 @@ pub fn colormap(t: f64) -> RGBColor {
 pub fn scale_bar_length(span: f64) -> f64 {
     let target = span / 5.0;
     let p = 10f64.powf(target.log10().floor());
-    [5.0, 2.0, 1.0].into_iter().map(|m| m * p).find(|l| *l <= target).unwrap_or(p)
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|l| *l <= target)
+        .unwrap_or(p)
 }
 
 /// Formats a length [m] with a readable unit.
@@ -98,7 +110,10 @@ pub fn draw_frame(sim: &Simulation, path: &Path, width: u32) -> Result<(), Strin
     root.fill(&WHITE).map_err(e)?;
     let to_px = |p: DVec2| -> (i32, i32) {
         let q = p - d.origin;
-        (margin + (q.x * scale).round() as i32, margin + plot_h - (q.y * scale).round() as i32)
+        (
+            margin + (q.x * scale).round() as i32,
+            margin + plot_h - (q.y * scale).round() as i32,
+        )
     };
 
     // speed colour map, nearest grid node per pixel
@@ -120,29 +135,47 @@ pub fn draw_frame(sim: &Simulation, path: &Path, width: u32) -> Result<(), Strin
     let (x0, y0) = (margin, margin + plot_h);
     let (x1, y1) = (margin + plot_w, margin);
     if !d.periodic[1] {
-        root.draw(&PathElement::new(vec![(x0, y0), (x1, y0)], wall)).map_err(e)?;
-        root.draw(&PathElement::new(vec![(x0, y1), (x1, y1)], wall)).map_err(e)?;
+        root.draw(&PathElement::new(vec![(x0, y0), (x1, y0)], wall))
+            .map_err(e)?;
+        root.draw(&PathElement::new(vec![(x0, y1), (x1, y1)], wall))
+            .map_err(e)?;
     }
     if !d.periodic[0] {
-        root.draw(&PathElement::new(vec![(x0, y0), (x0, y1)], wall)).map_err(e)?;
-        root.draw(&PathElement::new(vec![(x1, y0), (x1, y1)], wall)).map_err(e)?;
+        root.draw(&PathElement::new(vec![(x0, y0), (x0, y1)], wall))
+            .map_err(e)?;
+        root.draw(&PathElement::new(vec![(x1, y0), (x1, y1)], wall))
+            .map_err(e)?;
     }
     // particles, then membranes
     let mut err = Ok(());
     sim.for_each_particle(|_, p| {
-        let pts: Vec<(i32, i32)> = p.shape.outline(p.centre, p.angle, 64).into_iter().map(to_px).collect();
+        let pts: Vec<(i32, i32)> = p
+            .shape
+            .outline(p.centre, p.angle, 64)
+            .into_iter()
+            .map(to_px)
+            .collect();
         if err.is_ok() {
-            err = root.draw(&Polygon::new(pts, RGBColor(120, 120, 120).filled())).map_err(e);
+            err = root
+                .draw(&Polygon::new(pts, RGBColor(120, 120, 120).filled()))
+                .map_err(e);
         }
     });
     sim.for_each_cell(|_, m| {
         let mut pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
         if err.is_ok() {
-            err = root.draw(&Polygon::new(pts.clone(), RGBColor(220, 60, 60).mix(0.35).filled())).map_err(e);
+            err = root
+                .draw(&Polygon::new(
+                    pts.clone(),
+                    RGBColor(220, 60, 60).mix(0.35).filled(),
+                ))
+                .map_err(e);
         }
         pts.push(pts[0]);
         if err.is_ok() {
-            err = root.draw(&PathElement::new(pts, RGBColor(170, 0, 0).stroke_width(2))).map_err(e);
+            err = root
+                .draw(&PathElement::new(pts, RGBColor(170, 0, 0).stroke_width(2)))
+                .map_err(e);
         }
     });
     err?;
@@ -152,19 +185,39 @@ pub fn draw_frame(sim: &Simulation, path: &Path, width: u32) -> Result<(), Strin
     let fy = margin + plot_h + 22;
     let bar = scale_bar_length(d.size.x);
     let bar_px = (bar * scale).round() as i32;
-    root.draw(&Rectangle::new([(margin, fy), (margin + bar_px, fy + 6)], BLACK.filled())).map_err(e)?;
-    root.draw(&Text::new(format_length(bar), (margin, fy + 12), font.clone())).map_err(e)?;
+    root.draw(&Rectangle::new(
+        [(margin, fy), (margin + bar_px, fy + 6)],
+        BLACK.filled(),
+    ))
+    .map_err(e)?;
+    root.draw(&Text::new(
+        format_length(bar),
+        (margin, fy + 12),
+        font.clone(),
+    ))
+    .map_err(e)?;
     let cb_x = width as i32 / 2 - 100;
     for k in 0..200 {
-        root.draw(&Rectangle::new([(cb_x + k, fy), (cb_x + k + 1, fy + 12)], colormap(k as f64 / 199.0).filled()))
-            .map_err(e)?;
-    }
-    root.draw(&Text::new("0", (cb_x - 14, fy - 2), font.clone())).map_err(e)?;
-    root.draw(&Text::new(format!("{vmax:.3e} m/s  |u|"), (cb_x + 206, fy - 2), font.clone()))
+        root.draw(&Rectangle::new(
+            [(cb_x + k, fy), (cb_x + k + 1, fy + 12)],
+            colormap(k as f64 / 199.0).filled(),
+        ))
         .map_err(e)?;
+    }
+    root.draw(&Text::new("0", (cb_x - 14, fy - 2), font.clone()))
+        .map_err(e)?;
+    root.draw(&Text::new(
+        format!("{vmax:.3e} m/s  |u|"),
+        (cb_x + 206, fy - 2),
+        font.clone(),
+    ))
+    .map_err(e)?;
     let c = &sim.res.clock;
     root.draw(&Text::new(
-        format!("{}   t = {:.6e} s   step {}", sim.setup.name, c.time, c.step),
+        format!(
+            "{}   t = {:.6e} s   step {}",
+            sim.setup.name, c.time, c.step
+        ),
         (margin, fy + 34),
         font,
     ))

@@ -96,7 +96,11 @@ impl<'a> Summary<'a> {
             steps,
             simulated_time: sim.res.clock.time,
             wall_time: sim.wall_seconds,
-            steps_per_second: if sim.wall_seconds > 0.0 { steps as f64 / sim.wall_seconds } else { 0.0 },
+            steps_per_second: if sim.wall_seconds > 0.0 {
+                steps as f64 / sim.wall_seconds
+            } else {
+                0.0
+            },
             timing: sim.pipeline.timings(),
             counters: &sim.res.counters,
             cells,
@@ -108,12 +112,16 @@ impl<'a> Summary<'a> {
 
 /// FNV-1a, 64 bit: a stable fingerprint of a scenario text.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// `YYYY-MM-DDTHH:MM:SSZ` (UTC) for a system time.
 pub fn utc_timestamp(t: SystemTime) -> String {
-    let secs = t.duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_secs()) as i64;
+    let secs = t
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     // civil-from-days (H. Hinnant's algorithm)
     let z = days + 719_468;
@@ -125,7 +133,12 @@ pub fn utc_timestamp(t: SystemTime) -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 #[cfg(test)]

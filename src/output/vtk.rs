@@ -26,7 +26,10 @@ impl VtkWriter {
     pub fn create(run_dir: &Path) -> io::Result<Self> {
         let dir = run_dir.join("vtk");
         std::fs::create_dir_all(&dir)?;
-        Ok(VtkWriter { dir, frames: Vec::new() })
+        Ok(VtkWriter {
+            dir,
+            frames: Vec::new(),
+        })
     }
 
     fn write_collection(&self) -> io::Result<()> {
@@ -35,7 +38,10 @@ impl VtkWriter {
         );
         for (t, files) in &self.frames {
             for (part, f) in files.iter().enumerate() {
-                let _ = writeln!(s, "<DataSet timestep=\"{t:e}\" part=\"{part}\" file=\"{f}\"/>");
+                let _ = writeln!(
+                    s,
+                    "<DataSet timestep=\"{t:e}\" part=\"{part}\" file=\"{f}\"/>"
+                );
             }
         }
         s.push_str("</Collection>\n</VTKFile>\n");
@@ -44,7 +50,10 @@ impl VtkWriter {
 }
 
 fn data_array(out: &mut String, name: &str, comps: usize, values: impl Iterator<Item = f64>) {
-    let _ = write!(out, "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">");
+    let _ = write!(
+        out,
+        "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">"
+    );
     for v in values {
         let _ = write!(out, "{v} ");
     }
@@ -66,7 +75,14 @@ pub fn grid_vti(sim: &Simulation) -> String {
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"0.1\" byte_order=\"LittleEndian\">\n\
          <ImageData WholeExtent=\"0 {} 0 {} 0 0\" Origin=\"{} {} 0\" Spacing=\"{} {} 1\">\n\
          <Piece Extent=\"0 {} 0 {} 0 0\">\n<PointData Vectors=\"velocity\">",
-        nx - 1, ny - 1, d.origin.x, d.origin.y, d.h, d.h, nx - 1, ny - 1
+        nx - 1,
+        ny - 1,
+        d.origin.x,
+        d.origin.y,
+        d.h,
+        d.h,
+        nx - 1,
+        ny - 1
     );
     data_array(&mut s, "velocity", 3, vec3(&f.velocity));
     data_array(&mut s, "force_density", 3, vec3(&f.force));
@@ -116,7 +132,8 @@ impl Writer for VtkWriter {
         write_atomic(&self.dir.join(&grid), grid_vti(sim).as_bytes())?;
         files.push(grid);
 
-        let (mut polys, mut ids, mut vel, mut force) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut polys, mut ids, mut vel, mut force) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         sim.for_each_cell(|id, m| {
             polys.push(m.positions.clone());
             ids.push(id.0);
@@ -141,7 +158,10 @@ impl Writer for VtkWriter {
         });
         if !polys.is_empty() {
             let f = format!("particles_{k:06}.vtp");
-            write_atomic(&self.dir.join(&f), polygons_vtp(&polys, &ids, &[("velocity", vel)]).as_bytes())?;
+            write_atomic(
+                &self.dir.join(&f),
+                polygons_vtp(&polys, &ids, &[("velocity", vel)]).as_bytes(),
+            )?;
             files.push(f);
         }
         self.frames.push((sim.res.clock.time, files));

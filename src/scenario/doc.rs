@@ -31,7 +31,9 @@ impl FieldPath {
         let mut expect_key = true;
         while !rest.is_empty() {
             if let Some(r) = rest.strip_prefix('[') {
-                let close = r.find(']').ok_or_else(|| format!("unclosed `[` in `{text}`"))?;
+                let close = r
+                    .find(']')
+                    .ok_or_else(|| format!("unclosed `[` in `{text}`"))?;
                 let idx: usize = r[..close]
                     .trim()
                     .parse()
@@ -119,7 +121,10 @@ pub enum Kind {
         trailing_comma: bool,
     },
     /// `(1, 2)`, `Some(x)`, `Name(x)`.
-    Tuple { name: Option<String>, items: Vec<Node> },
+    Tuple {
+        name: Option<String>,
+        items: Vec<Node>,
+    },
     /// `[a, b]`
     Seq { items: Vec<Node> },
     /// `{k: v}`
@@ -185,7 +190,10 @@ pub struct SyntaxError {
 
 impl Doc {
     pub fn parse(src: &str) -> Result<Doc, SyntaxError> {
-        let mut p = Parser { s: src.as_bytes(), i: 0 };
+        let mut p = Parser {
+            s: src.as_bytes(),
+            i: 0,
+        };
         p.skip_ws();
         // `#![enable(...)]` attributes
         while p.peek() == Some(b'#') {
@@ -202,7 +210,10 @@ impl Doc {
         if p.i < p.s.len() {
             return Err(p.err("unexpected text after the scenario"));
         }
-        Ok(Doc { src: src.to_string(), root })
+        Ok(Doc {
+            src: src.to_string(),
+            root,
+        })
     }
 
     /// The node at `path`, if present.
@@ -333,7 +344,11 @@ impl Doc {
                         }
                     }
                     text += &")".repeat(rest.len() - 1);
-                    let sep = if fields.is_empty() || *trailing_comma { "" } else { ", " };
+                    let sep = if fields.is_empty() || *trailing_comma {
+                        ""
+                    } else {
+                        ", "
+                    };
                     let mut out = self.src.clone();
                     out.insert_str(*close, &format!("{sep}{text}"));
                     Ok(out)
@@ -345,7 +360,11 @@ impl Doc {
                 (Seg::Index(_), _) => Err(format!("`{here}` is not a list")),
                 (Seg::Key(k), _) => Err(format!(
                     "`{}` has no field `{k}` (it is not a struct)",
-                    if here.0.is_empty() { "scenario".to_string() } else { here.to_string() }
+                    if here.0.is_empty() {
+                        "scenario".to_string()
+                    } else {
+                        here.to_string()
+                    }
                 )),
             };
         }
@@ -457,7 +476,11 @@ impl Parser<'_> {
             Some(b'[') => {
                 self.i += 1;
                 let items = self.list(b']')?;
-                Ok(Node { start, end: self.i, kind: Kind::Seq { items } })
+                Ok(Node {
+                    start,
+                    end: self.i,
+                    kind: Kind::Seq { items },
+                })
             }
             Some(b'{') => {
                 self.i += 1;
@@ -483,13 +506,24 @@ impl Parser<'_> {
                         _ => return Err(self.err("expected `,` or `}`")),
                     }
                 }
-                Ok(Node { start, end: self.i, kind: Kind::Map { entries } })
+                Ok(Node {
+                    start,
+                    end: self.i,
+                    kind: Kind::Map { entries },
+                })
             }
             Some(b'"') => {
                 self.string()?;
-                Ok(Node { start, end: self.i, kind: Kind::Atom })
+                Ok(Node {
+                    start,
+                    end: self.i,
+                    kind: Kind::Atom,
+                })
             }
-            Some(b'r') if self.s[self.i..].starts_with(b"r#\"") || self.s[self.i..].starts_with(b"r\"") => {
+            Some(b'r')
+                if self.s[self.i..].starts_with(b"r#\"")
+                    || self.s[self.i..].starts_with(b"r\"") =>
+            {
                 self.i += 1;
                 let mut hashes = 0;
                 while self.peek() == Some(b'#') {
@@ -503,7 +537,11 @@ impl Parser<'_> {
                     self.i += 1;
                 }
                 self.i = (self.i + close.len()).min(self.s.len());
-                Ok(Node { start, end: self.i, kind: Kind::Atom })
+                Ok(Node {
+                    start,
+                    end: self.i,
+                    kind: Kind::Atom,
+                })
             }
             Some(b'\'') => {
                 self.i += 1;
@@ -515,7 +553,11 @@ impl Parser<'_> {
                         break;
                     }
                 }
-                Ok(Node { start, end: self.i, kind: Kind::Atom })
+                Ok(Node {
+                    start,
+                    end: self.i,
+                    kind: Kind::Atom,
+                })
             }
             Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
                 let name = self.ident().unwrap_or_default();
@@ -525,7 +567,11 @@ impl Parser<'_> {
                     self.parens(start, Some(name))
                 } else {
                     self.i = after;
-                    Ok(Node { start, end: after, kind: Kind::Atom })
+                    Ok(Node {
+                        start,
+                        end: after,
+                        kind: Kind::Atom,
+                    })
                 }
             }
             Some(c) if c.is_ascii_digit() || c == b'-' || c == b'+' || c == b'.' => {
@@ -539,7 +585,11 @@ impl Parser<'_> {
                         break;
                     }
                 }
-                Ok(Node { start, end: self.i, kind: Kind::Atom })
+                Ok(Node {
+                    start,
+                    end: self.i,
+                    kind: Kind::Atom,
+                })
             }
             Some(_) => Err(self.err("unexpected character")),
         }
@@ -574,7 +624,11 @@ impl Parser<'_> {
         };
         if !is_struct {
             let items = self.list(b')')?;
-            return Ok(Node { start, end: self.i, kind: Kind::Tuple { name, items } });
+            return Ok(Node {
+                start,
+                end: self.i,
+                kind: Kind::Tuple { name, items },
+            });
         }
         let mut fields = Vec::new();
         let mut trailing_comma = false;
@@ -586,18 +640,29 @@ impl Parser<'_> {
                 return Ok(Node {
                     start,
                     end: self.i,
-                    kind: Kind::Struct { name, fields, close, trailing_comma },
+                    kind: Kind::Struct {
+                        name,
+                        fields,
+                        close,
+                        trailing_comma,
+                    },
                 });
             }
             let key_start = self.i;
-            let key = self.ident().ok_or_else(|| self.err("expected a field name"))?;
+            let key = self
+                .ident()
+                .ok_or_else(|| self.err("expected a field name"))?;
             self.skip_ws();
             if self.peek() != Some(b':') {
                 return Err(self.err("expected `:` after a field name"));
             }
             self.i += 1;
             let value = self.value()?;
-            fields.push(Field { key, key_start, value });
+            fields.push(Field {
+                key,
+                key_start,
+                value,
+            });
             self.skip_ws();
             trailing_comma = false;
             match self.peek() {
@@ -650,24 +715,43 @@ Scenario(
         let n = d.find(&p).unwrap();
         assert_eq!(&SRC[n.start..n.end], "3.0");
         assert_eq!(d.path_at(n.start), p);
-        assert_eq!(d.position_of(&FieldPath::parse("time.dt").unwrap()), (5, 16));
-        let m = d.find(&FieldPath::parse("materials.rbc.kl").unwrap()).unwrap();
+        assert_eq!(
+            d.position_of(&FieldPath::parse("time.dt").unwrap()),
+            (5, 16)
+        );
+        let m = d
+            .find(&FieldPath::parse("materials.rbc.kl").unwrap())
+            .unwrap();
         assert_eq!(&SRC[m.start..m.end], "1.0");
     }
 
     #[test]
     fn overrides_replace_or_insert() {
         let d = Doc::parse(SRC).unwrap();
-        let t = d.with_value(&FieldPath::parse("time.stop").unwrap(), "4.0").unwrap();
+        let t = d
+            .with_value(&FieldPath::parse("time.stop").unwrap(), "4.0")
+            .unwrap();
         assert!(t.contains("stop: 4.0,"));
-        let t = d.with_value(&FieldPath::parse("bodies[1].angle").unwrap(), "0.5").unwrap();
+        let t = d
+            .with_value(&FieldPath::parse("bodies[1].angle").unwrap(), "0.5")
+            .unwrap();
         assert!(t.contains("Cell(radius: 3.0, angle: 0.5)"), "{t}");
-        let t = d.with_value(&FieldPath::parse("time.extra").unwrap(), "1").unwrap();
+        let t = d
+            .with_value(&FieldPath::parse("time.extra").unwrap(), "1")
+            .unwrap();
         assert!(t.contains("stop: 2.0,extra: 1)"), "{t}");
-        let t = d.with_value(&FieldPath::parse("outputs.csv.every").unwrap(), "5").unwrap();
-        assert!(t.contains(", outputs: (csv: (every: 5)))"), "{t}");
-        assert!(d.with_value(&FieldPath::parse("bodies[7].radius").unwrap(), "1").is_err());
-        assert!(d.with_value(&FieldPath::parse("name.x").unwrap(), "1").is_err());
+        let t = d
+            .with_value(&FieldPath::parse("outputs.csv.every").unwrap(), "5")
+            .unwrap();
+        assert!(t.contains("},\noutputs: (csv: (every: 5)))"), "{t}");
+        assert!(
+            d.with_value(&FieldPath::parse("bodies[7].radius").unwrap(), "1")
+                .is_err()
+        );
+        assert!(
+            d.with_value(&FieldPath::parse("name.x").unwrap(), "1")
+                .is_err()
+        );
     }
 
     #[test]

@@ -117,7 +117,9 @@ pub struct TimeSetup {
 impl TimeSetup {
     /// The step count the stop criteria give (the smaller of the two).
     pub fn total_steps(&self) -> u64 {
-        let by_time = self.stop.map(|t| (t / self.dt - 1e-9).ceil().max(0.0) as u64);
+        let by_time = self
+            .stop
+            .map(|t| (t / self.dt - 1e-9).ceil().max(0.0) as u64);
         match (by_time, self.max_steps) {
             (Some(a), Some(b)) => a.min(b),
             (Some(a), None) => a,
@@ -178,7 +180,11 @@ struct Locator<'a> {
 
 impl Locator<'_> {
     fn at(&self, path: &FieldPath, message: impl Into<String>) -> ScenarioError {
-        let set = self.sets.iter().rev().find(|(p, _)| p.is_prefix_of(path) || path.is_prefix_of(p));
+        let set = self
+            .sets
+            .iter()
+            .rev()
+            .find(|(p, _)| p.is_prefix_of(path) || path.is_prefix_of(p));
         let location = match set {
             Some((p, arg)) if p.is_prefix_of(path) => Location::Set(arg.clone()),
             _ => {
@@ -211,7 +217,12 @@ pub fn load(file: &Path, sets: &[String], registry: &Registry) -> Result<Loaded,
 }
 
 /// [`load`] from text already read; `file` names it in errors.
-pub fn load_str(file: &Path, src: &str, sets: &[String], registry: &Registry) -> Result<Loaded, ScenarioError> {
+pub fn load_str(
+    file: &Path,
+    src: &str,
+    sets: &[String],
+    registry: &Registry,
+) -> Result<Loaded, ScenarioError> {
     let invalid = |location, path: String, message: String| ScenarioError::Invalid {
         file: file.to_path_buf(),
         location,
@@ -219,9 +230,11 @@ pub fn load_str(file: &Path, src: &str, sets: &[String], registry: &Registry) ->
         message,
     };
     // 1. the file as written
-    parse_typed(src).map_err(|(off, msg)| {
+    parse_typed(src).map_err(|(off, msg, _)| {
         let (line, col) = doc::line_col(src, off);
-        let path = Doc::parse(src).map(|d| d.path_at(off).to_string()).unwrap_or_default();
+        let path = Doc::parse(src)
+            .map(|d| d.path_at(off).to_string())
+            .unwrap_or_default();
         invalid(Location::File { line, col }, path, msg)
     })?;
     // 2. overrides, one at a time, each re-checked
@@ -232,12 +245,19 @@ pub fn load_str(file: &Path, src: &str, sets: &[String], registry: &Registry) ->
         let (p, v) = arg
             .split_once('=')
             .ok_or_else(|| here(String::new(), "expected PATH=VALUE".into()))?;
-        let path = FieldPath::parse(p).map_err(|m| here(p.trim().into(), format!("bad path: {m}")))?;
+        let path =
+            FieldPath::parse(p).map_err(|m| here(p.trim().into(), format!("bad path: {m}")))?;
         let d = Doc::parse(&text).map_err(|e| here(String::new(), e.message))?;
         let next = d
             .with_value(&path, v.trim())
             .map_err(|m| here(path.to_string(), format!("unknown path: {m}")))?;
-        parse_typed(&next).map_err(|(_, msg)| here(path.to_string(), format!("bad value `{}`: {msg}", v.trim())))?;
+        parse_typed(&next).map_err(|(_, msg, unknown)| {
+            if unknown {
+                here(path.to_string(), format!("unknown path: {msg}"))
+            } else {
+                here(path.to_string(), format!("bad value `{}`: {msg}", v.trim()))
+            }
+        })?;
         text = next;
         applied.push((path, arg.clone()));
     }
@@ -245,25 +265,43 @@ pub fn load_str(file: &Path, src: &str, sets: &[String], registry: &Registry) ->
         let (line, col) = doc::line_col(&text, e.offset);
         invalid(Location::File { line, col }, String::new(), e.message)
     })?;
-    let typed = parse_typed(&text).map_err(|(_, m)| invalid(Location::Whole, String::new(), m))?;
-    let loc = Locator { file, doc: &d, sets: &applied };
+    let typed =
+        parse_typed(&text).map_err(|(_, m, _)| invalid(Location::Whole, String::new(), m))?;
+    let loc = Locator {
+        file,
+        doc: &d,
+        sets: &applied,
+    };
     resolve(typed, &loc, registry, text.clone(), sets.to_vec())
 }
 
-/// Parses the typed schema; the error is (byte offset, message).
-fn parse_typed(text: &str) -> Result<ScenarioFile, (usize, String)> {
+/// Parses the typed schema; the error is (byte offset, message, whether it
+/// is an unknown field).
+fn parse_typed(text: &str) -> Result<ScenarioFile, (usize, String, bool)> {
     ron_options().from_str::<ScenarioFile>(text).map_err(|e| {
         let off = doc::offset_of(text, e.span.start.line, e.span.start.col);
-        (off, e.code.to_string())
+        let unknown = matches!(e.code, ron::Error::NoSuchStructField { .. });
+        (off, e.code.to_string(), unknown)
     })
 }
 
-fn check(ok: bool, loc: &Locator, path: FieldPath, msg: impl FnOnce() -> String) -> Result<(), ScenarioError> {
-    if ok { Ok(()) } else { Err(loc.at(&path, msg())) }
+fn check(
+    ok: bool,
+    loc: &Locator,
+    path: FieldPath,
+    msg: impl FnOnce() -> String,
+) -> Result<(), ScenarioError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(loc.at(&path, msg()))
+    }
 }
 
 fn positive(x: f64, loc: &Locator, path: FieldPath) -> Result<(), ScenarioError> {
-    check(x.is_finite() && x > 0.0, loc, path, || format!("expected a positive number, got {x}"))
+    check(x.is_finite() && x > 0.0, loc, path, || {
+        format!("expected a positive number, got {x}")
+    })
 }
 
 fn resolve(
@@ -275,12 +313,21 @@ fn resolve(
 ) -> Result<Loaded, ScenarioError> {
     let p = root();
     check(
-        !f.name.is_empty() && f.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
+        !f.name.is_empty()
+            && f.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
         loc,
         p.clone().key("name"),
-        || format!("expected a folder name (letters, digits, `-`, `_`, `.`), got \"{}\"", f.name),
+        || {
+            format!(
+                "expected a folder name (letters, digits, `-`, `_`, `.`), got \"{}\"",
+                f.name
+            )
+        },
     )?;
-    let u = Units::resolve(&f.units).map_err(|(field, msg)| loc.at(&p.clone().key("units").key(field), msg))?;
+    let u = Units::resolve(&f.units)
+        .map_err(|(field, msg)| loc.at(&p.clone().key("units").key(field), msg))?;
 
     // domain
     let dp = p.clone().key("domain");
@@ -297,7 +344,11 @@ fn resolve(
             (c - c.round()).abs() < 1e-6 * c.max(1.0) && c.round() >= 4.0,
             loc,
             dp.clone().key("h"),
-            || format!("the domain's {axis} must be a whole number (at least 4) of h; it is {c:.6} h"),
+            || {
+                format!(
+                    "the domain's {axis} must be a whole number (at least 4) of h; it is {c:.6} h"
+                )
+            },
         )?;
         cells[d] = c.round() as usize;
     }
@@ -329,9 +380,12 @@ fn resolve(
             ("bending_stiffness", m.bending_stiffness),
             ("area_stiffness", m.area_stiffness),
         ] {
-            check(x.is_finite() && x >= 0.0, loc, mp.clone().key(field), || {
-                format!("expected a stiffness >= 0, got {x}")
-            })?;
+            check(
+                x.is_finite() && x >= 0.0,
+                loc,
+                mp.clone().key(field),
+                || format!("expected a stiffness >= 0, got {x}"),
+            )?;
         }
         materials.insert(
             name.clone(),
@@ -349,16 +403,33 @@ fn resolve(
     for (i, b) in f.bodies.iter().enumerate() {
         let bp = p.clone().key("bodies").index(i);
         match b {
-            BodySpec::Cell { material, radius, nodes, swelling_ratio, centre, angle } => {
+            BodySpec::Cell {
+                material,
+                radius,
+                nodes,
+                swelling_ratio,
+                centre,
+                angle,
+                stretch,
+            } => {
                 let mat = *materials.get(material).ok_or_else(|| {
                     let known: Vec<&str> = materials.keys().map(String::as_str).collect();
                     loc.at(
                         &bp.clone().key("material"),
-                        format!("unknown material \"{material}\"; defined: {}", if known.is_empty() { "none".into() } else { known.join(", ") }),
+                        format!(
+                            "unknown material \"{material}\"; defined: {}",
+                            if known.is_empty() {
+                                "none".into()
+                            } else {
+                                known.join(", ")
+                            }
+                        ),
                     )
                 })?;
                 positive(*radius, loc, bp.clone().key("radius"))?;
-                check(*nodes >= 8, loc, bp.clone().key("nodes"), || format!("expected at least 8 nodes, got {nodes}"))?;
+                check(*nodes >= 8, loc, bp.clone().key("nodes"), || {
+                    format!("expected at least 8 nodes, got {nodes}")
+                })?;
                 check(
                     swelling_ratio.is_finite() && *swelling_ratio > 0.0 && *swelling_ratio <= 1.0,
                     loc,
@@ -369,7 +440,15 @@ fn resolve(
                 let shape = shapes.get(*nodes, r0, *swelling_ratio, &mat).clone();
                 let c = *centre * u.length;
                 let rot = DVec2::from_angle(*angle);
-                let positions: Vec<DVec2> = shape.nodes.iter().map(|q| c + rot.rotate(*q)).collect();
+                for (k, x) in [stretch.0, stretch.1].into_iter().enumerate() {
+                    positive(x, loc, bp.clone().key("stretch").index(k))?;
+                }
+                let stretch = DVec2::new(stretch.0, stretch.1);
+                let positions: Vec<DVec2> = shape
+                    .nodes
+                    .iter()
+                    .map(|q| c + rot.rotate(*q * stretch))
+                    .collect();
                 check_inside(&domain, &positions, loc, bp.clone().key("centre"), "cell")?;
                 bodies.push(Body::Cell(CellSetup {
                     material_name: material.clone(),
@@ -383,14 +462,24 @@ fn resolve(
                     positions,
                 }));
             }
-            BodySpec::Particle { shape, centre, angle, density } => {
+            BodySpec::Particle {
+                shape,
+                centre,
+                angle,
+                density,
+            } => {
                 let sp = bp.clone().key("shape");
                 let shape = match *shape {
                     ShapeSpec::Disk { radius } => {
                         positive(radius, loc, sp.clone().key("radius"))?;
-                        ParticleShape::Disk { radius: radius * u.length }
+                        ParticleShape::Disk {
+                            radius: radius * u.length,
+                        }
                     }
-                    ShapeSpec::Ellipse { semi_major, semi_minor } => {
+                    ShapeSpec::Ellipse {
+                        semi_major,
+                        semi_minor,
+                    } => {
                         positive(semi_major, loc, sp.clone().key("semi_major"))?;
                         positive(semi_minor, loc, sp.clone().key("semi_minor"))?;
                         ParticleShape::Ellipse {
@@ -400,7 +489,13 @@ fn resolve(
                     }
                 };
                 let c = *centre * u.length;
-                check_inside(&domain, &shape.outline(c, *angle, 64), loc, bp.clone().key("centre"), "particle")?;
+                check_inside(
+                    &domain,
+                    &shape.outline(c, *angle, 64),
+                    loc,
+                    bp.clone().key("centre"),
+                    "particle",
+                )?;
                 let density = match density {
                     Some(d) => {
                         positive(*d, loc, bp.clone().key("density"))?;
@@ -408,7 +503,12 @@ fn resolve(
                     }
                     None => 1000.0,
                 };
-                bodies.push(Body::Particle(ParticleSetup { shape, centre: c, angle: *angle, density }));
+                bodies.push(Body::Particle(ParticleSetup {
+                    shape,
+                    centre: c,
+                    angle: *angle,
+                    density,
+                }));
             }
         }
     }
@@ -420,11 +520,16 @@ fn resolve(
         positive(s, loc, tp.clone().key("stop"))?;
     }
     if let Some(n) = f.time.max_steps {
-        check(n >= 1, loc, tp.clone().key("max_steps"), || "expected at least 1 step".into())?;
+        check(n >= 1, loc, tp.clone().key("max_steps"), || {
+            "expected at least 1 step".into()
+        })?;
     }
-    check(f.time.stop.is_some() || f.time.max_steps.is_some(), loc, tp.clone(), || {
-        "missing stop criterion: expected `stop` (simulated time) or `max_steps`".into()
-    })?;
+    check(
+        f.time.stop.is_some() || f.time.max_steps.is_some(),
+        loc,
+        tp.clone(),
+        || "missing stop criterion: expected `stop` (simulated time) or `max_steps`".into(),
+    )?;
     let time = TimeSetup {
         dt: u.si(Dim::Time, f.time.dt),
         stop: f.time.stop.map(|s| u.si(Dim::Time, s)),
@@ -449,7 +554,9 @@ fn resolve(
     let sched = |e: Every, path: FieldPath| -> Result<Schedule, ScenarioError> {
         match e {
             Every::Steps(n) => {
-                check(n >= 1, loc, path.clone(), || "expected Steps(n) with n >= 1".into())?;
+                check(n >= 1, loc, path.clone(), || {
+                    "expected Steps(n) with n >= 1".into()
+                })?;
                 Ok(Schedule::Steps(n))
             }
             Every::Time(t) => {
@@ -459,13 +566,24 @@ fn resolve(
         }
     };
     let outputs = OutputsSetup {
-        csv: f.outputs.csv.map(|c| sched(c.every, op.clone().key("csv").key("every"))).transpose()?,
-        vtk: f.outputs.vtk.map(|c| sched(c.every, op.clone().key("vtk").key("every"))).transpose()?,
+        csv: f
+            .outputs
+            .csv
+            .map(|c| sched(c.every, op.clone().key("csv").key("every")))
+            .transpose()?,
+        vtk: f
+            .outputs
+            .vtk
+            .map(|c| sched(c.every, op.clone().key("vtk").key("every")))
+            .transpose()?,
         png: match f.outputs.png {
             Some(c) => {
-                check((64..=8192).contains(&c.width), loc, op.clone().key("png").key("width"), || {
-                    format!("expected a width of 64 to 8192 pixels, got {}", c.width)
-                })?;
+                check(
+                    (64..=8192).contains(&c.width),
+                    loc,
+                    op.clone().key("png").key("width"),
+                    || format!("expected a width of 64 to 8192 pixels, got {}", c.width),
+                )?;
                 Some((sched(c.every, op.clone().key("png").key("every"))?, c.width))
             }
             None => None,
@@ -499,12 +617,18 @@ fn resolve(
     Ok(Loaded { setup, pipeline })
 }
 
-fn check_inside(domain: &Domain, pts: &[DVec2], loc: &Locator, path: FieldPath, what: &str) -> Result<(), ScenarioError> {
+fn check_inside(
+    domain: &Domain,
+    pts: &[DVec2],
+    loc: &Locator,
+    path: FieldPath,
+    what: &str,
+) -> Result<(), ScenarioError> {
     let lo = domain.origin;
     let hi = domain.origin + domain.size;
     check(pts.iter().all(|q| domain.contains(*q)), loc, path, || {
         format!(
-            "the {what} reaches outside the domain [{:e}, {:e}] x [{:e}, {:e}] m; expected it fully inside",
+            "the {what} reaches outside the domain [{:.4e}, {:.4e}] x [{:.4e}, {:.4e}] m; expected it fully inside",
             lo.x, hi.x, lo.y, hi.y
         )
     })
@@ -564,7 +688,10 @@ fn build_pipeline(
     }
     if let Some(node) = loc.doc.find(&sp) {
         let Kind::Seq { items } = &node.kind else {
-            return Err(loc.at(&sp, "expected a list of systems `[Name, Name(param: value)]`"));
+            return Err(loc.at(
+                &sp,
+                "expected a list of systems `[Name, Name(param: value)]`",
+            ));
         };
         for (i, it) in items.iter().enumerate() {
             let ip = sp.clone().index(i);
@@ -574,13 +701,18 @@ fn build_pipeline(
                     let open = text.find('(').unwrap_or(text.len());
                     (n.to_string(), text[open..].to_string(), it.start + open)
                 }
-                None if matches!(it.kind, Kind::Atom) => (text.to_string(), "()".to_string(), it.end),
+                None if matches!(it.kind, Kind::Atom) => {
+                    (text.to_string(), "()".to_string(), it.end)
+                }
                 None => return Err(loc.at(&ip, "expected a system `Name` or `Name(param: value)`")),
             };
             if registry.get(&name).is_none() {
                 return Err(loc.at(
                     &ip,
-                    format!("unknown system `{name}`; registered: {}", registry.names().join(", ")),
+                    format!(
+                        "unknown system `{name}`; registered: {}",
+                        registry.names().join(", ")
+                    ),
                 ));
             }
             let entry = (name.clone(), params, Some((off, ip)));
@@ -594,17 +726,27 @@ fn build_pipeline(
     pipeline.nan_check = nan_check;
     for (name, params, at) in entries {
         let reg = registry.get(&name).ok_or_else(|| {
-            loc.at(&sp, format!("the default system `{name}` is not registered"))
+            loc.at(
+                &sp,
+                format!("the default system `{name}` is not registered"),
+            )
         })?;
         let built = reg.build(&params, units).map_err(|e| match &at {
             Some((off, ip)) => {
-                let abs = e
-                    .at
-                    .map(|(l, c)| off + doc::offset_of(&params, l, c))
-                    .unwrap_or(*off);
+                let abs =
+                    e.at.map(|(l, c)| off + doc::offset_of(&params, l, c))
+                        .unwrap_or(*off);
                 let inner = loc.doc.path_at(abs);
-                let path = if ip.is_prefix_of(&inner) { inner } else { ip.clone() };
-                if loc.sets.iter().any(|(p, _)| p.is_prefix_of(&path) || path.is_prefix_of(p)) {
+                let path = if ip.is_prefix_of(&inner) {
+                    inner
+                } else {
+                    ip.clone()
+                };
+                if loc
+                    .sets
+                    .iter()
+                    .any(|(p, _)| p.is_prefix_of(&path) || path.is_prefix_of(p))
+                {
                     loc.at(&path, e.message.clone())
                 } else {
                     let (line, col) = doc::line_col(&loc.doc.src, abs);
@@ -620,13 +762,23 @@ fn build_pipeline(
         })?;
         pipeline.add(reg.stage, built.system, built.params);
     }
-    if pipeline.schedule().iter().all(|(s, _, _)| *s != Stage::ClearForces) && !pipeline.is_empty() {
+    if pipeline
+        .schedule()
+        .iter()
+        .all(|(s, _, _)| *s != Stage::ClearForces)
+        && !pipeline.is_empty()
+    {
         // A pipeline without ClearForces would accumulate forces across steps.
-        let has_forces = pipeline.schedule().iter().any(|(s, _, _)| *s == Stage::Forces);
+        let has_forces = pipeline
+            .schedule()
+            .iter()
+            .any(|(s, _, _)| *s == Stage::Forces);
         if has_forces {
-            return Err(loc.at(&sp, "force systems need `ClearForces` in the pipeline (or default_systems: true)"));
+            return Err(loc.at(
+                &sp,
+                "force systems need `ClearForces` in the pipeline (or default_systems: true)",
+            ));
         }
     }
     Ok(pipeline)
 }
-

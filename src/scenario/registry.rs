@@ -154,10 +154,12 @@ fn scale(v: &mut serde_json::Value, f: f64) {
 }
 
 fn build_system<T: Configurable>(text: &str, units: &Units) -> Result<Built, BuildError> {
-    let file_units: T = super::ron_options().from_str(text).map_err(|e| BuildError {
-        at: Some((e.span.start.line, e.span.start.col)),
-        message: e.code.to_string(),
-    })?;
+    let file_units: T = super::ron_options()
+        .from_str(text)
+        .map_err(|e| BuildError {
+            at: Some((e.span.start.line, e.span.start.col)),
+            message: e.code.to_string(),
+        })?;
     let internal = |e: serde_json::Error| BuildError {
         at: None,
         message: format!("cannot convert parameters to SI: {e}"),

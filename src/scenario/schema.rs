@@ -107,6 +107,10 @@ fn default_nodes() -> usize {
     76
 }
 
+fn no_stretch() -> (f64, f64) {
+    (1.0, 1.0)
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -133,6 +137,10 @@ pub enum BodySpec {
         /// Rotation of the rest shape [rad].
         #[serde(default)]
         angle: f64,
+        /// Initial deformation: the rest shape scaled by (sx, sy) along its
+        /// own axes before it is rotated (a stretched ring relaxes back).
+        #[serde(default = "no_stretch")]
+        stretch: (f64, f64),
     },
     /// A rigid particle.
     Particle {
@@ -195,7 +203,9 @@ pub struct OutputsSpec {
 
 impl OutputsSpec {
     fn csv_default() -> Option<FrameSpec> {
-        Some(FrameSpec { every: Every::Steps(100) })
+        Some(FrameSpec {
+            every: Every::Steps(100),
+        })
     }
 }
 

@@ -164,7 +164,10 @@ impl Units {
                             table.iter().map(|(n, _)| format!("\"{n}\"")).collect();
                         (
                             field,
-                            format!("unknown {field} unit \"{u}\", expected one of {}", names.join(", ")),
+                            format!(
+                                "unknown {field} unit \"{u}\", expected one of {}",
+                                names.join(", ")
+                            ),
                         )
                     }),
             }
@@ -177,7 +180,11 @@ impl Units {
         } else {
             base.velocity
         };
-        let rate_default = if spec.time.is_some() { 1.0 / time } else { base.rate };
+        let rate_default = if spec.time.is_some() {
+            1.0 / time
+        } else {
+            base.rate
+        };
         Ok(Units {
             length,
             time,
@@ -216,7 +223,11 @@ mod tests {
 
     #[test]
     fn seed_units_convert_the_seed_parameters() {
-        let u = Units::resolve(&UnitsSpec { base: UnitPreset::Seed, ..Default::default() }).unwrap();
+        let u = Units::resolve(&UnitsSpec {
+            base: UnitPreset::Seed,
+            ..Default::default()
+        })
+        .unwrap();
         // 0.012 g/(cm s) = 1.2e-3 Pa s; 1 g/cm^3 = 1000 kg/m^3; 8/3 cm/s; 1e-5 ms
         assert!((u.si(Dim::Viscosity, 0.012) - 1.2e-3).abs() < 1e-18);
         assert_eq!(u.si(Dim::Density, 1.0), 1000.0);
@@ -227,7 +238,11 @@ mod tests {
 
     #[test]
     fn velocity_follows_declared_length_and_time() {
-        let spec = UnitsSpec { length: Some("um".into()), time: Some("ms".into()), ..Default::default() };
+        let spec = UnitsSpec {
+            length: Some("um".into()),
+            time: Some("ms".into()),
+            ..Default::default()
+        };
         let u = Units::resolve(&spec).unwrap();
         assert!((u.velocity - 1e-3).abs() < 1e-18);
         assert!((u.rate - 1e3).abs() < 1e-9);
@@ -235,7 +250,10 @@ mod tests {
 
     #[test]
     fn unknown_unit_names_the_field() {
-        let spec = UnitsSpec { length: Some("furlong".into()), ..Default::default() };
+        let spec = UnitsSpec {
+            length: Some("furlong".into()),
+            ..Default::default()
+        };
         let (field, msg) = Units::resolve(&spec).unwrap_err();
         assert_eq!(field, "length");
         assert!(msg.contains("furlong") && msg.contains("\"um\""), "{msg}");

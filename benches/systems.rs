@@ -1,0 +1,58 @@
+//! Throughput of each system, `system/<name>/<cells>`, elements = membrane nodes.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+
+use cellflow::prelude::*;
+
+mod common;
+
+/// One system run alone over `cells` cells of 76 nodes.
+struct SystemBench {
+    sim: Simulation,
+    system: Box<dyn System>,
+    nodes: u64,
+}
+
+impl SystemBench {
+    fn new(name: &str, cells: usize) -> Self {
+        let sim = common::simulation(&common::scenario(cells, false, ""));
+        let registry = Registry::builtin();
+        let units = cellflow::scenario::units::Units::SI;
+        let system = registry
+            .get(name)
+            .unwrap()
+            .build("()", &units)
+            .unwrap()
+            .system;
+        SystemBench {
+            sim,
+            system,
+            nodes: 76 * cells as u64,
+        }
+    }
+
+    fn run(&mut self) {
+        let mut ctx = StepCtx::new(&mut self.sim.world, &mut self.sim.res);
+        self.system.run(&mut ctx).unwrap();
+    }
+}
+
+fn systems(c: &mut Criterion) {
+    let mut g = c.benchmark_group("system");
+    g.sample_size(30);
+    for (name, id) in [
+        ("SpringForce", "spring_force"),
+        ("BendingForce", "bending_force"),
+        ("AreaPenalty", "area_penalty"),
+    ] {
+        for cells in [1usize, 16, 256] {
+            let mut b = SystemBench::new(name, cells);
+            g.throughput(Throughput::Elements(b.nodes));
+            g.bench_function(BenchmarkId::new(id, cells), |bn| bn.iter(|| b.run()));
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, systems);
+criterion_main!(benches);

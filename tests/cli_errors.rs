@@ -1,0 +1,276 @@
+//! Bad input gives one clear line naming the file, line:column (where it
+//! applies), the field path and what was expected, and exit code 2.
+
+mod common;
+use common::*;
+
+struct Case {
+    name: &'static str,
+    text: String,
+    extra: Vec<String>,
+    /// fragments the message must contain
+    expect: Vec<&'static str>,
+}
+
+fn case(name: &'static str, text: String, extra: &[&str], expect: &[&'static str]) -> Case {
+    Case {
+        name,
+        text,
+        extra: extra.iter().map(|s| s.to_string()).collect(),
+        expect: expect.to_vec(),
+    }
+}
+
+#[test]
+fn bad_inputs_give_one_line_errors_and_exit_code_2() {
+    let good = scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 10");
+    let dir = temp_dir("cli_errors");
+    let blocker = dir.join("a_file");
+    std::fs::write(&blocker, "not a folder").unwrap();
+    let unwritable = blocker.join("out");
+    let cases = vec![
+        case(
+            "ron syntax",
+            good.replace("h: 0.25)", "h: 0.25) )"),
+            &[],
+            &[":5:", "expected"],
+        ),
+        case(
+            "unknown field",
+            good.replace("max_steps: 10", "max_steps: 10, stpo: 1"),
+            &[],
+            &[":10:", "time.stpo", "stpo", "expected one of"],
+        ),
+        case(
+            "wrong type",
+            good.replace("dt: 1e-6", "dt: \"fast\""),
+            &[],
+            &[":10:", "time.dt", "float"],
+        ),
+        case(
+            "negative dt",
+            good.replace("dt: 1e-6", "dt: -1e-6"),
+            &[],
+            &[":10:", "time.dt", "positive"],
+        ),
+        case(
+            "zero dt",
+            good.replace("dt: 1e-6", "dt: 0.0"),
+            &[],
+            &[":10:", "time.dt", "positive"],
+        ),
+        case(
+            "missing stop criterion",
+            good.replace("dt: 1e-6, max_steps: 10", "dt: 1e-6"),
+            &[],
+            &[":10:", "time", "missing stop criterion", "max_steps"],
+        ),
+        case(
+            "unknown system",
+            scenario(ONE_CELL, "Teleport(speed: 1.0)", "dt: 1e-6, max_steps: 10"),
+            &[],
+            &[
+                ":9:",
+                "systems[0]",
+                "unknown system `Teleport`",
+                "SpringForce",
+            ],
+        ),
+        case(
+            "bad system parameter",
+            scenario(
+                ONE_CELL,
+                "SpringForce(stiff: 1.0)",
+                "dt: 1e-6, max_steps: 10",
+            ),
+            &[],
+            &[":9:", "systems[0]", "stiff"],
+        ),
+        case(
+            "unknown unit",
+            good.replace(
+                "units: (base: Seed)",
+                "units: (base: Seed, length: \"furlong\")",
+            ),
+            &[],
+            &[":4:", "units.length", "furlong", "\"um\""],
+        ),
+        case(
+            "bad --set path",
+            good.clone(),
+            &["--set", "time.stopp=1"],
+            &["--set time.stopp=1", "unknown path"],
+        ),
+        case(
+            "bad --set index",
+            good.clone(),
+            &["--set", "bodies[3].radius=1"],
+            &["bodies[3]", "1 entries"],
+        ),
+        case(
+            "bad --set value",
+            good.clone(),
+            &["--set", "time.dt=abc"],
+            &["--set time.dt=abc", "time.dt", "bad value"],
+        ),
+        case(
+            "--set without =",
+            good.clone(),
+            &["--set", "time.dt"],
+            &["--set time.dt", "PATH=VALUE"],
+        ),
+        case(
+            "body outside the domain",
+            scenario(
+                r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (1.0, 5.0))"#,
+                "",
+                "dt: 1e-6, max_steps: 10",
+            ),
+            &[],
+            &[":8:", "bodies[0].centre", "outside the domain"],
+        ),
+        case(
+            "unknown material",
+            scenario(
+                r#"Cell(material: "wbc", radius: 2.8, centre: (10.0, 5.0))"#,
+                "",
+                "dt: 1e-6, max_steps: 10",
+            ),
+            &[],
+            &[
+                ":8:",
+                "bodies[0].material",
+                "unknown material \"wbc\"",
+                "rbc",
+            ],
+        ),
+        case(
+            "h does not divide the domain",
+            good.replace("h: 0.25", "h: 0.3"),
+            &[],
+            &[":5:", "domain.h", "whole number"],
+        ),
+        case(
+            "unstable dt",
+            good.replace("dt: 1e-6", "dt: 1.0"),
+            &[],
+            &[":10:", "time.dt", "stability limit"],
+        ),
+        case(
+            "missing file",
+            String::new(),
+            &[],
+            &["nosuch.ron", "cannot read"],
+        ),
+        case(
+            "unwritable output folder",
+            good.clone(),
+            &["--out", unwritable.to_str().unwrap()],
+            &["cannot write the output folder"],
+        ),
+    ];
+    assert!(cases.len() >= 12);
+    for c in cases {
+        let file = if c.name == "missing file" {
+            dir.join("nosuch.ron")
+        } else {
+            let f = dir.join(format!(
+                "{}.ron",
+                c.name.replace(' ', "_").replace("--", "")
+            ));
+            std::fs::write(&f, &c.text).unwrap();
+            f
+        };
+        let mut args = vec![
+            "run".to_string(),
+            file.to_str().unwrap().to_string(),
+            "--quiet".into(),
+        ];
+        if !c.extra.iter().any(|a| a == "--out") {
+            args.push("--out".into());
+            args.push(dir.join("out").to_str().unwrap().into());
+        }
+        args.extend(c.extra.iter().cloned());
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = cellflow(&argv);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{}: exit code; stderr: {err}",
+            c.name
+        );
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{}: one line, got: {err}",
+            c.name
+        );
+        assert!(
+            !err.contains("panicked") && !err.contains("backtrace"),
+            "{}: {err}",
+            c.name
+        );
+        // the file at fault: the scenario, or the output folder
+        let at_fault = if c.name == "unwritable output folder" {
+            "a_file/out"
+        } else {
+            file.file_name().unwrap().to_str().unwrap()
+        };
+        assert!(err.contains(at_fault), "{}: names the file: {err}", c.name);
+        for e in &c.expect {
+            assert!(err.contains(e), "{}: expected `{e}` in: {err}", c.name);
+        }
+        // `check` rejects the same input the same way (except output-folder problems)
+        if c.name != "unwritable output folder" {
+            let mut check = vec!["check", argv[1]];
+            let sets: Vec<&str> = c.extra.iter().map(String::as_str).collect();
+            check.extend(sets);
+            let out2 = cellflow(&check);
+            assert_eq!(out2.status.code(), Some(2), "{}: check exit code", c.name);
+        }
+    }
+}
+
+#[test]
+fn overrides_reach_the_resolved_scenario() {
+    let dir = temp_dir("cli_set");
+    let f = dir.join("s.ron");
+    std::fs::write(&f, scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 10")).unwrap();
+    let out_dir = dir.join("out");
+    let out = cellflow(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--set",
+        "time.max_steps=4",
+        "--set",
+        "bodies[0].centre=(11.0, 5.0)",
+        "--set",
+        "time.stop=1e-2",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let resolved = std::fs::read_to_string(out_dir.join("scenario.ron")).unwrap();
+    assert!(
+        resolved.contains("max_steps: 4")
+            && resolved.contains("centre: (11.0, 5.0)")
+            && resolved.contains("stop: 1e-2")
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 4);
+    assert_eq!(summary["status"], "done");
+    // 11 µm in Seed units is 1.1e-5 m
+    let cx = summary["cells"][0]["cx"].as_f64().unwrap();
+    assert!((cx - 11e-6).abs() < 1e-12, "cx = {cx}");
+    // the resolved scenario reproduces the run by itself
+    let again = cellflow(&["check", out_dir.join("scenario.ron").to_str().unwrap()]);
+    assert_eq!(again.status.code(), Some(0));
+}

@@ -1,0 +1,44 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A fresh, empty folder under the target's test temp dir.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs the `cellflow` binary.
+pub fn cellflow(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cellflow"))
+        .args(args)
+        .output()
+        .expect("the cellflow binary runs")
+}
+
+/// A small valid scenario; `{BODIES}`, `{TIME}` and `{SYSTEMS}` are filled in.
+pub const BASE: &str = r#"// a test scenario
+Scenario(
+    name: "t",
+    units: (base: Seed),
+    domain: (size: (20.0, 10.0), h: 0.25),
+    fluid: FreeDraining(drag: 1.0),
+    materials: {"rbc": ()},
+    bodies: [{BODIES}],
+    systems: [{SYSTEMS}],
+    time: ({TIME}),
+    outputs: (csv: (every: Steps(5))),
+)
+"#;
+
+pub fn scenario(bodies: &str, systems: &str, time: &str) -> String {
+    BASE.replace("{BODIES}", bodies)
+        .replace("{SYSTEMS}", systems)
+        .replace("{TIME}", time)
+}
+
+pub const ONE_CELL: &str = r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (10.0, 5.0))"#;

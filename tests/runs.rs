@@ -1,0 +1,142 @@
+//! Whole runs through the CLI: every shipped scenario passes `check`, results
+//! do not depend on the thread count, Ctrl-C leaves intact outputs, a user
+//! system plugs in.
+
+mod common;
+use common::*;
+
+use std::path::Path;
+
+#[test]
+fn every_shipped_scenario_passes_check() {
+    let mut n = 0;
+    for dir in ["scenarios", "examples"] {
+        for e in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "ron") {
+                // the example's scenario names a system only the example registers
+                if p.ends_with("custom_force.ron") {
+                    continue;
+                }
+                let out = cellflow(&["check", p.to_str().unwrap()]);
+                assert_eq!(
+                    out.status.code(),
+                    Some(0),
+                    "{}: {}",
+                    p.display(),
+                    String::from_utf8_lossy(&out.stderr)
+                );
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 1, "no scenarios found");
+}
+
+const THREE_CELLS: &str = r#"Cell(material: "rbc", radius: 2.0, nodes: 50, swelling_ratio: 0.7, centre: (4.0, 5.0), angle: 0.3, stretch: (1.1, 0.9)),
+    Cell(material: "rbc", radius: 2.2, nodes: 60, swelling_ratio: 0.8, centre: (10.0, 5.0), angle: -1.0),
+    Cell(material: "rbc", radius: 1.8, nodes: 40, centre: (16.0, 5.0), stretch: (1.2, 0.8))"#;
+
+#[test]
+fn csv_outputs_are_identical_for_one_and_two_threads() {
+    let dir = temp_dir("threads");
+    let f = dir.join("s.ron");
+    // stretched cells relax back: every force system is at work
+    let text = scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 400");
+    std::fs::write(&f, text).unwrap();
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let o = dir.join(format!("out{threads}"));
+        let r = cellflow(&[
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            threads,
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        outs.push(o);
+    }
+    for name in ["cells.csv", "domain.csv"] {
+        let a = std::fs::read(outs[0].join(name)).unwrap();
+        let b = std::fs::read(outs[1].join(name)).unwrap();
+        assert!(a.len() > 1000, "{name} has rows");
+        assert!(a == b, "{name} differs between 1 and 2 threads");
+    }
+    // and the cells did move (the test would be empty otherwise)
+    let csv = std::fs::read_to_string(outs[0].join("cells.csv")).unwrap();
+    let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let last: Vec<&str> = csv.lines().rev().nth(2).unwrap().split(',').collect();
+    assert_ne!(first[9], last[9], "max strain changes during the run");
+}
+
+#[test]
+fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let dir = temp_dir("interrupt");
+    let f = dir.join("s.ron");
+    std::fs::write(
+        &f,
+        scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 100000000").replace("Steps(5)", "Steps(1)"),
+    )
+    .unwrap();
+    let o = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cellflow"))
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            o.to_str().unwrap(),
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = o.join("cells.csv");
+    let t0 = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 300 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "interrupted");
+    let steps = summary["steps"].as_u64().unwrap();
+    assert!(steps > 0);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.ends_with('\n'), "the last row is complete");
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(
+        rows.iter().all(|r| r.split(',').count() == 11),
+        "every row has all columns"
+    );
+    // the last sample is the step the run stopped at, for every cell
+    let last_steps: Vec<u64> = rows
+        .iter()
+        .rev()
+        .take(3)
+        .map(|r| r.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(last_steps, vec![steps; 3]);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(o.join("manifest.json")).unwrap()).unwrap();
+    assert!(manifest["ended"].is_string());
+}
