@@ -44,6 +44,8 @@ fn systems(c: &mut Criterion) {
         ("SpringForce", "spring_force"),
         ("BendingForce", "bending_force"),
         ("AreaPenalty", "area_penalty"),
+        ("SpreadForces", "spread_forces"),
+        ("InterpolateVelocity", "interpolate_velocity"),
     ] {
         for cells in [1usize, 16, 256] {
             let mut b = SystemBench::new(name, cells);

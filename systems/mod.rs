@@ -9,6 +9,8 @@ pub mod bending_force;
 pub mod clear_forces;
 pub mod free_draining_velocity;
 pub mod integrate_membranes;
+pub mod interpolate_velocity;
+pub mod spread_forces;
 pub mod spring_force;
 
 pub use area_penalty::AreaPenalty;
@@ -16,6 +18,8 @@ pub use bending_force::BendingForce;
 pub use clear_forces::ClearForces;
 pub use free_draining_velocity::FreeDrainingVelocity;
 pub use integrate_membranes::IntegrateMembranes;
+pub use interpolate_velocity::InterpolateVelocity;
+pub use spread_forces::SpreadForces;
 pub use spring_force::SpringForce;
 
 use crate::prelude::*;
@@ -26,6 +30,8 @@ pub fn register_builtin(r: &mut Registry) {
         .force::<SpringForce>("SpringForce")
         .force::<BendingForce>("BendingForce")
         .force::<AreaPenalty>("AreaPenalty")
+        .register::<SpreadForces>("SpreadForces", Stage::Spread)
+        .register::<InterpolateVelocity>("InterpolateVelocity", Stage::Interpolate)
         .register::<FreeDrainingVelocity>("FreeDrainingVelocity", Stage::Interpolate)
         .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate);
 }

@@ -114,6 +114,9 @@ impl Outputs {
                 Box::new(png::PngWriter::create(dir, width).map_err(err)?),
             );
         }
+        if setup.outputs.rest_shapes {
+            png::write_rest_shapes(dir, setup).map_err(err)?;
+        }
         let o = Outputs {
             dir: dir.to_path_buf(),
             writers,

@@ -225,3 +225,133 @@ pub fn draw_frame(sim: &Simulation, path: &Path, width: u32) -> Result<(), Strin
     root.present().map_err(e)?;
     Ok(())
 }
+
+/// One cell's rest shape, its dimensions and how it was generated.
+#[derive(serde::Serialize)]
+struct RestShapeReport<'a> {
+    cell: usize,
+    swelling_ratio: f64,
+    nodes: usize,
+    radius: f64,
+    #[serde(flatten)]
+    dimensions: crate::membrane::ShapeDimensions,
+    #[serde(flatten)]
+    generation: &'a crate::membrane::RestShape,
+}
+
+/// Writes `rest_shape_<cell>.png` (the outline with its length and its rim
+/// and centre thickness drawn and labelled) and `rest_shapes.json`.
+pub fn write_rest_shapes(dir: &Path, setup: &crate::scenario::Setup) -> std::io::Result<()> {
+    register_font();
+    let mut reports = Vec::new();
+    let cells = setup.bodies.iter().filter_map(|b| match b {
+        crate::scenario::Body::Cell(c) => Some(c),
+        _ => None,
+    });
+    for (k, c) in cells.enumerate() {
+        let nodes = &c.rest_shape.nodes;
+        let dims = crate::membrane::dimensions(nodes, 0.0);
+        draw_rest_shape(&dir.join(format!("rest_shape_{k}.png")), nodes, &dims, c)
+            .map_err(std::io::Error::other)?;
+        reports.push(RestShapeReport {
+            cell: k,
+            swelling_ratio: c.swelling_ratio,
+            nodes: c.nodes,
+            radius: c.radius,
+            dimensions: dims,
+            generation: &c.rest_shape,
+        });
+    }
+    let json = serde_json::to_vec_pretty(&reports).map_err(std::io::Error::other)?;
+    super::write_atomic(&dir.join("rest_shapes.json"), &json)
+}
+
+fn draw_rest_shape(
+    path: &Path,
+    nodes: &[DVec2],
+    d: &crate::membrane::ShapeDimensions,
+    c: &crate::scenario::CellSetup,
+) -> Result<(), String> {
+    let (w, h) = (900u32, 560u32);
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let span = 2.4 * c.radius.max(0.5 * d.length);
+    let scale = (w as f64 - 80.0) / (2.0 * span) * 1.6;
+    let (cx, cy) = (w as i32 / 2, 250i32);
+    let px = |p: DVec2| {
+        (
+            cx + (p.x * scale).round() as i32,
+            cy - (p.y * scale).round() as i32,
+        )
+    };
+    let mut pts: Vec<(i32, i32)> = nodes.iter().map(|p| px(*p)).collect();
+    root.draw(&Polygon::new(
+        pts.clone(),
+        RGBColor(220, 60, 60).mix(0.3).filled(),
+    ))
+    .map_err(e)?;
+    pts.push(pts[0]);
+    root.draw(&PathElement::new(pts, RGBColor(170, 0, 0).stroke_width(2)))
+        .map_err(e)?;
+    for p in nodes {
+        root.draw(&Circle::new(px(*p), 2, BLACK.filled()))
+            .map_err(e)?;
+    }
+    let font = ("sans-serif", 18).into_font().color(&BLACK);
+    let um = |x: f64| format!("{:.3} µm", x * 1e6);
+    // length, below the shape
+    let (xmin, xmax) = nodes
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
+    let ymin = nodes.iter().fold(f64::MAX, |a, p| a.min(p.y));
+    let yl = px(DVec2::new(0.0, ymin)).1 + 30;
+    let (x0, x1) = (px(DVec2::new(xmin, 0.0)).0, px(DVec2::new(xmax, 0.0)).0);
+    root.draw(&PathElement::new(
+        vec![(x0, yl), (x1, yl)],
+        BLUE.stroke_width(2),
+    ))
+    .map_err(e)?;
+    for x in [x0, x1] {
+        root.draw(&PathElement::new(
+            vec![(x, yl - 8), (x, yl + 8)],
+            BLUE.stroke_width(2),
+        ))
+        .map_err(e)?;
+    }
+    root.draw(&Text::new(
+        format!("length {}", um(d.length)),
+        (cx - 70, yl + 12),
+        font.clone(),
+    ))
+    .map_err(e)?;
+    // centre thickness, on the axis
+    let half_c = d.centre_thickness / 2.0;
+    let (a, b) = (px(DVec2::new(0.0, -half_c)), px(DVec2::new(0.0, half_c)));
+    root.draw(&PathElement::new(vec![a, b], BLUE.stroke_width(2)))
+        .map_err(e)?;
+    root.draw(&Text::new(
+        format!("centre {}", um(d.centre_thickness)),
+        (cx + 8, cy - 10),
+        font.clone(),
+    ))
+    .map_err(e)?;
+    root.draw(&Text::new(
+        format!("rim {}", um(d.rim_thickness)),
+        (x1 - 60, 60),
+        font.clone(),
+    ))
+    .map_err(e)?;
+    root.draw(&Text::new(
+        format!(
+            "s* = {}, N = {}, R0 = {}; area error {:.2e}, perimeter error {:.2e}; {} iterations, {:.0} ms",
+            c.swelling_ratio, c.nodes, um(c.radius), c.rest_shape.area_error, c.rest_shape.perimeter_error,
+            c.rest_shape.iterations, c.rest_shape.seconds * 1e3
+        ),
+        (20, h as i32 - 40),
+        ("sans-serif", 15).into_font().color(&BLACK),
+    ))
+    .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}

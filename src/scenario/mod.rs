@@ -100,6 +100,7 @@ impl Schedule {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct OutputsSetup {
+    pub rest_shapes: bool,
     pub csv: Option<Schedule>,
     pub vtk: Option<Schedule>,
     pub png: Option<(Schedule, u32)>,
@@ -566,6 +567,7 @@ fn resolve(
         }
     };
     let outputs = OutputsSetup {
+        rest_shapes: f.outputs.rest_shapes,
         csv: f
             .outputs
             .csv

@@ -199,6 +199,10 @@ pub struct OutputsSpec {
     /// PNG frames (off by default).
     #[serde(default)]
     pub png: Option<PngSpec>,
+    /// Each cell's rest shape as `rest_shape_<cell>.png` with its dimensions,
+    /// and all of them in `rest_shapes.json`, written once at the start.
+    #[serde(default)]
+    pub rest_shapes: bool,
 }
 
 impl OutputsSpec {
@@ -215,6 +219,7 @@ impl Default for OutputsSpec {
             csv: Self::csv_default(),
             vtk: None,
             png: None,
+            rest_shapes: false,
         }
     }
 }

@@ -42,3 +42,21 @@ pub fn scenario(bodies: &str, systems: &str, time: &str) -> String {
 }
 
 pub const ONE_CELL: &str = r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (10.0, 5.0))"#;
+
+/// SplitMix64: a small seeded generator for reproducible random inputs.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [a, b).
+    pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}

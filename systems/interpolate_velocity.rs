@@ -1,0 +1,43 @@
+//! `InterpolateVelocity`: the grid velocity at each membrane node (SPEC §4).
+//!
+//! U(r_i) = Σ_x h² u(x) Dh(x − r_i), one task per cell.
+//!
+//! Reads: FluidGrid.velocity, Membrane.positions, Domain. Writes: Membrane.velocities.
+
+use crate::ib::interpolate;
+use crate::prelude::*;
+
+/// Sets every membrane node's velocity from the grid.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InterpolateVelocity {}
+
+impl System for InterpolateVelocity {
+    fn name(&self) -> &'static str {
+        "InterpolateVelocity"
+    }
+
+    fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
+        let (domain, grid) = (&ctx.res.domain, &ctx.res.fluid);
+        let n = super::par_membranes(ctx.world, |m| {
+            interpolate(
+                domain,
+                grid,
+                &grid.velocity,
+                &m.positions,
+                &mut m.velocities,
+            );
+        });
+        ctx.processed(n);
+        Ok(())
+    }
+
+    fn writes(&self) -> Writes {
+        Writes::MEMBRANES
+    }
+}
+
+impl Configurable for InterpolateVelocity {
+    const DOC: &'static str =
+        "interpolates the grid velocity to membrane nodes (Peskin 4-point kernel)";
+}
