@@ -1,24 +1,24 @@
 //! `SpreadForces`: membrane node forces onto the grid's force density (SPEC §4).
 //!
-//! f(x) += Σ_i F_i Dh(x − r_i). Cells are split into a fixed number of chunks
-//! (by cell order, independent of the thread count); each chunk spreads into
-//! its own buffer in parallel, and the buffers are added to the grid in chunk
-//! order, so the sum at every node is bitwise the same for any thread count.
+//! f(x) += Σ_i F_i Dh(x − r_i). The kernel weights are computed in parallel,
+//! one task per cell, into per-cell lists of (grid node, contribution); the
+//! lists are then added to the grid in cell order, node order, stencil order —
+//! the same additions in the same order as a serial spread, so the result is
+//! bitwise the same for any thread count (no float atomics, no grid-sized
+//! per-thread buffers).
 //!
 //! Reads: Membrane.positions, forces; Domain. Writes: FluidGrid.force (+=).
 
-use crate::ib::spread;
+use crate::ib::spread_contributions;
 use crate::prelude::*;
-
-/// Chunks the cells are spread in (at most; fewer with fewer cells).
-const CHUNKS: usize = 8;
 
 /// Spreads every membrane's node forces onto the grid.
 #[derive(Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SpreadForces {
+    /// Per-cell contributions, reused between steps.
     #[serde(skip)]
-    buffers: Vec<Vec<DVec2>>,
+    contributions: Vec<Vec<(usize, DVec2)>>,
 }
 
 impl System for SpreadForces {
@@ -34,48 +34,22 @@ impl System for SpreadForces {
             .map(|(id, m)| (*id, &*m))
             .collect();
         cells.sort_by_key(|(id, _)| *id);
-        let nodes: usize = cells.iter().map(|(_, m)| m.len()).sum();
         let (domain, grid) = (&ctx.res.domain, &ctx.res.fluid);
-        let chunks = CHUNKS.min(cells.len());
-        if chunks <= 1 {
-            let mut f = std::mem::take(&mut ctx.res.fluid.force);
-            for (_, m) in &cells {
-                spread(
-                    &ctx.res.domain,
-                    &ctx.res.fluid,
-                    &m.positions,
-                    &m.forces,
-                    &mut f,
-                );
+        self.contributions.resize_with(cells.len(), Vec::new);
+        self.contributions
+            .par_iter_mut()
+            .zip(&cells)
+            .for_each(|(out, (_, m))| {
+                out.clear();
+                spread_contributions(domain, grid, &m.positions, &m.forces, out);
+            });
+        let force = &mut ctx.res.fluid.force;
+        let mut nodes = 0;
+        for list in &self.contributions {
+            for (k, v) in list {
+                force[*k] += *v;
             }
-            ctx.res.fluid.force = f;
-        } else {
-            let n = grid.len();
-            self.buffers.resize_with(chunks, Vec::new);
-            let per = cells.len().div_ceil(chunks);
-            self.buffers
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(c, buf)| {
-                    buf.clear();
-                    buf.resize(n, DVec2::ZERO);
-                    for (_, m) in cells.iter().skip(c * per).take(per) {
-                        spread(domain, grid, &m.positions, &m.forces, buf);
-                    }
-                });
-            let buffers = &self.buffers;
-            ctx.res
-                .fluid
-                .force
-                .par_chunks_mut(4096)
-                .enumerate()
-                .for_each(|(b, out)| {
-                    for buf in buffers {
-                        for (o, x) in out.iter_mut().zip(&buf[b * 4096..]) {
-                            *o += *x;
-                        }
-                    }
-                });
+            nodes += list.len() / 16;
         }
         ctx.processed(nodes);
         Ok(())

@@ -125,3 +125,50 @@ fn near_a_wall_the_kernel_share_beyond_it_is_dropped() {
         );
     }
 }
+
+#[test]
+fn spreading_is_bitwise_identical_for_any_thread_count() {
+    use cellflow::prelude::*;
+    // 20 stretched cells in a periodic box: SpreadForces uses its chunked path
+    let bodies: Vec<String> = (0..20)
+        .map(|k| {
+            format!(
+                "Cell(material: \"rbc\", radius: 2.0, nodes: 60, centre: ({}, {}), stretch: (1.2, 0.85), angle: {})",
+                3.0 + 6.0 * (k % 5) as f64,
+                3.0 + 6.0 * (k / 5) as f64,
+                0.37 * k as f64
+            )
+        })
+        .collect();
+    let text = format!(
+        "Scenario(name: \"spread\", units: (base: Seed), domain: (size: (30.0, 24.0), h: 0.25, periodic: (true, true)),
+         fluid: FreeDraining(drag: 1.0), materials: {{\"rbc\": ()}}, bodies: [{}],
+         default_systems: false, systems: [ClearForces, SpringForce, BendingForce, SpreadForces],
+         time: (dt: 1e-7, max_steps: 1))",
+        bodies.join(", ")
+    );
+    let run = |threads: usize| -> Vec<u64> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let loaded =
+                cellflow::scenario::load_str("s.ron".as_ref(), &text, &[], &Registry::builtin())
+                    .unwrap();
+            let mut sim = Simulation::new(loaded).unwrap();
+            sim.step().unwrap();
+            sim.res
+                .fluid
+                .force
+                .iter()
+                .flat_map(|v| [v.x.to_bits(), v.y.to_bits()])
+                .collect()
+        })
+    };
+    let one = run(1);
+    assert!(one.iter().any(|b| *b != 0), "forces were spread");
+    for threads in [2, 3] {
+        assert!(run(threads) == one, "{threads} threads differ from 1");
+    }
+}

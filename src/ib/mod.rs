@@ -67,6 +67,22 @@ pub fn stencil(domain: &Domain, grid: &FluidGrid, p: DVec2) -> [(usize, f64); 16
     out
 }
 
+/// Appends the (grid node, force density) contributions of node forces
+/// [N/m] at `points` to `out`: 16 per point, F_i Dh(x − r_i) [N/m³].
+pub fn spread_contributions(
+    domain: &Domain,
+    grid: &FluidGrid,
+    points: &[DVec2],
+    forces: &[DVec2],
+    out: &mut Vec<(usize, DVec2)>,
+) {
+    let inv_h2 = 1.0 / (domain.h * domain.h);
+    for (p, f) in points.iter().zip(forces) {
+        let g = *f * inv_h2;
+        out.extend(stencil(domain, grid, *p).iter().map(|(k, w)| (*k, g * *w)));
+    }
+}
+
 /// f(x) += Σ_i F_i Dh(x − r_i): node forces [N/m] onto a force density [N/m³].
 pub fn spread(
     domain: &Domain,
@@ -75,12 +91,10 @@ pub fn spread(
     forces: &[DVec2],
     into: &mut [DVec2],
 ) {
-    let inv_h2 = 1.0 / (domain.h * domain.h);
-    for (p, f) in points.iter().zip(forces) {
-        let g = *f * inv_h2;
-        for (k, w) in stencil(domain, grid, *p) {
-            into[k] += g * w;
-        }
+    let mut c = Vec::with_capacity(16 * points.len());
+    spread_contributions(domain, grid, points, forces, &mut c);
+    for (k, v) in c {
+        into[k] += v;
     }
 }
 
