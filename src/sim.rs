@@ -193,18 +193,6 @@ impl Simulation {
         Ok(status)
     }
 
-    /// Membranes by cell id, in id order.
-    pub fn cells(&self) -> Vec<(CellId, Membrane)> {
-        let mut v: Vec<(CellId, Membrane)> = self
-            .world
-            .query::<(&CellId, &Membrane)>()
-            .iter()
-            .map(|(id, m)| (*id, m.clone()))
-            .collect();
-        v.sort_by_key(|(id, _)| *id);
-        v
-    }
-
     /// Calls `f` for each membrane in cell-id order, without copying.
     pub fn for_each_cell(&self, mut f: impl FnMut(CellId, &Membrane)) {
         let mut q = self.world.query::<(&CellId, &Membrane)>();

@@ -3,6 +3,8 @@
 //! Γ_s = k_s/2 · ((s − se)/se)², s by the shoelace formula,
 //! ∂s/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1}) (SPEC §3, eq. 3.2.9).
 //!
+//! The total energy of all cells is recorded in the counter `energy.area` [N].
+//!
 //! Reads: Membrane.positions, target_area, material. Writes: Membrane.forces (+=).
 
 use crate::prelude::*;
@@ -38,14 +40,15 @@ impl System for AreaPenalty {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let n = super::par_membranes(ctx.world, |m| {
+        let (n, energy) = super::par_membranes(ctx.world, |m| {
             area_penalty(
                 &m.positions,
                 m.target_area,
                 m.material.area_stiffness,
                 &mut m.forces,
-            );
+            )
         });
+        ctx.res.counters.record("energy.area", energy);
         ctx.processed(n);
         Ok(())
     }

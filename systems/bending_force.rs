@@ -4,6 +4,8 @@
 //! a = r_i − r_{i−1} and b = r_{i+1} − r_i, with
 //! tan(θ/2) = (a×b)/(|a||b| + a·b) (SPEC §3, eq. 3.2.7).
 //!
+//! The total energy of all cells is recorded in the counter `energy.bending` [N].
+//!
 //! Reads: Membrane.positions, material. Writes: Membrane.forces (+=).
 
 use crate::prelude::*;
@@ -54,9 +56,10 @@ impl System for BendingForce {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let n = super::par_membranes(ctx.world, |m| {
-            bending_force(&m.positions, m.material.bending_stiffness, &mut m.forces);
+        let (n, energy) = super::par_membranes(ctx.world, |m| {
+            bending_force(&m.positions, m.material.bending_stiffness, &mut m.forces)
         });
+        ctx.res.counters.record("energy.bending", energy);
         ctx.processed(n);
         Ok(())
     }

@@ -15,7 +15,10 @@ impl System for ClearForces {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let n = super::par_membranes(ctx.world, |m| m.forces.fill(DVec2::ZERO));
+        let (n, _) = super::par_membranes(ctx.world, |m| {
+            m.forces.fill(DVec2::ZERO);
+            0.0
+        });
         ctx.res.fluid.force.fill(DVec2::ZERO);
         ctx.processed(n);
         Ok(())

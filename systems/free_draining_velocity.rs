@@ -29,10 +29,11 @@ impl System for FreeDrainingVelocity {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let inv = 1.0 / ctx.res.params.drag.unwrap_or(f64::NAN);
-        let n = super::par_membranes(ctx.world, |m| {
+        let (n, _) = super::par_membranes(ctx.world, |m| {
             for (v, f) in m.velocities.iter_mut().zip(&m.forces) {
                 *v = *f * inv;
             }
+            0.0
         });
         ctx.processed(n);
         Ok(())

@@ -18,10 +18,11 @@ impl System for IntegrateMembranes {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let dt = ctx.res.clock.dt;
-        let n = super::par_membranes(ctx.world, |m| {
+        let (n, _) = super::par_membranes(ctx.world, |m| {
             for (r, v) in m.positions.iter_mut().zip(&m.velocities) {
                 *r += *v * dt;
             }
+            0.0
         });
         ctx.processed(n);
         Ok(())

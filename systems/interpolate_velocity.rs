@@ -19,7 +19,7 @@ impl System for InterpolateVelocity {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let (domain, grid) = (&ctx.res.domain, &ctx.res.fluid);
-        let n = super::par_membranes(ctx.world, |m| {
+        let (n, _) = super::par_membranes(ctx.world, |m| {
             interpolate(
                 domain,
                 grid,
@@ -27,6 +27,7 @@ impl System for InterpolateVelocity {
                 &m.positions,
                 &mut m.velocities,
             );
+            0.0
         });
         ctx.processed(n);
         Ok(())

@@ -37,14 +37,23 @@ pub fn register_builtin(r: &mut Registry) {
 }
 
 /// Runs `kernel` on every membrane in parallel (one task per cell, so the
-/// result does not depend on the thread count) and returns the node count.
-pub fn par_membranes(world: &mut World, kernel: impl Fn(&mut Membrane) + Sync) -> usize {
-    let mut cells: Vec<&mut Membrane> = world.query_mut::<&mut Membrane>().into_iter().collect();
-    cells
+/// result does not depend on the thread count) and returns the node count
+/// and the sum of the kernel's return values (an energy), added in cell order.
+pub fn par_membranes(
+    world: &mut World,
+    kernel: impl Fn(&mut Membrane) -> f64 + Sync,
+) -> (usize, f64) {
+    let mut cells: Vec<(CellId, &mut Membrane)> = world
+        .query_mut::<(&CellId, &mut Membrane)>()
+        .into_iter()
+        .map(|(id, m)| (*id, m))
+        .collect();
+    cells.sort_by_key(|(id, _)| *id);
+    let values: Vec<(usize, f64)> = cells
         .par_iter_mut()
-        .map(|m| {
-            kernel(m);
-            m.len()
-        })
-        .sum()
+        .map(|(_, m)| (m.len(), kernel(m)))
+        .collect();
+    values
+        .iter()
+        .fold((0, 0.0), |(n, e), (k, v)| (n + k, e + v))
 }

@@ -2,6 +2,8 @@
 //!
 //! E_l = k_l/2 · Σ_i ((l_i − l0)/l0)², l_i = |r_{i+1} − r_i| (SPEC §3, eq. 3.2.6).
 //!
+//! The total energy of all cells is recorded in the counter `energy.spring` [N].
+//!
 //! Reads: Membrane.positions, rest_length, material. Writes: Membrane.forces (+=).
 
 use crate::prelude::*;
@@ -41,14 +43,15 @@ impl System for SpringForce {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let n = super::par_membranes(ctx.world, |m| {
+        let (n, energy) = super::par_membranes(ctx.world, |m| {
             spring_force(
                 &m.positions,
                 m.rest_length,
                 m.material.stretch_stiffness,
                 &mut m.forces,
-            );
+            )
         });
+        ctx.res.counters.record("energy.spring", energy);
         ctx.processed(n);
         Ok(())
     }
