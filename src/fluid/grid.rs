@@ -1,20 +1,29 @@
 use glam::DVec2;
 
+use super::boundary::Boundary;
+use super::mesh::Mesh;
 use crate::resources::Domain;
 
-/// Nodal fields of the fluid on the fine grid.
+/// The grid-fluid resource: nodal fields on the fine grid T_h, the pressure
+/// on the coarse grid T_2h, and the boundary conditions.
 #[derive(Clone, Debug)]
 pub struct FluidGrid {
     /// Nodes stored per direction.
     pub nodes: [usize; 2],
-    /// u [m/s] at the nodes.
+    /// u [m/s] at the nodes (Dirichlet nodes hold their boundary values).
     pub velocity: Vec<DVec2>,
     /// f [N/m³]: the force density spread onto the nodes.
     pub force: Vec<DVec2>,
+    /// p [Pa] at the coarse nodes (empty without a fluid solve).
+    pub pressure: Vec<f64>,
+    /// Coarse nodes stored per direction ([0, 0] without a fluid solve).
+    pub pressure_nodes: [usize; 2],
+    pub boundary: Boundary,
 }
 
 impl FluidGrid {
-    /// A fluid at rest on `domain`'s grid.
+    /// A fluid at rest on `domain`'s grid, with no pressure (the
+    /// free-draining model, which solves no fluid).
     pub fn at_rest(domain: &Domain) -> Self {
         let nodes = domain.nodes();
         let n = nodes[0] * nodes[1];
@@ -22,7 +31,39 @@ impl FluidGrid {
             nodes,
             velocity: vec![DVec2::ZERO; n],
             force: vec![DVec2::ZERO; n],
+            pressure: Vec::new(),
+            pressure_nodes: [0, 0],
+            boundary: Boundary::at_rest(domain.periodic),
         }
+    }
+
+    /// A fluid on `domain`'s grid with the given boundary conditions: the
+    /// Dirichlet nodes carry the undisturbed flow, and so does every other
+    /// node when `undisturbed` (else they are at rest). Pressure zero.
+    pub fn new(domain: &Domain, boundary: Boundary, undisturbed: bool) -> Self {
+        let mesh = Mesh::new(domain.h, domain.cells, boundary);
+        let mut g = FluidGrid {
+            nodes: mesh.nodes,
+            velocity: vec![DVec2::ZERO; mesh.len()],
+            force: vec![DVec2::ZERO; mesh.len()],
+            pressure: vec![0.0; mesh.coarse_len()],
+            pressure_nodes: mesh.coarse,
+            boundary,
+        };
+        for j in 0..mesh.nodes[1] {
+            for i in 0..mesh.nodes[0] {
+                if undisturbed || mesh.is_dirichlet(i, j) {
+                    let k = mesh.idx(i, j);
+                    g.velocity[k] = boundary.flow.velocity(j as f64 * domain.h, domain.size.y);
+                }
+            }
+        }
+        g
+    }
+
+    /// The FE mesh of this grid.
+    pub fn mesh(&self, domain: &Domain) -> Mesh {
+        Mesh::new(domain.h, domain.cells, self.boundary)
     }
 
     #[inline]

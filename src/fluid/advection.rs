@@ -1,0 +1,123 @@
+//! Advection by the wave-like equation method of Dean & Glowinski (SPEC §7d).
+//!
+//! With V frozen and ∇·V = 0, ∂u/∂t + V·∇u = 0 implies
+//! ∂²u/∂t² − ∇·((V·∇u) V) = 0 with u(0) = uⁿ and ∂u/∂t(0) = −V·∇uⁿ. In space:
+//! P1 on the fine triangles with lumped mass M, V taken at each triangle's
+//! centroid; in time: the centred explicit scheme in Q sub-steps τ = Δt/Q,
+//!
+//!     M (u¹ − u⁰) = −τ C u⁰ − (τ²/2) K u⁰,
+//!     M (u^{q+1} − 2u^q + u^{q−1}) = −τ² K u^q,
+//!
+//! with C(u)_a = Σ_T |T| (V_T·∇u_T)/3 and K(u)_a = Σ_T |T| (V_T·∇u_T)(V_T·∇φ_a).
+//! Dirichlet nodes keep their values; on a do-nothing end, the inflow nodes
+//! (V·n < 0) keep theirs and the outflow nodes follow the natural condition
+//! (V·n)(V·∇u) = 0. Q is the smallest count with τ |V|max √2 / h ≤ cfl.
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use super::mesh::{PAR_ELEMS, rows_per_task};
+
+use super::boundary::XBoundary;
+use super::mesh::Mesh;
+
+/// Buffers of the advection sub-steps.
+#[derive(Default)]
+pub struct Advection {
+    /// Per triangle: V at its centroid and V·∇u on it.
+    tri: Vec<[DVec2; 2]>,
+    acc: Vec<DVec2>,
+    prev: Vec<DVec2>,
+    cur: Vec<DVec2>,
+    next: Vec<DVec2>,
+    /// 1/m at moving nodes, 0 at held ones.
+    inv_mass: Vec<f64>,
+}
+
+impl Advection {
+    /// Advects `u` by the frozen velocity `v` over `dt`; returns the number of
+    /// sub-steps Q (0 when V vanishes).
+    pub fn advect(
+        &mut self,
+        mesh: &Mesh,
+        u: &mut [DVec2],
+        v: &[DVec2],
+        dt: f64,
+        cfl: f64,
+    ) -> usize {
+        let vmax = v.iter().fold(0.0_f64, |m, x| m.max(x.length()));
+        if vmax == 0.0 {
+            return 0;
+        }
+        let q = ((dt * vmax * std::f64::consts::SQRT_2 / (cfl * mesh.h)).ceil() as usize).max(1);
+        let tau = dt / q as f64;
+        self.inv_mass.resize(mesh.len(), 0.0);
+        let nx = mesh.nodes[0];
+        let do_nothing = mesh.boundary.x == XBoundary::DoNothingLeft;
+        self.inv_mass
+            .par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, o) in row.iter_mut().enumerate() {
+                    let held = mesh.is_dirichlet(i, j)
+                        || (do_nothing && i == 0 && v[mesh.idx(i, j)].x > 0.0);
+                    *o = if held { 0.0 } else { 1.0 / mesh.mass(i, j) };
+                }
+            });
+        self.prev.clear();
+        self.prev.extend_from_slice(u);
+        self.cur.clear();
+        self.cur.extend_from_slice(u);
+        self.next.resize(u.len(), DVec2::ZERO);
+        self.acc.resize(u.len(), DVec2::ZERO);
+        let area = 0.5 * mesh.h * mesh.h;
+        let inv_h = 1.0 / mesh.h;
+        for step in 0..q {
+            self.slopes(mesh, v);
+            // acc = −τ² K u^q (and, on the first sub-step, half of it plus −τ C u⁰)
+            let (ck, cc) = if step == 0 {
+                (-0.5 * tau * tau * area * inv_h, -tau * area / 3.0)
+            } else {
+                (-tau * tau * area * inv_h, 0.0)
+            };
+            mesh.gather(&self.tri, &mut self.acc, |acc: &mut DVec2, [vt, st], g| {
+                *acc += *st * (ck * vt.dot(g) + cc);
+            });
+            let first = step == 0;
+            self.next
+                .par_iter_mut()
+                .with_min_len(PAR_ELEMS)
+                .zip(&self.cur)
+                .zip(&self.prev)
+                .zip(&self.acc)
+                .zip(&self.inv_mass)
+                .for_each(|((((n, c), p), a), m)| {
+                    *n = if first {
+                        *c + *a * *m
+                    } else {
+                        *c * 2.0 - *p + *a * *m
+                    };
+                });
+            std::mem::swap(&mut self.prev, &mut self.cur);
+            std::mem::swap(&mut self.cur, &mut self.next);
+        }
+        u.copy_from_slice(&self.cur);
+        q
+    }
+
+    /// Per triangle: V at the centroid and V·∇u with u = `self.cur`.
+    fn slopes(&mut self, mesh: &Mesh, v: &[DVec2]) {
+        let inv_h = 1.0 / mesh.h;
+        let third = 1.0 / 3.0;
+        let u = &self.cur;
+        mesh.per_triangle(&mut self.tri, |[a, b, c, d]| {
+            let vl = (v[a] + v[b] + v[c]) * third;
+            let vu = (v[a] + v[c] + v[d]) * third;
+            [
+                [vl, ((u[b] - u[a]) * vl.x + (u[c] - u[b]) * vl.y) * inv_h],
+                [vu, ((u[c] - u[d]) * vu.x + (u[d] - u[a]) * vu.y) * inv_h],
+            ]
+        });
+    }
+}

@@ -1,0 +1,521 @@
+//! The fast direct elliptic solver (SPEC §6, Appendix A).
+//!
+//! Solves `L u = b` with `L = m W_x ⊗ W_y + s (K_x ⊗ W_y + W_x ⊗ K_y)` on a
+//! rectangle of unknowns: the lumped-mass (m = α h²) plus stiffness (s = ν)
+//! operator of one velocity component, or the pressure Laplacian (m = 0,
+//! s = 1). W is the 1D lumped-mass weight (½ at a natural end), K the 1D
+//! stiffness ([−1, 2, −1], row [1, −1] at a natural end).
+//!
+//! In x the generalised eigenproblem `K_x v = λ W_x v` is diagonalised by a
+//! fast transform chosen by the end conditions:
+//!
+//! | x ends | unknowns | transform | λ_k |
+//! |---|---|---|---|
+//! | periodic | n | real FFT | 2 − 2 cos(2πk/n) |
+//! | Dirichlet, Dirichlet | n interior | DST-I | 2 − 2 cos(π(k+1)/(n+1)) |
+//! | natural, Dirichlet | n | DCT-III / DCT-II (quarter wave) | 2 − 2 cos(π(k+½)/n) |
+//! | natural, natural | n | DCT-I | 2 − 2 cos(πk/(n−1)) |
+//!
+//! Each mode k leaves the symmetric tridiagonal system
+//! `((m + s λ_k) W_y + s K_y) û_k = (Vᵀb)_k / D_k` in y (cyclic if periodic),
+//! factorised once and solved by the Thomas algorithm (Sherman–Morrison for
+//! the cyclic case), all modes at once row by row. The cost is O(n log n).
+//! A singular operator (m = 0 with no Dirichlet end in either direction) is
+//! solved on the right-hand side projected to zero sum, returning the
+//! solution of zero mean (weighted by W).
+//!
+//! The transforms come from `realfft` and `rustdct`; the result is the same
+//! for any thread count (each row and each mode is computed by one task).
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::mesh::rows_per_task;
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustdct::{Dct1, DctPlanner, Dst1, TransformType2And3};
+
+/// The end conditions of one direction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ends {
+    Periodic,
+    /// Dirichlet at both ends; the unknowns are the interior nodes.
+    Dirichlet,
+    /// Natural at the first node, Dirichlet just after the last.
+    NaturalDirichlet,
+    /// Dirichlet just before the first node, natural at the last.
+    DirichletNatural,
+    /// Natural at both ends.
+    Natural,
+}
+
+impl Ends {
+    fn natural_first(self) -> bool {
+        matches!(self, Ends::NaturalDirichlet | Ends::Natural)
+    }
+    fn natural_last(self) -> bool {
+        matches!(self, Ends::DirichletNatural | Ends::Natural)
+    }
+    /// Whether the 1D stiffness has a constant null vector.
+    fn singular(self) -> bool {
+        matches!(self, Ends::Periodic | Ends::Natural)
+    }
+}
+
+enum Transform {
+    Fourier(Arc<dyn RealToComplex<f64>>, Arc<dyn ComplexToReal<f64>>),
+    Sine(Arc<dyn Dst1<f64>>),
+    Quarter(Arc<dyn TransformType2And3<f64>>, bool),
+    Cosine(Arc<dyn Dct1<f64>>),
+}
+
+/// Mode columns solved together by one task.
+const BLOCK: usize = 32;
+
+/// The Thomas factorisation of a block of mode columns.
+struct Block {
+    /// First coefficient column.
+    c0: usize,
+    width: usize,
+    /// Per (row, column): upper / pivot and 1 / pivot.
+    cp: Vec<f64>,
+    inv: Vec<f64>,
+    /// Cyclic (periodic y): the Sherman–Morrison vector z per (row, column),
+    /// and per column a/γ and 1 / (1 + v·z).
+    z: Vec<f64>,
+    ratio: Vec<f64>,
+    denom: Vec<f64>,
+    /// Columns whose operator is singular (pinned at row 0, then mean-free).
+    pinned: Vec<bool>,
+    /// The off-diagonal −s.
+    off: f64,
+    /// The block's right-hand sides and solutions, row-major (rows × width).
+    data: Vec<f64>,
+}
+
+/// A fast solver of `L u = b` for fixed m, s and end conditions.
+pub struct FastSolver {
+    n: [usize; 2],
+    ends: [Ends; 2],
+    transform: Transform,
+    /// Coefficients per row (2 (n/2 + 1) for the FFT, else n).
+    m: usize,
+    /// Per coefficient: 1 / D_k (the synthesis scale).
+    scale: Vec<f64>,
+    blocks: Vec<Block>,
+    /// Whether L itself is singular (then b is projected to zero sum).
+    singular: bool,
+    /// Row-major coefficients, n_y × m.
+    coeffs: Vec<f64>,
+    /// The y weights W_y per row.
+    wy: Vec<f64>,
+}
+
+impl FastSolver {
+    /// A solver for `n[0] × n[1]` unknowns with the given end conditions,
+    /// mass coefficient `mass` (α h²) and stiffness coefficient `stiffness` (ν).
+    pub fn new(n: [usize; 2], ends: [Ends; 2], mass: f64, stiffness: f64) -> Self {
+        assert!(
+            n[0] >= 2 && n[1] >= 3,
+            "fast solver needs at least 2 x 3 unknowns"
+        );
+        assert!(stiffness > 0.0 && mass >= 0.0);
+        let nx = n[0];
+        let (transform, m, lambda, scale): (Transform, usize, Vec<f64>, Vec<f64>) = match ends[0] {
+            Ends::Periodic => {
+                let mut p = RealFftPlanner::<f64>::new();
+                let modes = nx / 2 + 1;
+                let lambda = (0..2 * modes)
+                    .map(|c| {
+                        2.0 - 2.0 * (2.0 * std::f64::consts::PI * (c / 2) as f64 / nx as f64).cos()
+                    })
+                    .collect();
+                (
+                    Transform::Fourier(p.plan_fft_forward(nx), p.plan_fft_inverse(nx)),
+                    2 * modes,
+                    lambda,
+                    vec![1.0 / nx as f64; 2 * modes],
+                )
+            }
+            Ends::Dirichlet => {
+                let lambda = (0..nx)
+                    .map(|k| {
+                        2.0 - 2.0 * (std::f64::consts::PI * (k + 1) as f64 / (nx + 1) as f64).cos()
+                    })
+                    .collect();
+                (
+                    Transform::Sine(DctPlanner::new().plan_dst1(nx)),
+                    nx,
+                    lambda,
+                    vec![2.0 / (nx + 1) as f64; nx],
+                )
+            }
+            Ends::NaturalDirichlet | Ends::DirichletNatural => {
+                let lambda = (0..nx)
+                    .map(|k| {
+                        2.0 - 2.0 * (std::f64::consts::PI * (k as f64 + 0.5) / nx as f64).cos()
+                    })
+                    .collect();
+                (
+                    Transform::Quarter(
+                        DctPlanner::new().plan_dct2(nx),
+                        ends[0] == Ends::DirichletNatural,
+                    ),
+                    nx,
+                    lambda,
+                    vec![2.0 / nx as f64; nx],
+                )
+            }
+            Ends::Natural => {
+                let lambda = (0..nx)
+                    .map(|k| 2.0 - 2.0 * (std::f64::consts::PI * k as f64 / (nx - 1) as f64).cos())
+                    .collect();
+                let mut scale = vec![2.0 / (nx - 1) as f64; nx];
+                scale[0] = 1.0 / (nx - 1) as f64;
+                scale[nx - 1] = 1.0 / (nx - 1) as f64;
+                (
+                    Transform::Cosine(DctPlanner::new().plan_dct1(nx)),
+                    nx,
+                    lambda,
+                    scale,
+                )
+            }
+        };
+
+        let ny = n[1];
+        let ey = ends[1];
+        let wy: Vec<f64> = (0..ny)
+            .map(|j| {
+                if (j == 0 && ey.natural_first()) || (j == ny - 1 && ey.natural_last()) {
+                    0.5
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let ky: Vec<f64> = wy
+            .iter()
+            .map(|w| if *w == 0.5 { 1.0 } else { 2.0 })
+            .collect();
+        let singular_x = |c: usize| -> bool {
+            // the constant x-mode: FFT mode 0 (both its parts), DCT-I mode 0
+            match ends[0] {
+                Ends::Periodic => c < 2,
+                Ends::Natural => c == 0,
+                _ => false,
+            }
+        };
+        let singular = mass == 0.0 && ends[0].singular() && ey.singular();
+        let off = -stiffness;
+        let blocks = (0..m.div_ceil(BLOCK))
+            .map(|b| {
+                let c0 = b * BLOCK;
+                let width = BLOCK.min(m - c0);
+                let mut blk = Block {
+                    c0,
+                    width,
+                    cp: vec![0.0; ny * width],
+                    inv: vec![0.0; ny * width],
+                    z: Vec::new(),
+                    ratio: vec![0.0; width],
+                    denom: vec![0.0; width],
+                    pinned: vec![false; width],
+                    off,
+                    data: vec![0.0; ny * width],
+                };
+                if ey == Ends::Periodic {
+                    blk.z = vec![0.0; ny * width];
+                }
+                for w in 0..width {
+                    let c = c0 + w;
+                    let a = mass + stiffness * lambda[c];
+                    let diag = |j: usize| a * wy[j] + stiffness * ky[j];
+                    let pinned = singular && singular_x(c);
+                    blk.pinned[w] = pinned;
+                    let cyclic = ey == Ends::Periodic && !pinned;
+                    // Sherman–Morrison: A = T' + u vᵀ, u = (γ, 0.., off), v = (1, 0.., off/γ)
+                    let gamma = -diag(0);
+                    let mut d: Vec<f64> = (0..ny).map(diag).collect();
+                    if cyclic {
+                        d[0] -= gamma;
+                        d[ny - 1] -= off * off / gamma;
+                    }
+                    let upper = |j: usize| if pinned && j == 0 { 0.0 } else { off };
+                    if pinned {
+                        d[0] = 1.0;
+                    }
+                    let mut cp_prev = 0.0;
+                    for j in 0..ny {
+                        let lower = if j == 0 || (pinned && j == 1) {
+                            0.0
+                        } else {
+                            off
+                        };
+                        let den = d[j] - lower * cp_prev;
+                        let inv = 1.0 / den;
+                        let cp = upper(j) * inv;
+                        blk.inv[j * width + w] = inv;
+                        blk.cp[j * width + w] = cp;
+                        cp_prev = cp;
+                    }
+                    if cyclic {
+                        // z = T'^{-1} u
+                        let mut z: Vec<f64> = vec![0.0; ny];
+                        let mut prev = 0.0;
+                        for j in 0..ny {
+                            let rhs = if j == 0 {
+                                gamma
+                            } else if j == ny - 1 {
+                                off
+                            } else {
+                                0.0
+                            };
+                            let lower = if j == 0 { 0.0 } else { off };
+                            prev = (rhs - lower * prev) * blk.inv[j * width + w];
+                            z[j] = prev;
+                        }
+                        for j in (0..ny - 1).rev() {
+                            z[j] -= blk.cp[j * width + w] * z[j + 1];
+                        }
+                        let ratio = off / gamma;
+                        blk.ratio[w] = ratio;
+                        blk.denom[w] = 1.0 / (1.0 + z[0] + ratio * z[ny - 1]);
+                        for j in 0..ny {
+                            blk.z[j * width + w] = z[j];
+                        }
+                    }
+                }
+                blk
+            })
+            .collect();
+        FastSolver {
+            n,
+            ends,
+            transform,
+            m,
+            scale,
+            blocks,
+            singular,
+            coeffs: vec![0.0; ny * m],
+            wy,
+        }
+    }
+
+    /// Unknowns per direction.
+    pub fn unknowns(&self) -> [usize; 2] {
+        self.n
+    }
+
+    pub fn ends(&self) -> [Ends; 2] {
+        self.ends
+    }
+
+    /// Solves `L u = b` in place (`b` row-major, `n[0]` per row).
+    pub fn solve(&mut self, b: &mut [f64]) {
+        let [nx, ny] = self.n;
+        assert_eq!(b.len(), nx * ny);
+        if self.singular {
+            let mean = b.iter().sum::<f64>() / b.len() as f64;
+            b.iter_mut().for_each(|x| *x -= mean);
+        }
+        let m = self.m;
+        // 1. analysis along x, row by row
+        let transform = &self.transform;
+        self.coeffs
+            .par_chunks_mut(m)
+            .zip(b.par_chunks(nx))
+            .with_min_len(rows_per_task(nx))
+            .for_each_init(
+                || Scratch::new(transform, nx),
+                |s, (out, row)| s.analyse(transform, row, out),
+            );
+        // 2. the tridiagonal solves in y, a block of modes per task
+        let (coeffs, wy) = (&self.coeffs, &self.wy);
+        self.blocks.par_iter_mut().for_each(|blk| {
+            let w = blk.width;
+            for j in 0..ny {
+                blk.data[j * w..(j + 1) * w]
+                    .copy_from_slice(&coeffs[j * m + blk.c0..j * m + blk.c0 + w]);
+            }
+            blk.solve(ny, wy);
+        });
+        // 3. synthesis along x
+        let (blocks, scale) = (&self.blocks, &self.scale);
+        b.par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each_init(
+                || (Scratch::new(transform, nx), vec![0.0; m]),
+                |(s, c), (j, row)| {
+                    for blk in blocks {
+                        let w = blk.width;
+                        c[blk.c0..blk.c0 + w].copy_from_slice(&blk.data[j * w..(j + 1) * w]);
+                    }
+                    c.iter_mut().zip(scale).for_each(|(x, s)| *x *= s);
+                    s.synthesise(transform, c, row);
+                },
+            );
+    }
+}
+
+impl Block {
+    /// Solves the block's columns in place (`data` holds the right-hand sides).
+    fn solve(&mut self, ny: usize, wy: &[f64]) {
+        let w = self.width;
+        let off = self.off;
+        let d = &mut self.data;
+        // forward sweep: d_j = (b_j − lower_j d_{j−1}) / pivot_j. A pinned
+        // column's row 0 is the equation u_0 = 0, decoupled from row 1.
+        for k in 0..w {
+            d[k] = if self.pinned[k] {
+                0.0
+            } else {
+                d[k] * self.inv[k]
+            };
+        }
+        for j in 1..ny {
+            for k in 0..w {
+                let i = j * w + k;
+                d[i] = (d[i] - off * d[i - w]) * self.inv[i];
+            }
+        }
+        // back substitution: u_j = d_j − cp_j u_{j+1}
+        for j in (0..ny - 1).rev() {
+            for k in 0..w {
+                let i = j * w + k;
+                d[i] -= self.cp[i] * d[i + w];
+            }
+        }
+        // cyclic correction: u = y − (v·y) / (1 + v·z) z
+        if !self.z.is_empty() {
+            for k in 0..w {
+                if self.pinned[k] {
+                    continue;
+                }
+                let f = (d[k] + self.ratio[k] * d[(ny - 1) * w + k]) * self.denom[k];
+                for j in 0..ny {
+                    d[j * w + k] -= f * self.z[j * w + k];
+                }
+            }
+        }
+        // a singular column: the solution of zero (W-weighted) mean
+        for k in 0..w {
+            if self.pinned[k] {
+                let (mut s, mut ws) = (0.0, 0.0);
+                for (j, wj) in wy.iter().enumerate() {
+                    s += wj * d[j * w + k];
+                    ws += wj;
+                }
+                let mean = s / ws;
+                for j in 0..ny {
+                    d[j * w + k] -= mean;
+                }
+            }
+        }
+    }
+}
+
+/// Per-task buffers for the transforms.
+struct Scratch {
+    buf: Vec<f64>,
+    spec: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+    real_scratch: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(t: &Transform, n: usize) -> Self {
+        let (spec, scratch, real_scratch) = match t {
+            Transform::Fourier(f, i) => (
+                vec![Complex::default(); n / 2 + 1],
+                vec![Complex::default(); f.get_scratch_len().max(i.get_scratch_len())],
+                Vec::new(),
+            ),
+            Transform::Sine(d) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
+            Transform::Quarter(d, _) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
+            Transform::Cosine(d) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
+        };
+        Scratch {
+            buf: vec![0.0; n],
+            spec,
+            scratch,
+            real_scratch,
+        }
+    }
+
+    /// out = Vᵀ row (unweighted analysis).
+    fn analyse(&mut self, t: &Transform, row: &[f64], out: &mut [f64]) {
+        let n = row.len();
+        match t {
+            Transform::Fourier(f, _) => {
+                self.buf.copy_from_slice(row);
+                f.process_with_scratch(&mut self.buf, &mut self.spec, &mut self.scratch)
+                    .expect("FFT buffer sizes are fixed at construction");
+                for (k, z) in self.spec.iter().enumerate() {
+                    out[2 * k] = z.re;
+                    out[2 * k + 1] = z.im;
+                }
+            }
+            Transform::Sine(d) => {
+                out.copy_from_slice(row);
+                d.process_dst1_with_scratch(out, &mut self.real_scratch);
+            }
+            Transform::Quarter(d, reversed) => {
+                if *reversed {
+                    out.iter_mut()
+                        .zip(row.iter().rev())
+                        .for_each(|(o, r)| *o = *r);
+                } else {
+                    out.copy_from_slice(row);
+                }
+                out[0] *= 2.0;
+                d.process_dct3_with_scratch(out, &mut self.real_scratch);
+            }
+            Transform::Cosine(d) => {
+                out.copy_from_slice(row);
+                out[0] *= 2.0;
+                out[n - 1] *= 2.0;
+                d.process_dct1_with_scratch(out, &mut self.real_scratch);
+            }
+        }
+    }
+
+    /// row = V c (c already divided by D_k).
+    fn synthesise(&mut self, t: &Transform, c: &mut [f64], row: &mut [f64]) {
+        let n = row.len();
+        match t {
+            Transform::Fourier(_, i) => {
+                for (k, z) in self.spec.iter_mut().enumerate() {
+                    *z = Complex::new(c[2 * k], c[2 * k + 1]);
+                }
+                self.spec[0].im = 0.0;
+                if n % 2 == 0 {
+                    self.spec[n / 2].im = 0.0;
+                }
+                i.process_with_scratch(&mut self.spec, row, &mut self.scratch)
+                    .expect("FFT buffer sizes are fixed at construction");
+            }
+            Transform::Sine(d) => {
+                d.process_dst1_with_scratch(c, &mut self.real_scratch);
+                row.copy_from_slice(c);
+            }
+            Transform::Quarter(d, reversed) => {
+                d.process_dct2_with_scratch(c, &mut self.real_scratch);
+                if *reversed {
+                    row.iter_mut()
+                        .zip(c.iter().rev())
+                        .for_each(|(o, r)| *o = *r);
+                } else {
+                    row.copy_from_slice(c);
+                }
+            }
+            Transform::Cosine(d) => {
+                c[0] *= 2.0;
+                c[n - 1] *= 2.0;
+                d.process_dct1_with_scratch(c, &mut self.real_scratch);
+                row.copy_from_slice(c);
+            }
+        }
+    }
+}

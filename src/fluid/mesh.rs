@@ -1,0 +1,411 @@
+//! The finite-element layout on the structured grid and its operators as
+//! stencils over arrays (SPEC Appendix A).
+//!
+//! Fine nodes (i, j) sit at (i h, j h); each square [i, i+1] × [j, j+1] is cut
+//! by its diagonal from (i, j) to (i+1, j+1) into a lower triangle
+//! L = {A(i,j), B(i+1,j), C(i+1,j+1)} and an upper one U = {A(i,j),
+//! C(i+1,j+1), D(i,j+1)}. Velocity is P1 on these triangles; pressure is P1
+//! on the twice coarser grid of the same pattern, whose node (I, J) is the
+//! fine node (2I, 2J); every other fine node is the midpoint of a coarse edge.
+//!
+//! - Stiffness ∫∇φa·∇φb: the 5-point stencil, written `W_y ⊗ K_x + W_x ⊗ K_y`
+//!   with 1D weights W (½ at a non-periodic end) and 1D stiffness K (row
+//!   [1, −1] at a natural end).
+//! - Lumped mass: h² W_x W_y.
+//! - b(v, q) = ∫ q ∇·v, exact per fine triangle: |T| (∇·v)_T q(c_T), with q
+//!   the coarse P1 interpolant; assembled as a per-triangle pass, a gather to
+//!   the fine nodes and a restriction to the coarse nodes (B), or the reverse
+//!   (Bᵀ). No matrix is stored; every pass runs in parallel by rows and is
+//!   deterministic (each output value is computed by one task, in a fixed order).
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use super::boundary::{Boundary, XBoundary};
+use super::elliptic::Ends;
+
+/// Elements per rayon task in element-wise loops: smaller tasks cost more
+/// in scheduling than they save on a few cores.
+pub const PAR_ELEMS: usize = 32768;
+
+/// Rows per rayon task for rows of `row_len` elements.
+pub fn rows_per_task(row_len: usize) -> usize {
+    (PAR_ELEMS / 2 / row_len.max(1)).max(1)
+}
+
+/// The neighbour below index `i` of `n` stored indices, wrapping if periodic.
+#[inline]
+fn step_down(i: usize, n: usize, periodic: bool) -> Option<usize> {
+    if i > 0 {
+        Some(i - 1)
+    } else if periodic {
+        Some(n - 1)
+    } else {
+        None
+    }
+}
+
+/// The neighbour above index `i` of `n` stored indices, wrapping if periodic.
+#[inline]
+fn step_up(i: usize, n: usize, periodic: bool) -> Option<usize> {
+    if i + 1 < n {
+        Some(i + 1)
+    } else if periodic {
+        Some(0)
+    } else {
+        None
+    }
+}
+
+/// The grid, its boundary conditions and the FE operators on it.
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    /// h [m]: the fine (velocity) spacing.
+    pub h: f64,
+    /// Fine grid cells per direction (both even).
+    pub cells: [usize; 2],
+    pub boundary: Boundary,
+    /// Fine nodes stored per direction.
+    pub nodes: [usize; 2],
+    /// Coarse (pressure) nodes stored per direction.
+    pub coarse: [usize; 2],
+}
+
+/// Each fine node's six triangles: the square it belongs to, as an offset
+/// subtracted from the node, the triangle (0 lower, 1 upper), and the node's
+/// ∇φ on it in units of 1/h.
+const ROLES: [(usize, usize, usize, DVec2); 6] = [
+    (0, 0, 0, DVec2::new(-1.0, 0.0)), // A of L(i, j)
+    (0, 0, 1, DVec2::new(0.0, -1.0)), // A of U(i, j)
+    (1, 0, 0, DVec2::new(1.0, -1.0)), // B of L(i-1, j)
+    (1, 1, 0, DVec2::new(0.0, 1.0)),  // C of L(i-1, j-1)
+    (1, 1, 1, DVec2::new(1.0, 0.0)),  // C of U(i-1, j-1)
+    (0, 1, 1, DVec2::new(-1.0, 1.0)), // D of U(i, j-1)
+];
+
+impl Mesh {
+    /// The mesh of a `cells[0] × cells[1]` grid of spacing `h`; both counts must be even.
+    pub fn new(h: f64, cells: [usize; 2], boundary: Boundary) -> Self {
+        assert!(
+            cells.iter().all(|c| c % 2 == 0 && *c >= 4),
+            "the P1-iso-P2 mesh needs an even number (>= 4) of cells per direction, got {cells:?}"
+        );
+        let periodic = boundary.periodic();
+        let nodes = [0, 1].map(|d| cells[d] + usize::from(!periodic[d]));
+        let coarse = [0, 1].map(|d| cells[d] / 2 + usize::from(!periodic[d]));
+        Mesh {
+            h,
+            cells,
+            boundary,
+            nodes,
+            coarse,
+        }
+    }
+
+    pub fn periodic(&self) -> [bool; 2] {
+        self.boundary.periodic()
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes[0] * self.nodes[1]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn coarse_len(&self) -> usize {
+        self.coarse[0] * self.coarse[1]
+    }
+
+    #[inline]
+    pub fn idx(&self, i: usize, j: usize) -> usize {
+        j * self.nodes[0] + i
+    }
+
+    #[inline]
+    pub fn coarse_idx(&self, i: usize, j: usize) -> usize {
+        j * self.coarse[0] + i
+    }
+
+    /// Whether fine node (i, j) carries a Dirichlet value.
+    #[inline]
+    pub fn is_dirichlet(&self, i: usize, j: usize) -> bool {
+        let wall = !self.boundary.periodic_y && (j == 0 || j == self.cells[1]);
+        wall || match self.boundary.x {
+            XBoundary::Periodic => false,
+            XBoundary::Dirichlet => i == 0 || i == self.cells[0],
+            XBoundary::DoNothingLeft => i == self.cells[0],
+        }
+    }
+
+    /// The 1D lumped-mass weight of node `i` along direction `d`: ½ at a
+    /// non-periodic end, 1 elsewhere.
+    #[inline]
+    fn weight(i: usize, last: usize, periodic: bool) -> f64 {
+        if !periodic && (i == 0 || i == last) {
+            0.5
+        } else {
+            1.0
+        }
+    }
+
+    /// Lumped mass of fine node (i, j) [m²].
+    #[inline]
+    pub fn mass(&self, i: usize, j: usize) -> f64 {
+        let p = self.periodic();
+        self.h
+            * self.h
+            * Self::weight(i, self.cells[0], p[0])
+            * Self::weight(j, self.cells[1], p[1])
+    }
+
+    /// Lumped pressure mass of coarse node (I, J) [m²].
+    #[inline]
+    pub fn coarse_mass(&self, i: usize, j: usize) -> f64 {
+        let p = self.periodic();
+        4.0 * self.h
+            * self.h
+            * Self::weight(i, self.cells[0] / 2, p[0])
+            * Self::weight(j, self.cells[1] / 2, p[1])
+    }
+
+    /// Velocity unknowns: (first node, count) per direction, and the end
+    /// conditions of the elliptic operator on them.
+    pub fn velocity_unknowns(&self) -> ([usize; 2], [usize; 2], [Ends; 2]) {
+        let [cx, cy] = self.cells;
+        let (x0, nx, ex) = match self.boundary.x {
+            XBoundary::Periodic => (0, cx, Ends::Periodic),
+            XBoundary::Dirichlet => (1, cx - 1, Ends::Dirichlet),
+            XBoundary::DoNothingLeft => (0, cx, Ends::NaturalDirichlet),
+        };
+        let (y0, ny, ey) = if self.boundary.periodic_y {
+            (0, cy, Ends::Periodic)
+        } else {
+            (1, cy - 1, Ends::Dirichlet)
+        };
+        ([x0, y0], [nx, ny], [ex, ey])
+    }
+
+    /// The pressure Laplacian's unknowns for the Cahouet–Chabard
+    /// preconditioner: natural where the velocity is Dirichlet, p = 0 on a
+    /// do-nothing end.
+    pub fn pressure_unknowns(&self) -> ([usize; 2], [usize; 2], [Ends; 2]) {
+        let [cx, cy] = [self.cells[0] / 2, self.cells[1] / 2];
+        let (x0, nx, ex) = match self.boundary.x {
+            XBoundary::Periodic => (0, cx, Ends::Periodic),
+            XBoundary::Dirichlet => (0, cx + 1, Ends::Natural),
+            XBoundary::DoNothingLeft => (1, cx, Ends::DirichletNatural),
+        };
+        let (ny, ey) = if self.boundary.periodic_y {
+            (cy, Ends::Periodic)
+        } else {
+            (cy + 1, Ends::Natural)
+        };
+        ([x0, 0], [nx, ny], [ex, ey])
+    }
+
+    /// A value per fine triangle, computed in parallel by rows of squares:
+    /// `f(corners)` gets the node indices [A(i,j), B(i+1,j), C(i+1,j+1),
+    /// D(i,j+1)] of a square and returns [lower, upper].
+    pub fn per_triangle<T: Send + Copy + Default>(
+        &self,
+        out: &mut Vec<T>,
+        f: impl Fn([usize; 4]) -> [T; 2] + Sync,
+    ) {
+        let [cx, cy] = self.cells;
+        let [nx, ny] = self.nodes;
+        out.resize(2 * cx * cy, T::default());
+        out.par_chunks_mut(2 * cx)
+            .with_min_len(rows_per_task(2 * cx))
+            .enumerate()
+            .for_each(|(sj, row)| {
+                // a square's far corner wraps only on a periodic seam
+                let (r0, r1) = (sj * nx, if sj + 1 == ny { 0 } else { (sj + 1) * nx });
+                for si in 0..cx {
+                    let i1 = if si + 1 == nx { 0 } else { si + 1 };
+                    let [l, u] = f([r0 + si, r0 + i1, r1 + i1, r1 + si]);
+                    row[2 * si] = l;
+                    row[2 * si + 1] = u;
+                }
+            });
+    }
+
+    /// Gathers per-triangle values onto the fine nodes, in parallel by rows:
+    /// `f(acc, value, grad)` is called for each of the node's triangles (in a
+    /// fixed order) with the node's ∇φ on it in units of 1/h.
+    pub fn gather<T: Sync, R: Send + Copy + Default>(
+        &self,
+        tri: &[T],
+        out: &mut [R],
+        f: impl Fn(&mut R, &T, DVec2) + Sync,
+    ) {
+        let [nx, _] = self.nodes;
+        let [cx, cy] = self.cells;
+        let p = self.periodic();
+        // the squares right of / left of node i (above / below node j)
+        let here = |i: usize, c: usize| (i < c).then_some(i);
+        out.par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each(|(j, row)| {
+                let (sj, sjm) = (here(j, cy), step_down(j, cy, p[1]));
+                for (i, o) in row.iter_mut().enumerate() {
+                    let (si, sim) = (here(i, cx), step_down(i, cx, p[0]));
+                    let mut acc = R::default();
+                    let sq = |a: Option<usize>, b: Option<usize>| Some(2 * (b? * cx + a?));
+                    let squares = [
+                        sq(si, sj),
+                        sq(si, sj),
+                        sq(sim, sj),
+                        sq(sim, sjm),
+                        sq(sim, sjm),
+                        sq(si, sjm),
+                    ];
+                    for (s, (_, _, t, g)) in squares.into_iter().zip(ROLES) {
+                        if let Some(s) = s {
+                            f(&mut acc, &tri[s + t], g);
+                        }
+                    }
+                    *o = acc;
+                }
+            });
+    }
+
+    /// B u: the divergence form ∫ q ∇·u against each coarse basis function [m²/s].
+    /// `tri` and `fine` are scratch.
+    pub fn divergence(
+        &self,
+        u: &[DVec2],
+        out: &mut [f64],
+        tri: &mut Vec<f64>,
+        fine: &mut Vec<f64>,
+    ) {
+        let half_h = 0.5 * self.h;
+        // |T| (∇·u)_T = (h²/2) (∂x u + ∂y v)
+        self.per_triangle(tri, |[a, b, c, d]| {
+            [
+                half_h * ((u[b].x - u[a].x) + (u[c].y - u[b].y)),
+                half_h * ((u[c].x - u[d].x) + (u[d].y - u[a].y)),
+            ]
+        });
+        fine.resize(self.len(), 0.0);
+        self.gather(tri, fine, |acc, t, _| *acc += t / 3.0);
+        self.restrict(fine, out);
+    }
+
+    /// Bᵀ q: the fine-node vectors ∫ q ∇·φ_a [m], the gradient term of the
+    /// momentum equation. `tri` and `fine` are scratch.
+    pub fn gradient(&self, q: &[f64], out: &mut [DVec2], tri: &mut Vec<f64>, fine: &mut Vec<f64>) {
+        fine.resize(self.len(), 0.0);
+        self.prolong(q, fine);
+        let area3 = self.h * self.h / 6.0; // |T| / 3
+        self.per_triangle(tri, |[a, b, c, d]| {
+            [
+                area3 * (fine[a] + fine[b] + fine[c]),
+                area3 * (fine[a] + fine[c] + fine[d]),
+            ]
+        });
+        let inv_h = 1.0 / self.h;
+        self.gather(tri, out, |acc, t, g| *acc += g * (t * inv_h));
+    }
+
+    /// Fine values of the coarse P1 field q: the value at coarse nodes, the
+    /// mean of the edge's ends at coarse edge midpoints.
+    pub fn prolong(&self, q: &[f64], out: &mut [f64]) {
+        let nx = self.nodes[0];
+        let [ncx, ncy] = self.coarse;
+        out.par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each(|(j, row)| {
+                let cj = j / 2;
+                // an odd fine row lies between coarse rows cj and cj + 1 (wrapping)
+                let cj1 = if j % 2 == 1 {
+                    Some(if cj + 1 == ncy { 0 } else { cj + 1 })
+                } else {
+                    None
+                };
+                for (i, o) in row.iter_mut().enumerate() {
+                    let ci = i / 2;
+                    let ci1 = if i % 2 == 1 {
+                        if ci + 1 == ncx { 0 } else { ci + 1 }
+                    } else {
+                        ci
+                    };
+                    let a = q[cj * ncx + ci];
+                    *o = match (i % 2, cj1) {
+                        (0, None) => a,
+                        (_, None) => 0.5 * (a + q[cj * ncx + ci1]),
+                        (_, Some(cj1)) => 0.5 * (a + q[cj1 * ncx + ci1]),
+                    };
+                }
+            });
+    }
+
+    /// The transpose of [`Mesh::prolong`]: each coarse node collects its own
+    /// fine value and half of each of its six edge midpoints'.
+    pub fn restrict(&self, fine: &[f64], out: &mut [f64]) {
+        let [nx, ny] = self.nodes;
+        let p = self.periodic();
+        let ncx = self.coarse[0];
+        out.par_chunks_mut(ncx)
+            .with_min_len(rows_per_task(ncx))
+            .enumerate()
+            .for_each(|(cj, row)| {
+                let j = 2 * cj;
+                let (jm, jp) = (step_down(j, ny, p[1]), step_up(j, ny, p[1]));
+                for (ci, o) in row.iter_mut().enumerate() {
+                    let i = 2 * ci;
+                    let (im, ip) = (step_down(i, nx, p[0]), step_up(i, nx, p[0]));
+                    let at = |a: Option<usize>, b: Option<usize>| match (a, b) {
+                        (Some(a), Some(b)) => fine[b * nx + a],
+                        _ => 0.0,
+                    };
+                    let mid = at(ip, Some(j))
+                        + at(im, Some(j))
+                        + at(Some(i), jp)
+                        + at(Some(i), jm)
+                        + at(ip, jp)
+                        + at(im, jm);
+                    *o = fine[j * nx + i] + 0.5 * mid;
+                }
+            });
+    }
+
+    /// The 5-point stiffness `W_y K_x + W_x K_y` applied to each component of
+    /// `u` at every node (rows of Dirichlet nodes are meaningless).
+    pub fn stiffness(&self, u: &[DVec2], out: &mut [DVec2]) {
+        let [nx, ny] = self.nodes;
+        let [cx, cy] = self.cells;
+        let p = self.periodic();
+        out.par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each(|(j, row)| {
+                let wy = Self::weight(j, cy, p[1]);
+                let (jm, jp) = (step_down(j, ny, p[1]), step_up(j, ny, p[1]));
+                for (i, o) in row.iter_mut().enumerate() {
+                    let wx = Self::weight(i, cx, p[0]);
+                    let c = u[j * nx + i];
+                    let diff = |k: Option<usize>| k.map_or(DVec2::ZERO, |k| c - u[k]);
+                    let kx = diff(step_down(i, nx, p[0]).map(|a| j * nx + a))
+                        + diff(step_up(i, nx, p[0]).map(|a| j * nx + a));
+                    let ky = diff(jm.map(|b| b * nx + i)) + diff(jp.map(|b| b * nx + i));
+                    *o = kx * wy + ky * wx;
+                }
+            });
+    }
+
+    /// ‖∇u‖² = Σ_T |T| |∇u_T|² over both components [m²/s²]. `tri` is scratch.
+    pub fn gradient_norm_sq(&self, u: &[DVec2], tri: &mut Vec<f64>) -> f64 {
+        // |T| |∇u|² = (h²/2) |Δ|²/h² = |Δ|²/2 with Δ the nodal differences
+        self.per_triangle(tri, |[a, b, c, d]| {
+            [
+                0.5 * ((u[b] - u[a]).length_squared() + (u[c] - u[b]).length_squared()),
+                0.5 * ((u[c] - u[d]).length_squared() + (u[d] - u[a]).length_squared()),
+            ]
+        });
+        tri.iter().sum()
+    }
+}

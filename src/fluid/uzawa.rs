@@ -1,0 +1,360 @@
+//! Stokes and quasi-Stokes problems by Uzawa conjugate gradients on the
+//! pressure (SPEC §7a without particles, §7b step 3, Appendix A).
+//!
+//! Find u (= g on the Dirichlet nodes) and p with
+//!
+//!     α M u + ν A u − Bᵀ p = M (α u* + f),    B u = 0,
+//!
+//! α = ρ/Δt for the quasi-Stokes step of Navier–Stokes, α = 0 for steady
+//! Stokes. Eliminating u leaves the Schur complement S = B (αM + νA)⁻¹ Bᵀ on
+//! the pressure, solved by preconditioned CG; each iteration costs one fast
+//! elliptic solve per velocity component. The preconditioner is Cahouet–
+//! Chabard, P⁻¹ = ν M_p⁻¹ + α A_p⁻¹ (just ν M_p⁻¹ for steady Stokes), which
+//! makes the iteration count independent of h. The iteration starts from the
+//! pressure passed in (the previous step's), so a few iterations suffice once
+//! the flow is developed.
+//!
+//! Convergence: the L²(Ω) norm of the discrete divergence (the L² projection
+//! M_p⁻¹ B u on the pressure space) relative to ‖∇u‖, a dimensionless
+//! measure of how far the field is from divergence-free.
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use super::mesh::{PAR_ELEMS, rows_per_task};
+
+use super::elliptic::FastSolver;
+use super::mesh::Mesh;
+
+/// When the pressure iteration stops.
+#[derive(Clone, Copy, Debug)]
+pub struct SolverSettings {
+    /// ‖M_p⁻¹ B u‖ / ‖∇u‖ at which the iteration stops.
+    pub tolerance: f64,
+    /// The iteration fails beyond this many iterations.
+    pub max_iterations: usize,
+    /// Start from the linear extrapolation 2pⁿ − pⁿ⁻¹ of the last two
+    /// pressures instead of pⁿ (the seed's warm start).
+    pub extrapolate: bool,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            tolerance: 1e-8,
+            max_iterations: 200,
+            extrapolate: true,
+        }
+    }
+}
+
+/// How a solve went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    pub iterations: usize,
+    /// ‖M_p⁻¹ B u‖ / ‖∇u‖ of the returned field (recomputed from it).
+    pub residual: f64,
+    pub converged: bool,
+}
+
+/// The Uzawa solver for one (α, ν) on one mesh, with its factorisations and buffers.
+pub struct StokesSolver {
+    pub mesh: Mesh,
+    alpha: f64,
+    nu: f64,
+    velocity: FastSolver,
+    /// A_p for the Cahouet–Chabard preconditioner (α > 0 only).
+    pressure_laplacian: Option<FastSolver>,
+    // buffers
+    rhs: Vec<DVec2>,
+    grad: Vec<DVec2>,
+    ubar: Vec<DVec2>,
+    comp: Vec<f64>,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    w: Vec<f64>,
+    sw: Vec<f64>,
+    pz: Vec<f64>,
+    /// The pressure of the previous solve (for the linear extrapolation guess).
+    p_prev: Vec<f64>,
+    tri: Vec<f64>,
+    fine: Vec<f64>,
+    inv_coarse_mass: Vec<f64>,
+}
+
+impl StokesSolver {
+    /// A solver for `α M + ν A`: `alpha` = ρ/Δt [kg/(m³ s)] (0 for steady
+    /// Stokes), `nu` = µ [Pa s].
+    pub fn new(mesh: Mesh, alpha: f64, nu: f64) -> Self {
+        let h2 = mesh.h * mesh.h;
+        let (_, n, ends) = mesh.velocity_unknowns();
+        let velocity = FastSolver::new(n, ends, alpha * h2, nu);
+        let pressure_laplacian = (alpha > 0.0).then(|| {
+            let (_, n, ends) = mesh.pressure_unknowns();
+            FastSolver::new(n, ends, 0.0, 1.0)
+        });
+        let inv_coarse_mass = (0..mesh.coarse_len())
+            .map(|k| {
+                let (i, j) = (k % mesh.coarse[0], k / mesh.coarse[0]);
+                1.0 / mesh.coarse_mass(i, j)
+            })
+            .collect();
+        let (nf, nc) = (mesh.len(), mesh.coarse_len());
+        StokesSolver {
+            alpha,
+            nu,
+            velocity,
+            pressure_laplacian,
+            rhs: vec![DVec2::ZERO; nf],
+            grad: vec![DVec2::ZERO; nf],
+            ubar: vec![DVec2::ZERO; nf],
+            comp: Vec::new(),
+            r: vec![0.0; nc],
+            z: vec![0.0; nc],
+            w: vec![0.0; nc],
+            sw: vec![0.0; nc],
+            pz: Vec::new(),
+            p_prev: Vec::new(),
+            tri: Vec::new(),
+            fine: Vec::new(),
+            inv_coarse_mass,
+            mesh,
+        }
+    }
+
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    pub fn viscosity(&self) -> f64 {
+        self.nu
+    }
+
+    /// Solves the (quasi-)Stokes problem. On entry `u` holds the Dirichlet
+    /// values on the Dirichlet nodes (its other values are ignored, unless
+    /// `u_star` is `None` and α > 0: then `u` itself is u*), and `p` the
+    /// starting pressure; `f` is the force density [N/m³] at the nodes. On
+    /// return both hold the solution. The report says whether it converged;
+    /// the fields are the last iterate either way.
+    pub fn solve(
+        &mut self,
+        u: &mut [DVec2],
+        p: &mut [f64],
+        f: &[DVec2],
+        settings: &SolverSettings,
+    ) -> SolveReport {
+        if settings.extrapolate {
+            // start from pⁿ + (pⁿ − pⁿ⁻¹): the pressure of a smoothly evolving
+            // flow, to first order in Δt (the converged answer is the same)
+            if self.p_prev.len() == p.len() {
+                for (q, old) in p.iter_mut().zip(self.p_prev.iter_mut()) {
+                    let cur = *q;
+                    *q = 2.0 * cur - *old;
+                    *old = cur;
+                }
+            } else {
+                self.p_prev = p.to_vec();
+            }
+        }
+        let mesh = &self.mesh;
+        let alpha = self.alpha;
+        // F = M (α u* + f) at the unknowns; the lift of the Dirichlet values
+        // (−ν A g) is added when the velocity is solved.
+        self.rhs
+            .par_chunks_mut(mesh.nodes[0])
+            .with_min_len(rows_per_task(mesh.nodes[0]))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, o) in row.iter_mut().enumerate() {
+                    let k = mesh.idx(i, j);
+                    *o = (u[k] * alpha + f[k]) * mesh.mass(i, j);
+                }
+            });
+        // lift: −ν A g with g = u on Dirichlet nodes, 0 elsewhere
+        for (k, g) in self.ubar.iter_mut().enumerate() {
+            let (i, j) = (k % mesh.nodes[0], k / mesh.nodes[0]);
+            *g = if mesh.is_dirichlet(i, j) {
+                u[k]
+            } else {
+                DVec2::ZERO
+            };
+        }
+        mesh.stiffness(&self.ubar, &mut self.grad);
+        let nu = self.nu;
+        self.rhs
+            .par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .zip(&self.grad)
+            .for_each(|(r, a)| *r -= *a * nu);
+
+        // u = H⁻¹ (F + Bᵀp)
+        mesh.gradient(p, &mut self.grad, &mut self.tri, &mut self.fine);
+        self.grad
+            .par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .zip(&self.rhs)
+            .for_each(|(g, r)| *g += *r);
+        solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+
+        let scale = mesh.gradient_norm_sq(u, &mut self.tri).sqrt();
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        mesh.divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
+        self.r
+            .par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .for_each(|x| *x = -*x);
+        let mut residual = self.divergence_norm() / scale;
+        let mut iterations = 0;
+        if residual > settings.tolerance {
+            self.precondition();
+            self.w.copy_from_slice(&self.z);
+            let mut rz = dot(&self.r, &self.z);
+            self.ubar
+                .par_iter_mut()
+                .with_min_len(PAR_ELEMS)
+                .for_each(|b| *b = DVec2::ZERO);
+            loop {
+                iterations += 1;
+                // ū = H⁻¹ Bᵀ w (homogeneous), S w = B ū
+                let mesh = &self.mesh;
+                mesh.gradient(&self.w, &mut self.grad, &mut self.tri, &mut self.fine);
+                solve_velocity(
+                    mesh,
+                    &mut self.velocity,
+                    &self.grad,
+                    &mut self.ubar,
+                    &mut self.comp,
+                );
+                mesh.divergence(&self.ubar, &mut self.sw, &mut self.tri, &mut self.fine);
+                let wsw = dot(&self.w, &self.sw);
+                if !(wsw > 0.0) {
+                    break;
+                }
+                let rho = rz / wsw;
+                p.par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .zip(&self.w)
+                    .for_each(|(p, w)| *p += rho * w);
+                u.par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .zip(&self.ubar)
+                    .for_each(|(u, b)| *u += *b * rho);
+                self.r
+                    .par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .zip(&self.sw)
+                    .for_each(|(r, s)| *r -= rho * s);
+                residual = self.divergence_norm() / scale;
+                if residual <= settings.tolerance || iterations >= settings.max_iterations {
+                    break;
+                }
+                self.precondition();
+                let rz_new = dot(&self.r, &self.z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                self.w
+                    .par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .zip(&self.z)
+                    .for_each(|(w, z)| *w = z + beta * *w);
+            }
+        }
+        if self.mesh.boundary.pressure_has_constant_mode() {
+            // the gauge: zero mean pressure
+            let (mut s, mut m) = (0.0, 0.0);
+            for (k, q) in p.iter().enumerate() {
+                let w = 1.0 / self.inv_coarse_mass[k];
+                s += w * q;
+                m += w;
+            }
+            let mean = s / m;
+            p.iter_mut().for_each(|q| *q -= mean);
+        }
+        // the true divergence of the returned field
+        self.mesh
+            .divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
+        let residual_true = self.divergence_norm() / scale;
+        SolveReport {
+            iterations,
+            residual: residual_true,
+            converged: residual <= settings.tolerance && residual_true <= 10.0 * settings.tolerance,
+        }
+    }
+
+    /// ‖M_p⁻¹ r‖_{L²} = (Σ r_P² / M_P)^{1/2} of the coarse residual `r`.
+    fn divergence_norm(&self) -> f64 {
+        self.r
+            .iter()
+            .zip(&self.inv_coarse_mass)
+            .map(|(r, m)| r * r * m)
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// z = (ν M_p⁻¹ + α A_p⁻¹) r.
+    fn precondition(&mut self) {
+        let nu = self.nu;
+        self.z
+            .par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .zip(&self.r)
+            .zip(&self.inv_coarse_mass)
+            .for_each(|((z, r), m)| *z = nu * r * m);
+        if let Some(ap) = &mut self.pressure_laplacian {
+            let (start, n, _) = self.mesh.pressure_unknowns();
+            let ncx = self.mesh.coarse[0];
+            self.pz.resize(n[0] * n[1], 0.0);
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    self.pz[j * n[0] + i] = self.r[(start[1] + j) * ncx + start[0] + i];
+                }
+            }
+            ap.solve(&mut self.pz);
+            let alpha = self.alpha;
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    self.z[(start[1] + j) * ncx + start[0] + i] += alpha * self.pz[j * n[0] + i];
+                }
+            }
+        }
+    }
+}
+
+/// Solves `(αM + νA) u = rhs` at the velocity unknowns, one component at a
+/// time, writing the unknown nodes of `u` (its Dirichlet nodes are untouched).
+pub fn solve_velocity(
+    mesh: &Mesh,
+    solver: &mut FastSolver,
+    rhs: &[DVec2],
+    u: &mut [DVec2],
+    comp: &mut Vec<f64>,
+) {
+    let (start, n, _) = mesh.velocity_unknowns();
+    comp.resize(n[0] * n[1], 0.0);
+    for c in 0..2 {
+        comp.par_chunks_mut(n[0])
+            .with_min_len(rows_per_task(n[0]))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, o) in row.iter_mut().enumerate() {
+                    *o = rhs[mesh.idx(start[0] + i, start[1] + j)][c];
+                }
+            });
+        solver.solve(comp);
+        u.par_chunks_mut(mesh.nodes[0])
+            .with_min_len(rows_per_task(mesh.nodes[0]))
+            .enumerate()
+            .skip(start[1])
+            .take(n[1])
+            .for_each(|(j, row)| {
+                let src = &comp[(j - start[1]) * n[0]..(j - start[1] + 1) * n[0]];
+                for (o, v) in row[start[0]..start[0] + n[0]].iter_mut().zip(src) {
+                    o[c] = *v;
+                }
+            });
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
