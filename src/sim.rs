@@ -106,11 +106,40 @@ impl Simulation {
                 }
             }
         }
-        let params = match setup.fluid {
-            FluidModel::FreeDraining { drag } => Params {
-                drag: Some(drag),
-                ..Params::default()
-            },
+        let (params, fluid) = match &setup.fluid {
+            FluidModel::FreeDraining { drag } => (
+                Params {
+                    drag: Some(*drag),
+                    ..Params::default()
+                },
+                FluidGrid::at_rest(&setup.domain),
+            ),
+            FluidModel::Stokes {
+                viscosity,
+                boundary,
+                undisturbed,
+            } => (
+                Params {
+                    viscosity: *viscosity,
+                    shear_rate: boundary.flow.shear_rate(),
+                    ..Params::default()
+                },
+                FluidGrid::new(&setup.domain, *boundary, *undisturbed),
+            ),
+            FluidModel::NavierStokes {
+                density,
+                viscosity,
+                boundary,
+                undisturbed,
+            } => (
+                Params {
+                    density: *density,
+                    viscosity: *viscosity,
+                    shear_rate: boundary.flow.shear_rate(),
+                    drag: None,
+                },
+                FluidGrid::new(&setup.domain, *boundary, *undisturbed),
+            ),
         };
         let mut res = Resources {
             clock: Clock {
@@ -118,7 +147,7 @@ impl Simulation {
                 step: 0,
                 dt: setup.time.dt,
             },
-            fluid: FluidGrid::at_rest(&setup.domain),
+            fluid,
             domain: setup.domain.clone(),
             params,
             counters: Counters::default(),
@@ -137,7 +166,11 @@ impl Simulation {
     /// One step of every system, then the clock.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t0 = Instant::now();
-        let r = self.pipeline.run_step(&mut self.world, &mut self.res);
+        // Run the step on a pool thread: the systems' parallel loops then
+        // split work among the workers instead of handing every loop over
+        // from the main thread (a wake-up per loop).
+        let (pipeline, world, res) = (&mut self.pipeline, &mut self.world, &mut self.res);
+        let r = rayon::scope(|_| pipeline.run_step(world, res));
         self.wall_seconds += t0.elapsed().as_secs_f64();
         r?;
         self.res.clock.step += 1;

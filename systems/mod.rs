@@ -10,8 +10,10 @@ pub mod clear_forces;
 pub mod free_draining_velocity;
 pub mod integrate_membranes;
 pub mod interpolate_velocity;
+pub mod navier_stokes_step;
 pub mod spread_forces;
 pub mod spring_force;
+pub mod stokes_step;
 
 pub use area_penalty::AreaPenalty;
 pub use bending_force::BendingForce;
@@ -19,8 +21,10 @@ pub use clear_forces::ClearForces;
 pub use free_draining_velocity::FreeDrainingVelocity;
 pub use integrate_membranes::IntegrateMembranes;
 pub use interpolate_velocity::InterpolateVelocity;
+pub use navier_stokes_step::NavierStokesStep;
 pub use spread_forces::SpreadForces;
 pub use spring_force::SpringForce;
+pub use stokes_step::StokesStep;
 
 use crate::prelude::*;
 
@@ -31,6 +35,8 @@ pub fn register_builtin(r: &mut Registry) {
         .force::<BendingForce>("BendingForce")
         .force::<AreaPenalty>("AreaPenalty")
         .register::<SpreadForces>("SpreadForces", Stage::Spread)
+        .register::<StokesStep>("StokesStep", Stage::Fluid)
+        .register::<NavierStokesStep>("NavierStokesStep", Stage::Fluid)
         .register::<InterpolateVelocity>("InterpolateVelocity", Stage::Interpolate)
         .register::<FreeDrainingVelocity>("FreeDrainingVelocity", Stage::Interpolate)
         .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate);

@@ -19,12 +19,15 @@ use serde::Serialize;
 
 use crate::components::{Material, ParticleShape};
 use crate::error::{Location, ScenarioError};
+use crate::fluid::{Boundary, Flow, XBoundary};
 use crate::membrane::{RestShape, ShapeCache};
 use crate::pipeline::{Pipeline, Stage};
 use crate::resources::Domain;
 use doc::{Doc, FieldPath, Kind};
 use registry::Registry;
-use schema::{BodySpec, Every, FluidSpec, ScenarioFile, ShapeSpec};
+use schema::{
+    BodySpec, Every, FlowSpec, FluidSpec, InitialSpec, LeftSpec, ScenarioFile, ShapeSpec,
+};
 use units::{Dim, Units};
 
 /// RON options used for every scenario text: `implicit_some`, so an optional
@@ -40,6 +43,33 @@ pub enum FluidModel {
         /// γ [Pa·s]
         drag: f64,
     },
+    Stokes {
+        /// µ [Pa·s]
+        viscosity: f64,
+        boundary: Boundary,
+        /// Whether the initial field is the undisturbed flow (else rest).
+        undisturbed: bool,
+    },
+    NavierStokes {
+        /// ρ [kg/m³]
+        density: f64,
+        /// µ [Pa·s]
+        viscosity: f64,
+        boundary: Boundary,
+        undisturbed: bool,
+    },
+}
+
+impl FluidModel {
+    /// The boundary conditions of a fluid solve (`None` for free draining).
+    pub fn boundary(&self) -> Option<&Boundary> {
+        match self {
+            FluidModel::FreeDraining { .. } => None,
+            FluidModel::Stokes { boundary, .. } | FluidModel::NavierStokes { boundary, .. } => {
+                Some(boundary)
+            }
+        }
+    }
 }
 
 /// A cell, resolved: its generated rest shape placed at its centre and angle.
@@ -363,14 +393,59 @@ fn resolve(
     };
 
     // fluid
+    let fp = p.clone().key("fluid");
     let fluid = match f.fluid {
         FluidSpec::FreeDraining { drag } => {
-            positive(drag, loc, p.clone().key("fluid").key("drag"))?;
+            positive(drag, loc, fp.clone().key("drag"))?;
             FluidModel::FreeDraining {
                 drag: u.si(Dim::Viscosity, drag),
             }
         }
+        FluidSpec::Stokes {
+            viscosity,
+            flow,
+            left,
+            initial,
+        } => {
+            positive(viscosity, loc, fp.clone().key("viscosity"))?;
+            let viscosity = u.si(Dim::Viscosity, viscosity);
+            FluidModel::Stokes {
+                viscosity,
+                boundary: fluid_boundary(&domain, viscosity, flow, left, loc, &fp, &u)?,
+                undisturbed: initial == InitialSpec::Undisturbed,
+            }
+        }
+        FluidSpec::NavierStokes {
+            density,
+            viscosity,
+            flow,
+            left,
+            initial,
+        } => {
+            positive(density, loc, fp.clone().key("density"))?;
+            positive(viscosity, loc, fp.clone().key("viscosity"))?;
+            let viscosity = u.si(Dim::Viscosity, viscosity);
+            FluidModel::NavierStokes {
+                density: u.si(Dim::Density, density),
+                viscosity,
+                boundary: fluid_boundary(&domain, viscosity, flow, left, loc, &fp, &u)?,
+                undisturbed: initial == InitialSpec::Undisturbed,
+            }
+        }
     };
+    if fluid.boundary().is_some() {
+        check(
+            domain.cells.iter().all(|c| c % 2 == 0),
+            loc,
+            dp.clone().key("h"),
+            || {
+                format!(
+                    "the P1-iso-P2 fluid mesh needs an even number of cells per direction; the grid is {} x {} cells",
+                    domain.cells[0], domain.cells[1]
+                )
+            },
+        )?;
+    }
 
     // materials
     let mut materials = BTreeMap::new();
@@ -539,8 +614,9 @@ fn resolve(
 
     // stability of the explicit membrane update
     let mut stability = BTreeMap::new();
-    let FluidModel::FreeDraining { drag } = fluid;
-    if let Some(limit) = free_draining_limit(&bodies, drag) {
+    if let FluidModel::FreeDraining { drag } = fluid
+        && let Some(limit) = free_draining_limit(&bodies, drag)
+    {
         stability.insert("free-draining membrane (explicit Euler)".to_string(), limit);
         check(time.dt <= limit, loc, tp.clone().key("dt"), || {
             format!(
@@ -619,6 +695,74 @@ fn resolve(
     Ok(Loaded { setup, pipeline })
 }
 
+/// The fluid's boundary conditions from the domain's periodicity and the
+/// fluid spec, with the body force that drives a periodic Poiseuille channel.
+fn fluid_boundary(
+    domain: &Domain,
+    viscosity: f64,
+    flow: FlowSpec,
+    left: LeftSpec,
+    loc: &Locator,
+    fp: &FieldPath,
+    u: &Units,
+) -> Result<Boundary, ScenarioError> {
+    let flow = match flow {
+        FlowSpec::Rest => Flow::Rest,
+        FlowSpec::Shear { rate } => {
+            check(
+                rate.is_finite(),
+                loc,
+                fp.clone().key("flow").key("rate"),
+                || format!("expected a finite shear rate, got {rate}"),
+            )?;
+            Flow::Shear {
+                rate: u.si(Dim::Rate, rate),
+            }
+        }
+        FlowSpec::Poiseuille { centre_speed } => {
+            check(
+                centre_speed.is_finite(),
+                loc,
+                fp.clone().key("flow").key("centre_speed"),
+                || format!("expected a finite speed, got {centre_speed}"),
+            )?;
+            Flow::Poiseuille {
+                centre_speed: u.si(Dim::Velocity, centre_speed),
+            }
+        }
+    };
+    check(
+        flow == Flow::Rest || !domain.periodic[1],
+        loc,
+        fp.clone().key("flow"),
+        || "a shear or Poiseuille flow needs walls in y (domain.periodic: (_, false))".into(),
+    )?;
+    let x = match (domain.periodic[0], left) {
+        (true, LeftSpec::Dirichlet) => XBoundary::Periodic,
+        (true, LeftSpec::DoNothing) => {
+            return Err(loc.at(
+                &fp.clone().key("left"),
+                "a do-nothing left end needs a domain that is not periodic in x",
+            ));
+        }
+        (false, LeftSpec::Dirichlet) => XBoundary::Dirichlet,
+        (false, LeftSpec::DoNothing) => XBoundary::DoNothingLeft,
+    };
+    let body_force = match (x, flow) {
+        (XBoundary::Periodic, Flow::Poiseuille { centre_speed }) => DVec2::new(
+            8.0 * viscosity * centre_speed / (domain.size.y * domain.size.y),
+            0.0,
+        ),
+        _ => DVec2::ZERO,
+    };
+    Ok(Boundary {
+        x,
+        periodic_y: domain.periodic[1],
+        flow,
+        body_force,
+    })
+}
+
 fn check_inside(
     domain: &Domain,
     pts: &[DVec2],
@@ -667,6 +811,26 @@ pub fn default_systems(fluid: &FluidModel) -> &'static [&'static str] {
             "BendingForce",
             "AreaPenalty",
             "FreeDrainingVelocity",
+            "IntegrateMembranes",
+        ],
+        FluidModel::Stokes { .. } => &[
+            "ClearForces",
+            "SpringForce",
+            "BendingForce",
+            "AreaPenalty",
+            "SpreadForces",
+            "StokesStep",
+            "InterpolateVelocity",
+            "IntegrateMembranes",
+        ],
+        FluidModel::NavierStokes { .. } => &[
+            "ClearForces",
+            "SpringForce",
+            "BendingForce",
+            "AreaPenalty",
+            "SpreadForces",
+            "NavierStokesStep",
+            "InterpolateVelocity",
             "IntegrateMembranes",
         ],
     }

@@ -74,6 +74,77 @@ pub enum FluidSpec {
         /// γ [viscosity]: drag per unit length, node velocity = force / γ.
         drag: f64,
     },
+    /// Steady Stokes each step (SPEC §7a without particles): −µΔu + ∇p = f, ∇·u = 0.
+    Stokes {
+        /// µ [viscosity]
+        #[serde(alias = "mu")]
+        viscosity: f64,
+        #[serde(default)]
+        flow: FlowSpec,
+        #[serde(default)]
+        left: LeftSpec,
+        #[serde(default)]
+        initial: InitialSpec,
+    },
+    /// Navier–Stokes by the Lie scheme of SPEC §7b: advection (wave-like
+    /// equation method), then a quasi-Stokes problem.
+    NavierStokes {
+        /// ρ [density]
+        #[serde(alias = "rho")]
+        density: f64,
+        /// µ [viscosity]
+        #[serde(alias = "mu")]
+        viscosity: f64,
+        #[serde(default)]
+        flow: FlowSpec,
+        #[serde(default)]
+        left: LeftSpec,
+        #[serde(default)]
+        initial: InitialSpec,
+    },
+}
+
+/// The undisturbed flow: it sets the walls, the Dirichlet ends and (with
+/// `initial: Undisturbed`) the initial field.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum FlowSpec {
+    /// Walls and fluid at rest.
+    #[default]
+    Rest,
+    /// u = γ̇ (y − H/2): walls at ∓γ̇H/2.
+    Shear {
+        /// γ̇ [rate]
+        rate: f64,
+    },
+    /// u = 4U y(H − y)/H², walls at rest; driven by a body force 8µU/H² when
+    /// x is periodic, by the Dirichlet ends otherwise.
+    Poiseuille {
+        /// U [velocity], the centre-line speed.
+        centre_speed: f64,
+    },
+}
+
+/// The left end of a domain that is not periodic in x.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum LeftSpec {
+    /// The undisturbed flow's velocity.
+    #[default]
+    Dirichlet,
+    /// Do-nothing: µ∂u/∂n − p n = 0.
+    DoNothing,
+}
+
+/// The initial velocity field.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum InitialSpec {
+    /// The undisturbed flow everywhere.
+    #[default]
+    Undisturbed,
+    /// At rest except the Dirichlet nodes (start-up flows).
+    Rest,
 }
 
 /// Membrane elastic constants [force]; the defaults are the seed's (SPEC §2).
