@@ -77,6 +77,15 @@ pub fn inclination(p: &[DVec2]) -> f64 {
     wrap_axis(0.5 * (2.0 * ixy).atan2(ixx - iyy))
 }
 
+/// a/b of the ellipse with the polygon's second area moments: √(λ1/λ2) of
+/// the moment tensor (1 for a circle, a/b for an ellipse).
+pub fn aspect_ratio(p: &[DVec2]) -> f64 {
+    let (ixx, iyy, ixy) = second_moments(p, centroid(p));
+    let mean = 0.5 * (ixx + iyy);
+    let dev = (0.25 * (ixx - iyy) * (ixx - iyy) + ixy * ixy).sqrt();
+    ((mean + dev) / (mean - dev)).sqrt()
+}
+
 /// The seed's inclination: the direction from the centroid to the farthest node.
 pub fn farthest_node_angle(p: &[DVec2]) -> f64 {
     let c = centroid(p);
@@ -298,23 +307,9 @@ impl ShapeCache {
             m.bending_stiffness.to_bits(),
             m.area_stiffness.to_bits(),
         ];
-        self.0.entry(key).or_insert_with(|| {
-            if s == 1.0 {
-                // the circle is the minimum itself
-                RestShape {
-                    nodes: regular_polygon(n, radius),
-                    rest_length: rest_length(n, radius),
-                    target_area: PI * radius * radius,
-                    iterations: 0,
-                    seconds: 0.0,
-                    area_error: 0.0,
-                    perimeter_error: 0.0,
-                    residual: 0.0,
-                }
-            } else {
-                generate_rest_shape(n, radius, s, m)
-            }
-        })
+        self.0
+            .entry(key)
+            .or_insert_with(|| generate_rest_shape(n, radius, s, m))
     }
 
     pub fn len(&self) -> usize {
@@ -340,6 +335,8 @@ pub struct CellDiagnostics {
     pub area_rel_err: f64,
     pub max_strain: f64,
     pub perimeter: f64,
+    /// a/b of the ellipse with the same second area moments.
+    pub aspect_ratio: f64,
 }
 
 impl CellDiagnostics {
@@ -358,6 +355,7 @@ impl CellDiagnostics {
             area_rel_err: (polygon_area(&m.positions) - m.target_area) / m.target_area,
             max_strain: max_strain(&m.positions, m.rest_length),
             perimeter: perimeter(&m.positions),
+            aspect_ratio: aspect_ratio(&m.positions),
         }
     }
 }

@@ -123,10 +123,11 @@ fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
     assert!(steps > 0);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.ends_with('\n'), "the last row is complete");
+    let columns = text.lines().next().unwrap().split(',').count();
     let rows: Vec<&str> = text.lines().skip(1).collect();
     assert!(
-        rows.iter().all(|r| r.split(',').count() == 11),
-        "every row has all columns"
+        rows.iter().all(|r| r.split(',').count() == columns),
+        "every row has all {columns} columns"
     );
     // the last sample is the step the run stopped at, for every cell
     let last_steps: Vec<u64> = rows

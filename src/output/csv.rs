@@ -10,9 +10,9 @@ use crate::membrane::CellDiagnostics;
 use crate::sim::Simulation;
 
 const CELLS_HEADER: &str =
-    "t,step,cell,cx,cy,angle,angle_far,tt_velocity,area_rel_err,max_strain,perimeter";
+    "t,step,cell,cx,cy,angle,angle_far,tt_velocity,area_rel_err,max_strain,perimeter,aspect_ratio";
 const PARTICLES_HEADER: &str = "t,step,particle,gx,gy,theta,vx,vy,omega";
-const DOMAIN_HEADER: &str = "t,step,x_origin,shifts";
+const DOMAIN_HEADER: &str = "t,step,x_origin,shifts,max_speed,fluid_iterations,fluid_residual";
 
 pub struct CsvFiles {
     cells: Option<BufWriter<File>>,
@@ -54,7 +54,7 @@ impl CsvFiles {
                 let d = CellDiagnostics::of(m, shear);
                 let _ = writeln!(
                     row,
-                    "{t},{step},{},{},{},{},{},{},{},{},{}",
+                    "{t},{step},{},{},{},{},{},{},{},{},{},{}",
                     id.0,
                     d.cx,
                     d.cy,
@@ -63,7 +63,8 @@ impl CsvFiles {
                     d.tt_velocity,
                     d.area_rel_err,
                     d.max_strain,
-                    d.perimeter
+                    d.perimeter,
+                    d.aspect_ratio
                 );
             });
             w.write_all(row.as_bytes())?;
@@ -89,7 +90,24 @@ impl CsvFiles {
             w.flush()?;
         }
         let d = &sim.res.domain;
-        writeln!(self.domain, "{t},{step},{},{}", d.origin.x, d.shifts)?;
+        // the fluid solver's last iteration count and residual, when there is one
+        let c = &sim.res.counters;
+        let last = |suffix: &str| {
+            ["StokesStep", "NavierStokesStep"]
+                .iter()
+                .find_map(|s| c.get(&format!("{s}.{suffix}")))
+                .map(|x| x.last.to_string())
+                .unwrap_or_default()
+        };
+        writeln!(
+            self.domain,
+            "{t},{step},{},{},{},{},{}",
+            d.origin.x,
+            d.shifts,
+            sim.res.fluid.max_speed(),
+            last("iterations"),
+            last("residual")
+        )?;
         self.domain.flush()
     }
 }

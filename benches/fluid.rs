@@ -1,0 +1,152 @@
+//! Fluid throughput, elements = grid nodes:
+//! - `solver/elliptic/<nx>x<ny>`: one fast solve of (αM + νA) u = r for both
+//!   velocity components (Dirichlet in x and y, the seed's moving-window case);
+//! - `operator/<name>/<nx>x<ny>`: one divergence B u or gradient Bᵀ p;
+//! - `system/fluid_step/<model>/<nx>x<ny>`: one `StokesStep` or
+//!   `NavierStokesStep` of a channel in shear flow holding one stretched RBC
+//!   (so the forcing changes every step, as in a real run); the other systems
+//!   of the step run untimed. The mean Uzawa iterations per step are printed.
+
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+
+use cellflow::fluid::elliptic::{Ends, FastSolver};
+use cellflow::fluid::{Boundary, Flow, Mesh, XBoundary};
+use cellflow::prelude::*;
+
+mod common;
+
+/// (nx, ny) grid cells and the domain in µm at the seed's resolutions.
+const GRIDS: [(usize, usize, f64); 5] = [
+    (64, 64, 0.15625),
+    (256, 256, 0.15625),
+    (1024, 1024, 0.15625),
+    (640, 56, 0.125),
+    (512, 64, 0.15625),
+];
+
+fn elliptic(c: &mut Criterion) {
+    let mut g = c.benchmark_group("solver");
+    g.sample_size(20);
+    for (nx, ny, h) in GRIDS {
+        let (h, mu, rho, dt) = (h * 1e-6, 1.2e-3, 1e3, 1e-8);
+        let n = [nx - 1, ny - 1];
+        let mut solver =
+            FastSolver::new(n, [Ends::Dirichlet, Ends::Dirichlet], rho / dt * h * h, mu);
+        let rhs: Vec<f64> = (0..n[0] * n[1])
+            .map(|k| ((k * 7919) % 1000) as f64 * 1e-3 - 0.5)
+            .collect();
+        let mut b = rhs.clone();
+        g.throughput(Throughput::Elements(((nx + 1) * (ny + 1)) as u64));
+        g.bench_function(BenchmarkId::new("elliptic", format!("{nx}x{ny}")), |bn| {
+            bn.iter(|| {
+                for _ in 0..2 {
+                    b.copy_from_slice(&rhs);
+                    solver.solve(&mut b);
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+fn operators(c: &mut Criterion) {
+    let mut g = c.benchmark_group("operator");
+    g.sample_size(20);
+    for (nx, ny, h) in GRIDS {
+        let b = Boundary {
+            x: XBoundary::Dirichlet,
+            periodic_y: false,
+            flow: Flow::Rest,
+            body_force: DVec2::ZERO,
+        };
+        let mesh = Mesh::new(h, [nx, ny], b);
+        let u: Vec<DVec2> = (0..mesh.len())
+            .map(|k| DVec2::new((k % 13) as f64, (k % 7) as f64))
+            .collect();
+        let p: Vec<f64> = (0..mesh.coarse_len()).map(|k| (k % 11) as f64).collect();
+        let (mut tri, mut fine) = (Vec::new(), Vec::new());
+        let mut div = vec![0.0; mesh.coarse_len()];
+        let mut grad = vec![DVec2::ZERO; mesh.len()];
+        g.throughput(Throughput::Elements(mesh.len() as u64));
+        g.bench_function(BenchmarkId::new("divergence", format!("{nx}x{ny}")), |bn| {
+            bn.iter(|| mesh.divergence(&u, &mut div, &mut tri, &mut fine))
+        });
+        g.bench_function(BenchmarkId::new("gradient", format!("{nx}x{ny}")), |bn| {
+            bn.iter(|| mesh.gradient(&p, &mut grad, &mut tri, &mut fine))
+        });
+    }
+    g.finish();
+}
+
+/// A channel of `nx × ny` cells of side `h` µm, Dirichlet shear flow, one
+/// stretched RBC at the centre.
+fn channel(model: &str, nx: usize, ny: usize, h: f64) -> Simulation {
+    let (lx, ly) = (nx as f64 * h, ny as f64 * h);
+    let fluid = match model {
+        "stokes" => "Stokes(viscosity: 0.012, flow: Shear(rate: 275.0))",
+        _ => "NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0))",
+    };
+    let text = format!(
+        "Scenario(name: \"bench\", units: (base: Seed), domain: (size: ({lx}, {ly}), h: {h}),
+         fluid: {fluid}, materials: {{\"rbc\": ()}},
+         bodies: [Cell(material: \"rbc\", radius: 2.8, swelling_ratio: 0.7, centre: ({}, {}), stretch: (1.1, 0.9))],
+         time: (dt: 1e-5, max_steps: 1000000000), outputs: (csv: None), nan_check: false)",
+        lx / 2.0,
+        ly / 2.0
+    );
+    common::simulation(&text)
+}
+
+fn fluid_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("system");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_secs(1));
+    for model in ["stokes", "navier_stokes"] {
+        for (nx, ny, h) in GRIDS {
+            let mut sim = channel(model, nx, ny, h);
+            let name = if model == "stokes" {
+                "StokesStep"
+            } else {
+                "NavierStokesStep"
+            };
+            g.throughput(Throughput::Elements(sim.res.fluid.len() as u64));
+            g.bench_function(
+                BenchmarkId::new(format!("fluid_step/{model}"), format!("{nx}x{ny}")),
+                |bn| {
+                    bn.iter_custom(|iters| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            let before = seconds_of(&sim, name);
+                            sim.step().unwrap();
+                            total += Duration::from_secs_f64(seconds_of(&sim, name) - before);
+                        }
+                        total
+                    })
+                },
+            );
+            let it = sim
+                .res
+                .counters
+                .get(&format!("{name}.iterations"))
+                .map(|c| c.mean())
+                .unwrap_or(0.0);
+            eprintln!("{name} {nx}x{ny}: mean Uzawa iterations per step {it:.2}");
+        }
+    }
+    g.finish();
+}
+
+/// The engine's own accumulated time of system `name` [s].
+fn seconds_of(sim: &Simulation, name: &str) -> f64 {
+    sim.pipeline
+        .timings()
+        .iter()
+        .find(|r| r.system == name)
+        .map(|r| r.timing.seconds)
+        .unwrap_or(0.0)
+}
+
+criterion_group!(benches, elliptic, operators, fluid_step);
+criterion_main!(benches);
