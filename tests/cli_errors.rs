@@ -28,7 +28,43 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
     let blocker = dir.join("a_file");
     std::fs::write(&blocker, "not a folder").unwrap();
     let unwritable = blocker.join("out");
+    let ns = good.replace(
+        "fluid: FreeDraining(drag: 1.0),",
+        "fluid: NavierStokes(density: 1.0, viscosity: 0.012),",
+    );
     let cases = vec![
+        case(
+            "odd cell count for the fluid mesh",
+            ns.replace("h: 0.25)", "h: 0.4)"),
+            &[],
+            &[":5:", "domain.h", "even number of cells", "50 x 25"],
+        ),
+        case(
+            "negative viscosity",
+            ns.replace("viscosity: 0.012", "viscosity: -0.012"),
+            &[],
+            &[":6:", "fluid.viscosity", "positive"],
+        ),
+        case(
+            "do-nothing end on a periodic domain",
+            ns.replace("h: 0.25)", "h: 0.25, periodic: (true, false))")
+                .replace("viscosity: 0.012", "viscosity: 0.012, left: DoNothing"),
+            &[],
+            &[":6:", "fluid.left", "not periodic in x"],
+        ),
+        case(
+            "shear without walls",
+            ns.replace("h: 0.25)", "h: 0.25, periodic: (true, true))")
+                .replace("viscosity: 0.012", "viscosity: 0.012, flow: Shear(rate: 10.0)"),
+            &[],
+            &[":6:", "fluid.flow", "walls in y"],
+        ),
+        case(
+            "unknown flow",
+            ns.replace("viscosity: 0.012", "viscosity: 0.012, flow: Couette(rate: 1.0)"),
+            &[],
+            &[":6:", "Couette", "Shear"],
+        ),
         case(
             "ron syntax",
             good.replace("h: 0.25)", "h: 0.25) )"),

@@ -96,7 +96,7 @@ fn steady_couette_and_poiseuille_are_exact_for_every_boundary() {
                     "{x:?} {flow:?}: max nodal error {:e}",
                     err / umax
                 );
-                assert!(rep.residual <= 10.0 * settings.tolerance);
+                assert!(rep.residual <= settings.tolerance, "divergence after the step {:e}", rep.residual);
             }
         }
     }
@@ -110,7 +110,7 @@ use cellflow::fluid::advection::Advection;
 /// u = (sin πx cos πy, −cos πx sin πy), p = sin πx sin πy, ν = 1, with
 /// f = (α + 2π²ν) u + ∇p, on an `n`-cell-high grid: (velocity max nodal
 /// error, velocity discrete L², pressure discrete L² after removing the mean).
-fn manufactured(n: usize, x: XBoundary, periodic_y: bool, alpha: f64) -> (f64, f64, f64) {
+fn manufactured(n: usize, x: XBoundary, periodic_y: bool, alpha: f64) -> (f64, f64, f64, usize) {
     let (lx, ly) = (
         if x == XBoundary::Periodic { 2.0 } else { 1.0 },
         if periodic_y { 2.0 } else { 1.0 },
@@ -185,7 +185,7 @@ fn manufactured(n: usize, x: XBoundary, periodic_y: bool, alpha: f64) -> (f64, f
             ep2 += w * e * e;
         }
     }
-    (emax, e2.sqrt(), ep2.sqrt())
+    (emax, e2.sqrt(), ep2.sqrt(), rep.iterations)
 }
 
 /// Second order for the velocity and at least first for the pressure, over
@@ -202,26 +202,27 @@ fn manufactured_stokes_converges_at_second_order() {
     ] {
         for alpha in [0.0, 100.0] {
             let grids = [8, 16, 32, 64];
-            let errs: Vec<(f64, f64, f64)> = grids
+            let errs: Vec<(f64, f64, f64, usize)> = grids
                 .iter()
                 .map(|n| manufactured(*n, x, py, alpha))
                 .collect();
             println!("{x:?}, periodic y {py}, alpha {alpha}:");
-            println!("| 1/h | u max | order | u L2 | order | p L2 | order |");
+            println!("| 1/h | u max | order | u L2 | order | p L2 | order | Uzawa its |");
             for (k, (n, e)) in grids.iter().zip(&errs).enumerate() {
                 let o = |a: f64, b: f64| (a / b).log2();
                 if k == 0 {
-                    println!("| {n} | {:.3e} | | {:.3e} | | {:.3e} | |", e.0, e.1, e.2);
+                    println!("| {n} | {:.3e} | | {:.3e} | | {:.3e} | | {} |", e.0, e.1, e.2, e.3);
                 } else {
                     let p = errs[k - 1];
                     println!(
-                        "| {n} | {:.3e} | {:.2} | {:.3e} | {:.2} | {:.3e} | {:.2} |",
+                        "| {n} | {:.3e} | {:.2} | {:.3e} | {:.2} | {:.3e} | {:.2} | {} |",
                         e.0,
                         o(p.0, e.0),
                         e.1,
                         o(p.1, e.1),
                         e.2,
-                        o(p.2, e.2)
+                        o(p.2, e.2),
+                        e.3
                     );
                     if k >= 2 {
                         assert!(

@@ -37,12 +37,11 @@ const THREE_CELLS: &str = r#"Cell(material: "rbc", radius: 2.0, nodes: 50, swell
     Cell(material: "rbc", radius: 2.2, nodes: 60, swelling_ratio: 0.8, centre: (10.0, 5.0), angle: -1.0),
     Cell(material: "rbc", radius: 1.8, nodes: 40, centre: (16.0, 5.0), stretch: (1.2, 0.8))"#;
 
-#[test]
-fn csv_outputs_are_identical_for_one_and_two_threads() {
-    let dir = temp_dir("threads");
+/// Runs `text` with 1 and 2 threads and checks that cells.csv and
+/// domain.csv are byte-identical.
+fn identical_for_threads(name: &str, text: &str) {
+    let dir = temp_dir(name);
     let f = dir.join("s.ron");
-    // stretched cells relax back: every force system is at work
-    let text = scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 400");
     std::fs::write(&f, text).unwrap();
     let mut outs = Vec::new();
     for threads in ["1", "2"] {
@@ -64,17 +63,30 @@ fn csv_outputs_are_identical_for_one_and_two_threads() {
         );
         outs.push(o);
     }
-    for name in ["cells.csv", "domain.csv"] {
-        let a = std::fs::read(outs[0].join(name)).unwrap();
-        let b = std::fs::read(outs[1].join(name)).unwrap();
-        assert!(a.len() > 1000, "{name} has rows");
-        assert!(a == b, "{name} differs between 1 and 2 threads");
+    for file in ["cells.csv", "domain.csv"] {
+        let a = std::fs::read(outs[0].join(file)).unwrap();
+        let b = std::fs::read(outs[1].join(file)).unwrap();
+        assert!(a.len() > 1000, "{name}: {file} has rows");
+        assert!(a == b, "{name}: {file} differs between 1 and 2 threads");
     }
     // and the cells did move (the test would be empty otherwise)
     let csv = std::fs::read_to_string(outs[0].join("cells.csv")).unwrap();
     let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
     let last: Vec<&str> = csv.lines().rev().nth(2).unwrap().split(',').collect();
-    assert_ne!(first[9], last[9], "max strain changes during the run");
+    assert_ne!(first[9], last[9], "{name}: max strain changes during the run");
+}
+
+#[test]
+fn csv_outputs_are_identical_for_one_and_two_threads() {
+    // stretched cells relax back: every force system is at work
+    identical_for_threads("threads_free", &scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 400"));
+    // the same cells in a sheared Navier–Stokes channel: spreading, the fluid
+    // solver (FFT, tridiagonal, Uzawa) and interpolation
+    let ns = scenario(THREE_CELLS, "", "dt: 1e-5, max_steps: 200").replace(
+        "fluid: FreeDraining(drag: 1.0),",
+        "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
+    );
+    identical_for_threads("threads_ns", &ns);
 }
 
 #[test]
@@ -140,4 +152,27 @@ fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(o.join("manifest.json")).unwrap()).unwrap();
     assert!(manifest["ended"].is_string());
+}
+
+/// A fluid solver that cannot reach its tolerance stops the run with an
+/// error naming the system, the step, the iterations and the residual: exit
+/// code 1, and summary.json says `failed` with the same message.
+#[test]
+fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
+    let dir = temp_dir("diverged");
+    let f = dir.join("s.ron");
+    let text = scenario(ONE_CELL.replace("centre: (10.0, 5.0)", "centre: (10.0, 5.0), stretch: (1.2, 0.8)").as_str(),
+        "NavierStokesStep(tolerance: 1e-15, max_iterations: 2)", "dt: 1e-5, max_steps: 10")
+        .replace("fluid: FreeDraining(drag: 1.0),", "fluid: NavierStokes(density: 1.0, viscosity: 0.012),");
+    std::fs::write(&f, text).unwrap();
+    let o = dir.join("out");
+    let r = cellflow(&["run", f.to_str().unwrap(), "--quiet", "--out", o.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "stderr: {err}");
+    assert!(err.contains("NavierStokesStep did not converge at step 0: 2 iterations"), "stderr: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap();
+    let status = summary["status"].to_string();
+    assert!(status.contains("did not converge"), "summary status {status}");
 }

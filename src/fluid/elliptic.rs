@@ -34,7 +34,7 @@ use rayon::prelude::*;
 use super::mesh::rows_per_task;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
-use rustdct::{Dct1, DctPlanner, Dst1, TransformType2And3};
+use rustdct::{Dct1, DctPlanner, TransformType2And3};
 
 /// The end conditions of one direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,7 +65,8 @@ impl Ends {
 
 enum Transform {
     Fourier(Arc<dyn RealToComplex<f64>>, Arc<dyn ComplexToReal<f64>>),
-    Sine(Arc<dyn Dst1<f64>>),
+    /// DST-I of length n as the real FFT of its odd extension, length 2(n + 1).
+    Sine(Arc<dyn RealToComplex<f64>>),
     Quarter(Arc<dyn TransformType2And3<f64>>, bool),
     Cosine(Arc<dyn Dct1<f64>>),
 }
@@ -145,7 +146,7 @@ impl FastSolver {
                     })
                     .collect();
                 (
-                    Transform::Sine(DctPlanner::new().plan_dst1(nx)),
+                    Transform::Sine(RealFftPlanner::<f64>::new().plan_fft_forward(2 * (nx + 1))),
                     nx,
                     lambda,
                     vec![2.0 / (nx + 1) as f64; nx],
@@ -432,7 +433,11 @@ impl Scratch {
                 vec![Complex::default(); f.get_scratch_len().max(i.get_scratch_len())],
                 Vec::new(),
             ),
-            Transform::Sine(d) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
+            Transform::Sine(f) => (
+                vec![Complex::default(); n + 2],
+                vec![Complex::default(); f.get_scratch_len()],
+                vec![0.0; 2 * (n + 1)],
+            ),
             Transform::Quarter(d, _) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
             Transform::Cosine(d) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
         };
@@ -441,6 +446,25 @@ impl Scratch {
             spec,
             scratch,
             real_scratch,
+        }
+    }
+
+    /// out_k = Σ_i x_i sin(π (i+1)(k+1)/(n+1)): with the odd extension
+    /// e = [0, x, 0, −x reversed] of length 2(n+1), its FFT is
+    /// E_k = −2i Σ_i x_i sin(π (i+1) k/(n+1)), so out_k = −Im E_{k+1} / 2.
+    fn dst1(&mut self, f: &Arc<dyn RealToComplex<f64>>, x: &[f64], out: &mut [f64]) {
+        let n = x.len();
+        let e = &mut self.real_scratch;
+        e[0] = 0.0;
+        e[n + 1] = 0.0;
+        for (i, v) in x.iter().enumerate() {
+            e[i + 1] = *v;
+            e[2 * n + 1 - i] = -*v;
+        }
+        f.process_with_scratch(e, &mut self.spec, &mut self.scratch)
+            .expect("FFT buffer sizes are fixed at construction");
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = -0.5 * self.spec[k + 1].im;
         }
     }
 
@@ -457,10 +481,7 @@ impl Scratch {
                     out[2 * k + 1] = z.im;
                 }
             }
-            Transform::Sine(d) => {
-                out.copy_from_slice(row);
-                d.process_dst1_with_scratch(out, &mut self.real_scratch);
-            }
+            Transform::Sine(f) => self.dst1(f, row, out),
             Transform::Quarter(d, reversed) => {
                 if *reversed {
                     out.iter_mut()
@@ -496,10 +517,7 @@ impl Scratch {
                 i.process_with_scratch(&mut self.spec, row, &mut self.scratch)
                     .expect("FFT buffer sizes are fixed at construction");
             }
-            Transform::Sine(d) => {
-                d.process_dst1_with_scratch(c, &mut self.real_scratch);
-                row.copy_from_slice(c);
-            }
+            Transform::Sine(f) => self.dst1(f, c, row),
             Transform::Quarter(d, reversed) => {
                 d.process_dct2_with_scratch(c, &mut self.real_scratch);
                 if *reversed {
