@@ -11,7 +11,7 @@ use cellflow::error::ScenarioError;
 use cellflow::output::Outputs;
 use cellflow::output::progress::Progress;
 use cellflow::prelude::*;
-use cellflow::scenario::{self, Body, Loaded};
+use cellflow::scenario::{self, Body, FluidModel, Loaded};
 use cellflow::sim::Status;
 
 /// Exit codes.
@@ -228,7 +228,7 @@ fn print_setup(loaded: &Loaded) {
         "grid       h = {:e} m, {} x {} cells, {} x {} velocity nodes",
         d.h, d.cells[0], d.cells[1], n[0], n[1]
     );
-    println!("fluid      {:?}", s.fluid);
+    println!("fluid      {}", describe_fluid(&s.fluid, &s.domain));
     let t = &s.time;
     println!(
         "time       dt = {:e} s, stop = {}, max_steps = {}, {} steps",
@@ -271,4 +271,71 @@ fn print_setup(loaded: &Loaded) {
     );
     println!("pipeline   (run order)");
     print!("{}", loaded.pipeline);
+}
+
+/// One line per fluid model for `check`, in SI.
+fn describe_fluid(f: &FluidModel, d: &cellflow::resources::Domain) -> String {
+    use cellflow::fluid::{Flow, XBoundary};
+    let bc = |b: &cellflow::fluid::Boundary, undisturbed: bool| {
+        let x = match b.x {
+            XBoundary::Periodic => "periodic",
+            XBoundary::Dirichlet => "Dirichlet at both ends",
+            XBoundary::DoNothingLeft => "do-nothing left end, Dirichlet right end",
+        };
+        let flow = match b.flow {
+            Flow::Rest => "rest".to_string(),
+            Flow::Shear { rate } => format!(
+                "shear {rate:e} 1/s (walls at -/+ {:e} m/s)",
+                0.5 * rate * d.size.y
+            ),
+            Flow::Poiseuille { centre_speed } => {
+                format!("Poiseuille, centre-line {centre_speed:e} m/s")
+            }
+        };
+        let mut s = format!(
+            "\n           x: {x}; y: {}; undisturbed flow: {flow}; initial field: {}",
+            if b.periodic_y { "periodic" } else { "walls" },
+            if undisturbed {
+                "the undisturbed flow"
+            } else {
+                "rest"
+            }
+        );
+        if b.body_force != glam::DVec2::ZERO {
+            s += &format!(
+                "\n           body force ({:e}, {:e}) N/m^3",
+                b.body_force.x, b.body_force.y
+            );
+        }
+        s += &format!(
+            "\n           pressure on {} x {} coarse nodes (P1-iso-P2 / P1)",
+            d.cells[0] / 2 + usize::from(!d.periodic[0]),
+            d.cells[1] / 2 + usize::from(!d.periodic[1])
+        );
+        s
+    };
+    match f {
+        FluidModel::FreeDraining { drag } => {
+            format!("FreeDraining, drag {drag:e} Pa*s (no fluid solve)")
+        }
+        FluidModel::Stokes {
+            viscosity,
+            boundary,
+            undisturbed,
+        } => {
+            format!(
+                "Stokes, mu = {viscosity:e} Pa*s{}",
+                bc(boundary, *undisturbed)
+            )
+        }
+        FluidModel::NavierStokes {
+            density,
+            viscosity,
+            boundary,
+            undisturbed,
+        } => format!(
+            "NavierStokes, rho = {density:e} kg/m^3, mu = {viscosity:e} Pa*s{}",
+            bc(boundary, *undisturbed)
+        ),
+    }
 }

@@ -55,13 +55,19 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
         case(
             "shear without walls",
             ns.replace("h: 0.25)", "h: 0.25, periodic: (true, true))")
-                .replace("viscosity: 0.012", "viscosity: 0.012, flow: Shear(rate: 10.0)"),
+                .replace(
+                    "viscosity: 0.012",
+                    "viscosity: 0.012, flow: Shear(rate: 10.0)",
+                ),
             &[],
             &[":6:", "fluid.flow", "walls in y"],
         ),
         case(
             "unknown flow",
-            ns.replace("viscosity: 0.012", "viscosity: 0.012, flow: Couette(rate: 1.0)"),
+            ns.replace(
+                "viscosity: 0.012",
+                "viscosity: 0.012, flow: Couette(rate: 1.0)",
+            ),
             &[],
             &[":6:", "Couette", "Shear"],
         ),

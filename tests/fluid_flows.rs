@@ -96,7 +96,11 @@ fn steady_couette_and_poiseuille_are_exact_for_every_boundary() {
                     "{x:?} {flow:?}: max nodal error {:e}",
                     err / umax
                 );
-                assert!(rep.residual <= settings.tolerance, "divergence after the step {:e}", rep.residual);
+                assert!(
+                    rep.residual <= settings.tolerance,
+                    "divergence after the step {:e}",
+                    rep.residual
+                );
             }
         }
     }
@@ -211,7 +215,10 @@ fn manufactured_stokes_converges_at_second_order() {
             for (k, (n, e)) in grids.iter().zip(&errs).enumerate() {
                 let o = |a: f64, b: f64| (a / b).log2();
                 if k == 0 {
-                    println!("| {n} | {:.3e} | | {:.3e} | | {:.3e} | | {} |", e.0, e.1, e.2, e.3);
+                    println!(
+                        "| {n} | {:.3e} | | {:.3e} | | {:.3e} | | {} |",
+                        e.0, e.1, e.2, e.3
+                    );
                 } else {
                     let p = errs[k - 1];
                     println!(

@@ -73,13 +73,19 @@ fn identical_for_threads(name: &str, text: &str) {
     let csv = std::fs::read_to_string(outs[0].join("cells.csv")).unwrap();
     let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
     let last: Vec<&str> = csv.lines().rev().nth(2).unwrap().split(',').collect();
-    assert_ne!(first[9], last[9], "{name}: max strain changes during the run");
+    assert_ne!(
+        first[9], last[9],
+        "{name}: max strain changes during the run"
+    );
 }
 
 #[test]
 fn csv_outputs_are_identical_for_one_and_two_threads() {
     // stretched cells relax back: every force system is at work
-    identical_for_threads("threads_free", &scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 400"));
+    identical_for_threads(
+        "threads_free",
+        &scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 400"),
+    );
     // the same cells in a sheared Navier–Stokes channel: spreading, the fluid
     // solver (FFT, tridiagonal, Uzawa) and interpolation
     let ns = scenario(THREE_CELLS, "", "dt: 1e-5, max_steps: 200").replace(
@@ -161,18 +167,41 @@ fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
 fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
     let dir = temp_dir("diverged");
     let f = dir.join("s.ron");
-    let text = scenario(ONE_CELL.replace("centre: (10.0, 5.0)", "centre: (10.0, 5.0), stretch: (1.2, 0.8)").as_str(),
-        "NavierStokesStep(tolerance: 1e-15, max_iterations: 2)", "dt: 1e-5, max_steps: 10")
-        .replace("fluid: FreeDraining(drag: 1.0),", "fluid: NavierStokes(density: 1.0, viscosity: 0.012),");
+    let text = scenario(
+        ONE_CELL
+            .replace(
+                "centre: (10.0, 5.0)",
+                "centre: (10.0, 5.0), stretch: (1.2, 0.8)",
+            )
+            .as_str(),
+        "NavierStokesStep(tolerance: 1e-15, max_iterations: 2)",
+        "dt: 1e-5, max_steps: 10",
+    )
+    .replace(
+        "fluid: FreeDraining(drag: 1.0),",
+        "fluid: NavierStokes(density: 1.0, viscosity: 0.012),",
+    );
     std::fs::write(&f, text).unwrap();
     let o = dir.join("out");
-    let r = cellflow(&["run", f.to_str().unwrap(), "--quiet", "--out", o.to_str().unwrap()]);
+    let r = cellflow(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        o.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "stderr: {err}");
-    assert!(err.contains("NavierStokesStep did not converge at step 0: 2 iterations"), "stderr: {err}");
+    assert!(
+        err.contains("NavierStokesStep did not converge at step 0: 2 iterations"),
+        "stderr: {err}"
+    );
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap();
     let status = summary["status"].to_string();
-    assert!(status.contains("did not converge"), "summary status {status}");
+    assert!(
+        status.contains("did not converge"),
+        "summary status {status}"
+    );
 }

@@ -5,8 +5,10 @@
 //! P1 on the fine triangles with lumped mass M, V taken at each triangle's
 //! centroid; in time: the centred explicit scheme in Q sub-steps τ = Δt/Q,
 //!
-//!     M (u¹ − u⁰) = −τ C u⁰ − (τ²/2) K u⁰,
-//!     M (u^{q+1} − 2u^q + u^{q−1}) = −τ² K u^q,
+//! ```text
+//! M (u¹ − u⁰) = −τ C u⁰ − (τ²/2) K u⁰,
+//! M (u^{q+1} − 2u^q + u^{q−1}) = −τ² K u^q,
+//! ```
 //!
 //! with C(u)_a = Σ_T |T| (V_T·∇u_T)/3 and K(u)_a = Σ_T |T| (V_T·∇u_T)(V_T·∇φ_a).
 //! Dirichlet nodes keep their values; on a do-nothing end, the inflow nodes

@@ -3,16 +3,19 @@
 //!
 //! Find u (= g on the Dirichlet nodes) and p with
 //!
-//!     α M u + ν A u − Bᵀ p = M (α u* + f),    B u = 0,
+//! ```text
+//! α M u + ν A u − Bᵀ p = M (α u* + f),    B u = 0,
+//! ```
 //!
 //! α = ρ/Δt for the quasi-Stokes step of Navier–Stokes, α = 0 for steady
 //! Stokes. Eliminating u leaves the Schur complement S = B (αM + νA)⁻¹ Bᵀ on
 //! the pressure, solved by preconditioned CG; each iteration costs one fast
 //! elliptic solve per velocity component. The preconditioner is Cahouet–
 //! Chabard, P⁻¹ = ν M_p⁻¹ + α A_p⁻¹ (just ν M_p⁻¹ for steady Stokes), which
-//! makes the iteration count independent of h. The iteration starts from the
-//! pressure passed in (the previous step's), so a few iterations suffice once
-//! the flow is developed.
+//! makes the iteration count (nearly) independent of h. The iteration starts
+//! from the pressure passed in (the previous step's), or from its linear
+//! extrapolation 2pⁿ − pⁿ⁻¹ when `extrapolate` is set, so a few iterations
+//! suffice once the flow is developed.
 //!
 //! Convergence: the L²(Ω) norm of the discrete divergence (the L² projection
 //! M_p⁻¹ B u on the pressure space) relative to ‖∇u‖, a dimensionless

@@ -64,7 +64,8 @@ fn vec3(v: &[DVec2]) -> impl Iterator<Item = f64> + '_ {
     v.iter().flat_map(|p| [p.x, p.y, 0.0])
 }
 
-/// The grid fields as VTK ImageData.
+/// The grid fields as VTK ImageData: velocity, force density and (with a
+/// fluid solve) the pressure interpolated to the fine nodes.
 pub fn grid_vti(sim: &Simulation) -> String {
     let d = &sim.res.domain;
     let f = &sim.res.fluid;
@@ -86,6 +87,12 @@ pub fn grid_vti(sim: &Simulation) -> String {
     );
     data_array(&mut s, "velocity", 3, vec3(&f.velocity));
     data_array(&mut s, "force_density", 3, vec3(&f.force));
+    if !f.pressure.is_empty() {
+        // the coarse P1 pressure at the fine nodes (its interpolant)
+        let mut fine = vec![0.0; f.len()];
+        f.mesh(d).prolong(&f.pressure, &mut fine);
+        data_array(&mut s, "pressure", 1, fine.into_iter());
+    }
     s.push_str("</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
     s
 }
