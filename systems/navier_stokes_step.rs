@@ -12,7 +12,7 @@
 //! Writes: FluidGrid.velocity, pressure.
 
 use crate::fluid::advection::Advection;
-use crate::fluid::{SolverSettings, StokesSolver, mesh_of, solve_on_grid};
+use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
 /// Navier–Stokes step of the grid fluid.
@@ -28,13 +28,11 @@ pub struct NavierStokesStep {
     /// Advection sub-steps satisfy τ |u|max √2 / h ≤ cfl.
     pub cfl: f64,
     #[serde(skip)]
-    solver: Option<StokesSolver>,
+    solve: FluidSolve,
     #[serde(skip)]
     advection: Advection,
     #[serde(skip)]
     frozen: Vec<DVec2>,
-    #[serde(skip)]
-    force: Vec<DVec2>,
     #[serde(skip)]
     dt: f64,
 }
@@ -47,10 +45,9 @@ impl Default for NavierStokesStep {
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
             cfl: 0.5,
-            solver: None,
+            solve: FluidSolve::default(),
             advection: Advection::default(),
             frozen: Vec::new(),
-            force: Vec::new(),
             dt: 0.0,
         }
     }
@@ -62,7 +59,6 @@ impl System for NavierStokesStep {
     }
 
     fn setup(&mut self, _world: &mut World, res: &mut Resources) -> Result<(), SimError> {
-        let mesh = mesh_of(self.name(), &res.fluid, &res.domain)?;
         if !(res.params.density > 0.0) || !(self.cfl > 0.0 && self.cfl <= 1.0) {
             return Err(SimError::Setup {
                 system: self.name().into(),
@@ -74,8 +70,7 @@ impl System for NavierStokesStep {
         }
         self.dt = res.clock.dt;
         let alpha = res.params.density / self.dt;
-        self.solver = Some(StokesSolver::new(mesh, alpha, res.params.viscosity));
-        Ok(())
+        self.solve.setup("NavierStokesStep", res, alpha)
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
@@ -84,15 +79,15 @@ impl System for NavierStokesStep {
             max_iterations: self.max_iterations,
             extrapolate: self.extrapolate_pressure,
         };
-        let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
+        let res = &mut *ctx.res;
+        let mesh = self.solve.mesh().ok_or_else(|| SimError::Setup {
             system: "NavierStokesStep".into(),
             message: "run before setup".into(),
         })?;
-        let res = &mut *ctx.res;
         self.frozen.clear();
         self.frozen.extend_from_slice(&res.fluid.velocity);
         let q = self.advection.advect(
-            &solver.mesh,
+            mesh,
             &mut res.fluid.velocity,
             &self.frozen,
             self.dt,
@@ -100,15 +95,7 @@ impl System for NavierStokesStep {
         );
         res.counters
             .record("NavierStokesStep.advection_substeps", q as f64);
-        solve_on_grid(
-            "NavierStokesStep",
-            solver,
-            &mut res.fluid,
-            &mut self.force,
-            &settings,
-            res.clock.step,
-            &mut res.counters,
-        )?;
+        self.solve.solve("NavierStokesStep", res, &settings)?;
         let n = res.fluid.len();
         ctx.processed(n);
         Ok(())
@@ -122,21 +109,9 @@ impl System for NavierStokesStep {
 impl Configurable for NavierStokesStep {
     const DOC: &'static str = "Navier-Stokes step of the grid fluid (wave-like advection, then quasi-Stokes by Uzawa PCG)";
     const PARAMS: &'static [ParamDoc] = &[
-        ParamDoc {
-            name: "tolerance",
-            dim: Dim::None,
-            doc: "stop when |M_p^-1 B u| / |grad u| is below this (default 1e-8)",
-        },
-        ParamDoc {
-            name: "max_iterations",
-            dim: Dim::None,
-            doc: "fail beyond this many Uzawa iterations (default 200)",
-        },
-        ParamDoc {
-            name: "extrapolate_pressure",
-            dim: Dim::None,
-            doc: "start from 2p^n - p^(n-1) (default true) or from p^n (the seed's warm start)",
-        },
+        SOLVER_PARAMS[0],
+        SOLVER_PARAMS[1],
+        SOLVER_PARAMS[2],
         ParamDoc {
             name: "cfl",
             dim: Dim::None,

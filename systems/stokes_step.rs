@@ -7,7 +7,7 @@
 //!
 //! Reads: FluidGrid.force, boundary; Params.viscosity. Writes: FluidGrid.velocity, pressure.
 
-use crate::fluid::{SolverSettings, StokesSolver, mesh_of, solve_on_grid};
+use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
 /// Steady Stokes solve of the grid fluid.
@@ -21,9 +21,7 @@ pub struct StokesStep {
     /// Start the pressure iteration from 2pⁿ − pⁿ⁻¹ (true) or from pⁿ (false, the seed's).
     pub extrapolate_pressure: bool,
     #[serde(skip)]
-    solver: Option<StokesSolver>,
-    #[serde(skip)]
-    force: Vec<DVec2>,
+    solve: FluidSolve,
 }
 
 impl Default for StokesStep {
@@ -33,8 +31,7 @@ impl Default for StokesStep {
             tolerance: s.tolerance,
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
-            solver: None,
-            force: Vec::new(),
+            solve: FluidSolve::default(),
         }
     }
 }
@@ -45,9 +42,7 @@ impl System for StokesStep {
     }
 
     fn setup(&mut self, _world: &mut World, res: &mut Resources) -> Result<(), SimError> {
-        let mesh = mesh_of(self.name(), &res.fluid, &res.domain)?;
-        self.solver = Some(StokesSolver::new(mesh, 0.0, res.params.viscosity));
-        Ok(())
+        self.solve.setup("StokesStep", res, 0.0)
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
@@ -56,20 +51,8 @@ impl System for StokesStep {
             max_iterations: self.max_iterations,
             extrapolate: self.extrapolate_pressure,
         };
-        let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
-            system: "StokesStep".into(),
-            message: "run before setup".into(),
-        })?;
         let res = &mut *ctx.res;
-        solve_on_grid(
-            "StokesStep",
-            solver,
-            &mut res.fluid,
-            &mut self.force,
-            &settings,
-            res.clock.step,
-            &mut res.counters,
-        )?;
+        self.solve.solve("StokesStep", res, &settings)?;
         let n = res.fluid.len();
         ctx.processed(n);
         Ok(())
@@ -83,21 +66,5 @@ impl System for StokesStep {
 impl Configurable for StokesStep {
     const DOC: &'static str =
         "steady Stokes solve of the grid fluid (Uzawa CG, fast elliptic solver)";
-    const PARAMS: &'static [ParamDoc] = &[
-        ParamDoc {
-            name: "tolerance",
-            dim: Dim::None,
-            doc: "stop when |M_p^-1 B u| / |grad u| is below this (default 1e-8)",
-        },
-        ParamDoc {
-            name: "max_iterations",
-            dim: Dim::None,
-            doc: "fail beyond this many Uzawa iterations (default 200)",
-        },
-        ParamDoc {
-            name: "extrapolate_pressure",
-            dim: Dim::None,
-            doc: "start from 2p^n - p^(n-1) (default true) or from p^n (the seed's warm start)",
-        },
-    ];
+    const PARAMS: &'static [ParamDoc] = &SOLVER_PARAMS;
 }

@@ -29,46 +29,99 @@ pub use uzawa::{SolveReport, SolverSettings, StokesSolver};
 use glam::DVec2;
 
 use crate::error::SimError;
-use crate::resources::{Counters, Domain};
+use crate::resources::Resources;
+use crate::scenario::registry::ParamDoc;
+use crate::scenario::units::Dim;
 
-/// One (quasi-)Stokes solve on the grid resource, shared by the fluid-step
-/// systems: adds the body force to the spread force density, solves, records
-/// `<name>.iterations` and `<name>.residual`, and fails naming the step when
-/// the iteration does not converge.
-pub fn solve_on_grid(
-    name: &str,
-    solver: &mut StokesSolver,
-    grid: &mut FluidGrid,
-    force: &mut Vec<DVec2>,
-    settings: &SolverSettings,
-    step: u64,
-    counters: &mut Counters,
-) -> Result<SolveReport, SimError> {
-    let body = grid.boundary.body_force;
-    force.clear();
-    force.extend(grid.force.iter().map(|f| *f + body));
-    let rep = solver.solve(&mut grid.velocity, &mut grid.pressure, force, settings);
-    counters.record(&format!("{name}.iterations"), rep.iterations as f64);
-    counters.record(&format!("{name}.residual"), rep.residual);
-    if rep.converged {
-        Ok(rep)
-    } else {
-        Err(SimError::SolverDiverged {
-            system: name.to_string(),
-            step,
-            iterations: rep.iterations,
-            residual: rep.residual,
-        })
+/// What a fluid-step system keeps between steps: the Uzawa solver (built in
+/// `setup`, with its factorisations) and the force buffer. Shared by
+/// `StokesStep` and `NavierStokesStep`.
+#[derive(Default)]
+pub struct FluidSolve {
+    solver: Option<StokesSolver>,
+    force: Vec<DVec2>,
+}
+
+impl FluidSolve {
+    /// Builds the solver of α M + µ A on the grid resource's mesh; fails
+    /// (naming `system`) without a fluid grid.
+    pub fn setup(&mut self, system: &str, res: &Resources, alpha: f64) -> Result<(), SimError> {
+        let (grid, domain) = (&res.fluid, &res.domain);
+        if grid.pressure.is_empty() || domain.cells.iter().any(|c| c % 2 != 0) {
+            return Err(SimError::Setup {
+                system: system.to_string(),
+                message: "needs a Stokes or NavierStokes fluid model (a grid with a pressure field and an even number of cells)".into(),
+            });
+        }
+        self.solver = Some(StokesSolver::new(
+            grid.mesh(domain),
+            alpha,
+            res.params.viscosity,
+        ));
+        Ok(())
+    }
+
+    /// The mesh, once set up.
+    pub fn mesh(&self) -> Option<&Mesh> {
+        self.solver.as_ref().map(|s| &s.mesh)
+    }
+
+    /// One (quasi-)Stokes solve on the grid resource: adds the body force to
+    /// the spread force density, solves, records `<system>.iterations` and
+    /// `<system>.residual`, and fails naming the step when the iteration does
+    /// not converge.
+    pub fn solve(
+        &mut self,
+        system: &str,
+        res: &mut Resources,
+        settings: &SolverSettings,
+    ) -> Result<SolveReport, SimError> {
+        let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
+            system: system.to_string(),
+            message: "run before setup".into(),
+        })?;
+        let grid = &mut res.fluid;
+        let body = grid.boundary.body_force;
+        self.force.clear();
+        self.force.extend(grid.force.iter().map(|f| *f + body));
+        let rep = solver.solve(
+            &mut grid.velocity,
+            &mut grid.pressure,
+            &self.force,
+            settings,
+        );
+        res.counters
+            .record(&format!("{system}.iterations"), rep.iterations as f64);
+        res.counters
+            .record(&format!("{system}.residual"), rep.residual);
+        if rep.converged {
+            Ok(rep)
+        } else {
+            Err(SimError::SolverDiverged {
+                system: system.to_string(),
+                step: res.clock.step,
+                iterations: rep.iterations,
+                residual: rep.residual,
+            })
+        }
     }
 }
 
-/// The mesh of the grid resource, checked against the domain.
-pub fn mesh_of(name: &str, grid: &FluidGrid, domain: &Domain) -> Result<Mesh, SimError> {
-    if grid.pressure.is_empty() || domain.cells.iter().any(|c| c % 2 != 0) {
-        return Err(SimError::Setup {
-            system: name.to_string(),
-            message: "needs a Stokes or NavierStokes fluid model (a grid with a pressure field and an even number of cells)".into(),
-        });
-    }
-    Ok(grid.mesh(domain))
-}
+/// The solver parameters both fluid-step systems take.
+pub const SOLVER_PARAMS: [ParamDoc; 3] = [
+    ParamDoc {
+        name: "tolerance",
+        dim: Dim::None,
+        doc: "stop when |M_p^-1 B u| / |grad u| is below this (default 1e-8)",
+    },
+    ParamDoc {
+        name: "max_iterations",
+        dim: Dim::None,
+        doc: "fail beyond this many Uzawa iterations (default 200)",
+    },
+    ParamDoc {
+        name: "extrapolate_pressure",
+        dim: Dim::None,
+        doc: "start from 2p^n - p^(n-1) (default true) or from p^n (the seed's warm start)",
+    },
+];
