@@ -208,14 +208,16 @@ impl StokesSolver {
             .for_each(|x| *x = -*x);
         let mut residual = self.divergence_norm() / scale;
         let mut iterations = 0;
-        if residual > settings.tolerance {
+        self.ubar
+            .par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .for_each(|b| *b = DVec2::ZERO);
+        // CG on S p = −B u(0); restarted from the true residual when the
+        // recursively updated one has drifted below the tolerance alone
+        while residual > settings.tolerance && iterations < settings.max_iterations {
             self.precondition();
             self.w.copy_from_slice(&self.z);
             let mut rz = dot(&self.r, &self.z);
-            self.ubar
-                .par_iter_mut()
-                .with_min_len(PAR_ELEMS)
-                .for_each(|b| *b = DVec2::ZERO);
             loop {
                 iterations += 1;
                 // ū = H⁻¹ Bᵀ w (homogeneous), S w = B ū
@@ -261,6 +263,19 @@ impl StokesSolver {
                     .zip(&self.z)
                     .for_each(|(w, z)| *w = z + beta * *w);
             }
+            // the true residual of the current field
+            self.mesh
+                .divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
+            self.r
+                .par_iter_mut()
+                .with_min_len(PAR_ELEMS)
+                .for_each(|x| *x = -*x);
+            let true_residual = self.divergence_norm() / scale;
+            if !(true_residual.is_finite()) || (residual <= settings.tolerance && true_residual <= settings.tolerance) {
+                residual = true_residual;
+                break;
+            }
+            residual = true_residual;
         }
         if self.mesh.boundary.pressure_has_constant_mode() {
             // the gauge: zero mean pressure
@@ -273,14 +288,10 @@ impl StokesSolver {
             let mean = s / m;
             p.iter_mut().for_each(|q| *q -= mean);
         }
-        // the true divergence of the returned field
-        self.mesh
-            .divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
-        let residual_true = self.divergence_norm() / scale;
         SolveReport {
             iterations,
-            residual: residual_true,
-            converged: residual <= settings.tolerance && residual_true <= 10.0 * settings.tolerance,
+            residual,
+            converged: residual <= settings.tolerance,
         }
     }
 
