@@ -1,4 +1,5 @@
 //! Throughput of each system, `system/<name>/<cells>`, elements = membrane nodes.
+//! Each system is set up (as in a run) and then run alone.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 
@@ -15,7 +16,7 @@ struct SystemBench {
 
 impl SystemBench {
     fn new(name: &str, cells: usize) -> Self {
-        let sim = common::simulation(&common::scenario(cells, false, ""));
+        let mut sim = common::simulation(&common::scenario(cells, false, ""));
         let registry = Registry::builtin();
         let units = cellflow::scenario::units::Units::SI;
         let system = registry
@@ -24,6 +25,8 @@ impl SystemBench {
             .build("()", &units)
             .unwrap()
             .system;
+        let mut system = system;
+        system.setup(&mut sim.world, &mut sim.res).unwrap();
         SystemBench {
             sim,
             system,
@@ -52,6 +55,15 @@ fn systems(c: &mut Criterion) {
             g.throughput(Throughput::Elements(b.nodes));
             g.bench_function(BenchmarkId::new(id, cells), |bn| bn.iter(|| b.run()));
         }
+    }
+    // the capillary cases' cell counts; cells on a lattice 8 µm apart, each
+    // within reach (2h) of its neighbours along x
+    for cells in [12usize, 68] {
+        let mut b = SystemBench::new("MorseRepulsion", cells);
+        g.throughput(Throughput::Elements(b.nodes));
+        g.bench_function(BenchmarkId::new("morse_repulsion", cells), |bn| {
+            bn.iter(|| b.run())
+        });
     }
     g.finish();
 }

@@ -65,6 +65,7 @@ pub mod prelude {
     pub use crate::sim::Simulation;
     pub use glam::DVec2;
     pub use hecs::{Entity, World};
+    pub use parry2d_f64 as parry;
     pub use rayon::prelude::*;
     pub use serde::{Deserialize, Serialize};
 }

@@ -202,7 +202,7 @@ fn print_systems(registry: &Registry) {
     for r in registry.iter() {
         println!("{}  [stage {}]", r.name, r.stage);
         println!("    {}", r.doc);
-        println!("    defaults: {}", r.defaults());
+        println!("    defaults (SI): {}", r.defaults());
         for p in r.params {
             println!("    - {} [{}]: {}", p.name, p.dim.si_unit(), p.doc);
         }

@@ -93,14 +93,7 @@ impl Simulation {
                 Body::Particle(p) => {
                     world.spawn((
                         ParticleId(npart),
-                        RigidParticle {
-                            shape: p.shape,
-                            centre: p.centre,
-                            angle: p.angle,
-                            velocity: DVec2::ZERO,
-                            angular_velocity: 0.0,
-                            density: p.density,
-                        },
+                        RigidParticle::new(p.shape, p.centre, p.angle, p.density),
                     ));
                     npart += 1;
                 }

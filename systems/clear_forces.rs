@@ -1,10 +1,11 @@
 //! `ClearForces`: zeroes every force accumulator at the start of a step.
 //!
-//! Reads: —. Writes: Membrane.forces, FluidGrid.force (= 0).
+//! Reads: —. Writes: Membrane.forces, RigidParticle.force and torque,
+//! FluidGrid.force (= 0).
 
 use crate::prelude::*;
 
-/// Zeroes membrane node forces and the grid force density.
+/// Zeroes membrane node forces, particle forces and torques, and the grid force density.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ClearForces {}
@@ -19,6 +20,10 @@ impl System for ClearForces {
             m.forces.fill(DVec2::ZERO);
             0.0
         });
+        for p in ctx.world.query_mut::<&mut RigidParticle>() {
+            p.force = DVec2::ZERO;
+            p.torque = 0.0;
+        }
         ctx.res.fluid.force.fill(DVec2::ZERO);
         ctx.processed(n);
         Ok(())
@@ -30,5 +35,6 @@ impl System for ClearForces {
 }
 
 impl Configurable for ClearForces {
-    const DOC: &'static str = "zeroes membrane node forces and the grid force density";
+    const DOC: &'static str =
+        "zeroes membrane node forces, particle forces and torques, and the grid force density";
 }

@@ -10,6 +10,7 @@ pub mod clear_forces;
 pub mod free_draining_velocity;
 pub mod integrate_membranes;
 pub mod interpolate_velocity;
+pub mod morse_repulsion;
 pub mod navier_stokes_step;
 pub mod spread_forces;
 pub mod spring_force;
@@ -21,6 +22,7 @@ pub use clear_forces::ClearForces;
 pub use free_draining_velocity::FreeDrainingVelocity;
 pub use integrate_membranes::IntegrateMembranes;
 pub use interpolate_velocity::InterpolateVelocity;
+pub use morse_repulsion::MorseRepulsion;
 pub use navier_stokes_step::NavierStokesStep;
 pub use spread_forces::SpreadForces;
 pub use spring_force::SpringForce;
@@ -34,6 +36,7 @@ pub fn register_builtin(r: &mut Registry) {
         .force::<SpringForce>("SpringForce")
         .force::<BendingForce>("BendingForce")
         .force::<AreaPenalty>("AreaPenalty")
+        .force::<MorseRepulsion>("MorseRepulsion")
         .register::<SpreadForces>("SpreadForces", Stage::Spread)
         .register::<StokesStep>("StokesStep", Stage::Fluid)
         .register::<NavierStokesStep>("NavierStokesStep", Stage::Fluid)

@@ -271,7 +271,9 @@ impl StokesSolver {
                 .with_min_len(PAR_ELEMS)
                 .for_each(|x| *x = -*x);
             let true_residual = self.divergence_norm() / scale;
-            if !(true_residual.is_finite()) || (residual <= settings.tolerance && true_residual <= settings.tolerance) {
+            if !(true_residual.is_finite())
+                || (residual <= settings.tolerance && true_residual <= settings.tolerance)
+            {
                 residual = true_residual;
                 break;
             }

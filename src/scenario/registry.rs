@@ -34,7 +34,14 @@ pub trait Configurable: System + Serialize + DeserializeOwned + Default + 'stati
     /// One line: what the system does.
     const DOC: &'static str;
     /// Its parameters (every serde field that has a unit must be listed).
+    /// Defaults are SI; values given in a scenario are in its units.
     const PARAMS: &'static [ParamDoc] = &[];
+
+    /// The serde aliases of parameter `name` (so a value given under an alias
+    /// is converted too).
+    fn aliases(_name: &str) -> &'static [&'static str] {
+        &[]
+    }
 }
 
 /// A system built from a scenario entry, with its resolved (SI) parameters.
@@ -164,9 +171,23 @@ fn build_system<T: Configurable>(text: &str, units: &Units) -> Result<Built, Bui
         at: None,
         message: format!("cannot convert parameters to SI: {e}"),
     };
+    // only the fields the text gives are in file units; the defaults are SI
+    let given: Vec<String> = match super::ron_options().from_str::<ron::Value>(text) {
+        Ok(ron::Value::Map(m)) => m
+            .keys()
+            .filter_map(|k| match k {
+                ron::Value::String(s) => Some(s.clone()),
+                _ => None,
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
     let mut v = serde_json::to_value(&file_units).map_err(internal)?;
     for p in T::PARAMS.iter().filter(|p| p.dim != Dim::None) {
-        if let Some(x) = v.get_mut(p.name) {
+        let named = given
+            .iter()
+            .any(|g| g == p.name || T::aliases(p.name).contains(&g.as_str()));
+        if named && let Some(x) = v.get_mut(p.name) {
             scale(x, units.factor(p.dim));
         }
     }

@@ -23,6 +23,8 @@ pub enum Dim {
     Force,
     /// Force per unit length (a membrane node force in 2D), force/length.
     ForcePerLength,
+    /// 1/length (a decay rate in space).
+    InverseLength,
 }
 
 impl Dim {
@@ -38,6 +40,7 @@ impl Dim {
             Dim::Viscosity => "Pa*s",
             Dim::Force => "N",
             Dim::ForcePerLength => "N/m",
+            Dim::InverseLength => "1/m",
         }
     }
 }
@@ -208,6 +211,7 @@ impl Units {
             Dim::Viscosity => self.viscosity,
             Dim::Force => self.force,
             Dim::ForcePerLength => self.force / self.length,
+            Dim::InverseLength => 1.0 / self.length,
         }
     }
 
