@@ -58,7 +58,18 @@ impl System for NavierStokesStep {
         "NavierStokesStep"
     }
 
-    fn setup(&mut self, _world: &mut World, res: &mut Resources) -> Result<(), SimError> {
+    fn setup(&mut self, world: &mut World, res: &mut Resources) -> Result<(), SimError> {
+        if world
+            .query_mut::<&RigidParticle>()
+            .into_iter()
+            .next()
+            .is_some()
+        {
+            return Err(SimError::Setup {
+                system: self.name().into(),
+                message: "rigid particles need the Stokes fluid model (Navier-Stokes with particles, SPEC 7c, is not built yet)".into(),
+            });
+        }
         if !(res.params.density > 0.0) || !(self.cfl > 0.0 && self.cfl <= 1.0) {
             return Err(SimError::Setup {
                 system: self.name().into(),
@@ -95,7 +106,8 @@ impl System for NavierStokesStep {
         );
         res.counters
             .record("NavierStokesStep.advection_substeps", q as f64);
-        self.solve.solve("NavierStokesStep", res, &settings)?;
+        self.solve
+            .solve("NavierStokesStep", res, &mut [], &settings)?;
         let n = res.fluid.len();
         ctx.processed(n);
         Ok(())

@@ -5,8 +5,16 @@
 //! from the last pressure. Records `StokesStep.iterations` and
 //! `StokesStep.residual` (‖M_p⁻¹Bu‖/‖∇u‖) each step.
 //!
-//! Reads: FluidGrid.force, boundary; Params.viscosity. Writes: FluidGrid.velocity, pressure.
+//! With rigid particles, the one-shot Uzawa CG of SPEC §7a (DLM/FD): each
+//! particle's pose is first advanced by forward Euler with its last velocity,
+//! then the multipliers at its collocation points make the fluid move rigidly
+//! there, and its new velocity comes out of the same iteration (its
+//! repulsion force and torque included).
+//!
+//! Reads: FluidGrid.force, boundary; Params.viscosity; RigidParticle force,
+//! torque. Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
+use crate::fluid::dlm::RigidBody;
 use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
@@ -52,14 +60,42 @@ impl System for StokesStep {
             extrapolate: self.extrapolate_pressure,
         };
         let res = &mut *ctx.res;
-        self.solve.solve("StokesStep", res, &settings)?;
+        let dt = res.clock.dt;
+        let solver = self.solve.solver().ok_or_else(|| SimError::Setup {
+            system: "StokesStep".into(),
+            message: "run before setup".into(),
+        })?;
+        // particles: predict the pose with the last velocity (forward Euler),
+        // then solve for the new velocities at the new pose
+        let mut particles: Vec<(ParticleId, &mut RigidParticle)> = ctx
+            .world
+            .query_mut::<(&ParticleId, &mut RigidParticle)>()
+            .into_iter()
+            .map(|(id, p)| (*id, p))
+            .collect();
+        particles.sort_by_key(|(id, _)| *id);
+        let mut bodies: Vec<RigidBody> = particles
+            .iter_mut()
+            .map(|(_, p)| {
+                p.centre += p.velocity * dt;
+                p.angle += p.angular_velocity * dt;
+                let (m, s) = solver.elliptic_coefficients();
+                RigidBody::new(p, &solver.mesh, res.domain.origin, m, s)
+            })
+            .collect();
+        self.solve
+            .solve("StokesStep", res, &mut bodies, &settings)?;
+        for ((_, p), b) in particles.iter_mut().zip(&bodies) {
+            p.velocity = b.velocity;
+            p.angular_velocity = b.omega;
+        }
         let n = res.fluid.len();
         ctx.processed(n);
         Ok(())
     }
 
     fn writes(&self) -> Writes {
-        Writes::FLUID
+        Writes::FLUID | Writes::PARTICLES
     }
 }
 

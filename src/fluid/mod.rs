@@ -11,11 +11,14 @@
 //! - [`uzawa`]: Stokes and quasi-Stokes by Uzawa PCG with the
 //!   Cahouet–Chabard preconditioner.
 //! - [`advection`]: the wave-like equation method for the advection sub-step.
+//! - [`dlm`]: rigid bodies by distributed Lagrange multipliers (collocation
+//!   points, C and Cᵀ); the one-shot Uzawa solve is in [`uzawa`].
 //!
 //! The systems `StokesStep` and `NavierStokesStep` (in `systems/`) drive them.
 
 pub mod advection;
 pub mod boundary;
+pub mod dlm;
 pub mod elliptic;
 mod grid;
 pub mod mesh;
@@ -66,14 +69,20 @@ impl FluidSolve {
         self.solver.as_ref().map(|s| &s.mesh)
     }
 
+    /// The solver, once set up.
+    pub fn solver(&self) -> Option<&StokesSolver> {
+        self.solver.as_ref()
+    }
+
     /// One (quasi-)Stokes solve on the grid resource: adds the body force to
     /// the spread force density, solves, records `<system>.iterations` and
     /// `<system>.residual`, and fails naming the step when the iteration does
-    /// not converge.
+    /// not converge. With `bodies`, the one-shot DLM/FD solve.
     pub fn solve(
         &mut self,
         system: &str,
         res: &mut Resources,
+        bodies: &mut [dlm::RigidBody],
         settings: &SolverSettings,
     ) -> Result<SolveReport, SimError> {
         let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
@@ -84,10 +93,12 @@ impl FluidSolve {
         let body = grid.boundary.body_force;
         self.force.clear();
         self.force.extend(grid.force.iter().map(|f| *f + body));
-        let rep = solver.solve(
+        let rep = solver.solve_with_bodies(
             &mut grid.velocity,
             &mut grid.pressure,
             &self.force,
+            bodies,
+            res.clock.dt,
             settings,
         );
         res.counters

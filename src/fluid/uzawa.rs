@@ -26,6 +26,7 @@ use rayon::prelude::*;
 
 use super::mesh::{PAR_ELEMS, rows_per_task};
 
+use super::dlm::RigidBody;
 use super::elliptic::FastSolver;
 use super::mesh::Mesh;
 
@@ -129,21 +130,51 @@ impl StokesSolver {
         self.alpha
     }
 
+    /// (m, s) = (α h², µ): the coefficients of the nodal elliptic operator.
+    pub fn elliptic_coefficients(&self) -> (f64, f64) {
+        (self.alpha * self.mesh.h * self.mesh.h, self.nu)
+    }
+
     pub fn viscosity(&self) -> f64 {
         self.nu
     }
 
     /// Solves the (quasi-)Stokes problem. On entry `u` holds the Dirichlet
     /// values on the Dirichlet nodes (its other values are ignored, unless
-    /// `u_star` is `None` and α > 0: then `u` itself is u*), and `p` the
-    /// starting pressure; `f` is the force density [N/m³] at the nodes. On
-    /// return both hold the solution. The report says whether it converged;
-    /// the fields are the last iterate either way.
+    /// α > 0: then `u` itself is u*), and `p` the starting pressure; `f` is
+    /// the force density [N/m³] at the nodes. On return both hold the
+    /// solution. The report says whether it converged; the fields are the
+    /// last iterate either way.
     pub fn solve(
         &mut self,
         u: &mut [DVec2],
         p: &mut [f64],
         f: &[DVec2],
+        settings: &SolverSettings,
+    ) -> SolveReport {
+        self.solve_with_bodies(u, p, f, &mut [], 0.0, settings)
+    }
+
+    /// [`StokesSolver::solve`] with rigid bodies (SPEC §7a, the one-shot
+    /// Uzawa CG): the unknowns are p and the multipliers λ of every body, the
+    /// momentum equation gains Cᵀλ, each body moves by
+    /// Mp (V − Vⁿ)/Δt = F_r − Σ_k λ_k, Ip (ω − ωⁿ)/Δt = T_r − Σ_k λ_k·(x_k − G)^⊥,
+    /// and the constraint u(x_k) = V + ω (x_k − G)^⊥ joins ∇·u = 0. The
+    /// preconditioner is µ M_p⁻¹ (+ α A_p⁻¹) on the pressure and, on the
+    /// multipliers C H Cᵀ ([`RigidBody::precondition`]: C H⁻¹ Cᵀ smooths
+    /// like a Green's function, and the plain iteration of the SPEC crawls
+    /// below a 1e-3 defect). Bodies must be built with this solver's
+    /// [`StokesSolver::elliptic_coefficients`]. Converged when
+    /// both the relative divergence and the rms rigid-motion defect relative
+    /// to the largest speed are below the tolerance. λ starts from the
+    /// bodies' `lambda`.
+    pub fn solve_with_bodies(
+        &mut self,
+        u: &mut [DVec2],
+        p: &mut [f64],
+        f: &[DVec2],
+        bodies: &mut [RigidBody],
+        dt: f64,
         settings: &SolverSettings,
     ) -> SolveReport {
         if settings.extrapolate {
@@ -161,8 +192,8 @@ impl StokesSolver {
         }
         let mesh = &self.mesh;
         let alpha = self.alpha;
-        // F = M (α u* + f) at the unknowns; the lift of the Dirichlet values
-        // (−ν A g) is added when the velocity is solved.
+        // F = M (α u* + f) at the unknowns, then the lift of the Dirichlet
+        // values, −ν A g with g = u on Dirichlet nodes and 0 elsewhere
         self.rhs
             .par_chunks_mut(mesh.nodes[0])
             .with_min_len(rows_per_task(mesh.nodes[0]))
@@ -173,7 +204,6 @@ impl StokesSolver {
                     *o = (u[k] * alpha + f[k]) * mesh.mass(i, j);
                 }
             });
-        // lift: −ν A g with g = u on Dirichlet nodes, 0 elsewhere
         for (k, g) in self.ubar.iter_mut().enumerate() {
             let (i, j) = (k % mesh.nodes[0], k / mesh.nodes[0]);
             *g = if mesh.is_dirichlet(i, j) {
@@ -190,39 +220,77 @@ impl StokesSolver {
             .zip(&self.grad)
             .for_each(|(r, a)| *r -= *a * nu);
 
-        // u = H⁻¹ (F + Bᵀp)
+        // u = H⁻¹ (F + Bᵀp + Cᵀλ); bodies move by their momentum balance
         mesh.gradient(p, &mut self.grad, &mut self.tri, &mut self.fine);
         self.grad
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
             .zip(&self.rhs)
             .for_each(|(g, r)| *g += *r);
+        for b in bodies.iter() {
+            b.scatter(&b.lambda, &mut self.grad);
+        }
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+        let mut blocks: Vec<BodyBlock> = bodies
+            .iter_mut()
+            .map(|b| {
+                let (sl, tl) = b.load(&b.lambda);
+                b.velocity += (b.force - sl) * (dt / b.mass);
+                b.omega += (b.torque - tl) * (dt / b.inertia);
+                BodyBlock::new(b, u)
+            })
+            .collect();
 
         let scale = mesh.gradient_norm_sq(u, &mut self.tri).sqrt();
         let scale = if scale > 0.0 { scale } else { 1.0 };
+        let speed = bodies.iter().zip(&blocks).fold(
+            u.iter().fold(0.0_f64, |m, x| m.max(x.length())),
+            |m, (b, blk)| m.max(b.velocity.length() + b.omega.abs() * blk.reach),
+        );
+        let speed = if speed > 0.0 { speed } else { 1.0 };
         mesh.divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
         self.r
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
             .for_each(|x| *x = -*x);
-        let mut residual = self.divergence_norm() / scale;
+        let defect = |blocks: &[BodyBlock]| -> f64 {
+            let (s, n) = blocks.iter().fold((0.0, 0usize), |(s, n), b| {
+                (
+                    s + b.r.iter().map(|r| r.length_squared()).sum::<f64>(),
+                    n + b.r.len(),
+                )
+            });
+            if n == 0 {
+                0.0
+            } else {
+                (s / n as f64).sqrt() / speed
+            }
+        };
+        let mut residual = (self.divergence_norm() / scale).max(defect(&blocks));
         let mut iterations = 0;
         self.ubar
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
             .for_each(|b| *b = DVec2::ZERO);
-        // CG on S p = −B u(0); restarted from the true residual when the
-        // recursively updated one has drifted below the tolerance alone
+        let mut ubar_at = Vec::new();
+        // CG on (p, λ); restarted from the true residual when the recursively
+        // updated one has drifted below the tolerance alone
         while residual > settings.tolerance && iterations < settings.max_iterations {
             self.precondition();
             self.w.copy_from_slice(&self.z);
-            let mut rz = dot(&self.r, &self.z);
+            for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
+                b.precondition(&blk.r, &mut blk.z);
+                blk.w.copy_from_slice(&blk.z);
+            }
+            let mut rz = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
             loop {
                 iterations += 1;
-                // ū = H⁻¹ Bᵀ w (homogeneous), S w = B ū
+                // ū = H⁻¹ (Bᵀ w1 + Cᵀ w2) (homogeneous); q = the operator applied to w
                 let mesh = &self.mesh;
                 mesh.gradient(&self.w, &mut self.grad, &mut self.tri, &mut self.fine);
+                for (b, blk) in bodies.iter().zip(&blocks) {
+                    b.scatter(&blk.w, &mut self.grad);
+                }
                 solve_velocity(
                     mesh,
                     &mut self.velocity,
@@ -231,11 +299,26 @@ impl StokesSolver {
                     &mut self.comp,
                 );
                 mesh.divergence(&self.ubar, &mut self.sw, &mut self.tri, &mut self.fine);
-                let wsw = dot(&self.w, &self.sw);
-                if !(wsw > 0.0) {
+                let mut wq = dot(&self.w, &self.sw);
+                for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
+                    let (sl, tl) = b.load(&blk.w);
+                    blk.vbar = -sl * (dt / b.mass);
+                    blk.obar = -tl * (dt / b.inertia);
+                    b.collocate(&self.ubar, &mut ubar_at);
+                    for (k, q) in blk.q.iter_mut().enumerate() {
+                        *q = ubar_at[k] - b.rigid_velocity(blk.vbar, blk.obar, k);
+                    }
+                    wq += blk
+                        .w
+                        .iter()
+                        .zip(&blk.q)
+                        .map(|(w, q)| w.dot(*q))
+                        .sum::<f64>();
+                }
+                if !(wq > 0.0) {
                     break;
                 }
-                let rho = rz / wsw;
+                let rho = rz / wq;
                 p.par_iter_mut()
                     .with_min_len(PAR_ELEMS)
                     .zip(&self.w)
@@ -249,12 +332,18 @@ impl StokesSolver {
                     .with_min_len(PAR_ELEMS)
                     .zip(&self.sw)
                     .for_each(|(r, s)| *r -= rho * s);
-                residual = self.divergence_norm() / scale;
+                for (b, blk) in bodies.iter_mut().zip(blocks.iter_mut()) {
+                    blk.step(b, rho);
+                }
+                residual = (self.divergence_norm() / scale).max(defect(&blocks));
                 if residual <= settings.tolerance || iterations >= settings.max_iterations {
                     break;
                 }
                 self.precondition();
-                let rz_new = dot(&self.r, &self.z);
+                for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
+                    b.precondition(&blk.r, &mut blk.z);
+                }
+                let rz_new = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
                 let beta = rz_new / rz;
                 rz = rz_new;
                 self.w
@@ -262,22 +351,28 @@ impl StokesSolver {
                     .with_min_len(PAR_ELEMS)
                     .zip(&self.z)
                     .for_each(|(w, z)| *w = z + beta * *w);
+                for b in &mut blocks {
+                    b.w.iter_mut()
+                        .zip(&b.z)
+                        .for_each(|(w, z)| *w = *z + *w * beta);
+                }
             }
-            // the true residual of the current field
+            // the true residual of the current fields
             self.mesh
                 .divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
             self.r
                 .par_iter_mut()
                 .with_min_len(PAR_ELEMS)
                 .for_each(|x| *x = -*x);
-            let true_residual = self.divergence_norm() / scale;
-            if !(true_residual.is_finite())
-                || (residual <= settings.tolerance && true_residual <= settings.tolerance)
-            {
-                residual = true_residual;
+            for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
+                blk.defect(b, u);
+            }
+            let true_residual = (self.divergence_norm() / scale).max(defect(&blocks));
+            let done = residual <= settings.tolerance && true_residual <= settings.tolerance;
+            residual = true_residual;
+            if done || !true_residual.is_finite() {
                 break;
             }
-            residual = true_residual;
         }
         if self.mesh.boundary.pressure_has_constant_mode() {
             // the gauge: zero mean pressure
@@ -373,4 +468,63 @@ pub fn solve_velocity(
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The multiplier block of one body in the one-shot CG: residual r2_k =
+/// −(u(x_k) − V − ω (x_k − G)^⊥), its preconditioned z, direction w, the
+/// operator applied to w (q) and the body's velocity response (V̄, ω̄).
+struct BodyBlock {
+    r: Vec<DVec2>,
+    z: Vec<DVec2>,
+    w: Vec<DVec2>,
+    q: Vec<DVec2>,
+    vbar: DVec2,
+    obar: f64,
+    /// The largest |x_k − G|.
+    reach: f64,
+}
+
+impl BodyBlock {
+    fn new(b: &RigidBody, u: &[DVec2]) -> Self {
+        let n = b.points.len();
+        let mut blk = BodyBlock {
+            r: vec![DVec2::ZERO; n],
+            z: vec![DVec2::ZERO; n],
+            w: vec![DVec2::ZERO; n],
+            q: vec![DVec2::ZERO; n],
+            vbar: DVec2::ZERO,
+            obar: 0.0,
+            reach: b
+                .points
+                .iter()
+                .fold(0.0_f64, |m, x| m.max((*x - b.centre).length())),
+        };
+        blk.defect(b, u);
+        blk
+    }
+
+    /// r = −(C u − V − ω r⊥) for the body's current V, ω.
+    fn defect(&mut self, b: &RigidBody, u: &[DVec2]) {
+        let mut at = Vec::new();
+        b.collocate(u, &mut at);
+        for (k, r) in self.r.iter_mut().enumerate() {
+            *r = b.rigid_velocity(b.velocity, b.omega, k) - at[k];
+        }
+    }
+
+    fn rz(&self) -> f64 {
+        self.r.iter().zip(&self.z).map(|(r, z)| r.dot(*z)).sum()
+    }
+
+    /// λ += ρ w, (V, ω) += ρ (V̄, ω̄), r −= ρ q.
+    fn step(&mut self, b: &mut RigidBody, rho: f64) {
+        for (l, w) in b.lambda.iter_mut().zip(&self.w) {
+            *l += *w * rho;
+        }
+        b.velocity += self.vbar * rho;
+        b.omega += self.obar * rho;
+        for (r, q) in self.r.iter_mut().zip(&self.q) {
+            *r -= *q * rho;
+        }
+    }
 }

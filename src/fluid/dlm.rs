@@ -1,0 +1,263 @@
+//! Rigid bodies in the fluid by distributed Lagrange multipliers / fictitious
+//! domain (SPEC §7a, §8).
+//!
+//! The fluid fills each particle; a multiplier λ_k at each collocation point
+//! x_k forces the fluid velocity there to the rigid motion V + ω (x_k − G)^⊥.
+//! The collocation points are the fine grid nodes inside the particle
+//! farther than h/2 from its boundary, plus points on the boundary about h
+//! apart. The collocation value of a velocity is its P1 interpolant at x_k
+//! (C u); its transpose scatters λ_k onto the three nodes of x_k's triangle
+//! with the same weights (Cᵀλ), so (Cu, λ) = (u, Cᵀλ) exactly.
+//!
+//! The solve itself is [`super::StokesSolver::solve_with_bodies`]: the
+//! one-shot Uzawa CG on (p, λ) with the particle velocities updated inside
+//! the iteration.
+
+use glam::DVec2;
+
+use super::mesh::Mesh;
+use crate::components::RigidParticle;
+
+/// One rigid body in a (quasi-)Stokes solve.
+#[derive(Clone, Debug)]
+pub struct RigidBody {
+    /// G [m]
+    pub centre: DVec2,
+    /// Mp = ρs |P| [kg/m]
+    pub mass: f64,
+    /// Ip [kg m / m]: the moment of inertia per unit thickness.
+    pub inertia: f64,
+    /// Vⁿ on entry, Vⁿ⁺¹ on return [m/s].
+    pub velocity: DVec2,
+    /// ωⁿ on entry, ωⁿ⁺¹ on return [rad/s].
+    pub omega: f64,
+    /// The non-hydrodynamic force (repulsion; (1 − ρf/ρs) Mp g for a heavy
+    /// particle) [N/m] and its torque about G [N].
+    pub force: DVec2,
+    pub torque: f64,
+    /// Collocation points x_k [m].
+    pub points: Vec<DVec2>,
+    /// λ_k [N/m]: the force each point applies to the fluid.
+    pub lambda: Vec<DVec2>,
+    /// The P1 weights of each point: three (node, weight) pairs.
+    pub(super) stencil: Vec<[(usize, f64); 3]>,
+    /// The rows of C H Cᵀ (point, entry), H = m I + s A the nodal elliptic
+    /// operator: the multiplier preconditioner.
+    pub(super) chc: Vec<Vec<(usize, f64)>>,
+}
+
+impl RigidBody {
+    /// A body for `particle` on `mesh` (whose node (0, 0) is at `origin`),
+    /// with collocation points as in SPEC §7a.
+    /// `mass` and `stiffness` are the elliptic operator's m = αh² and s = µ.
+    pub fn new(
+        particle: &RigidParticle,
+        mesh: &Mesh,
+        origin: DVec2,
+        mass: f64,
+        stiffness: f64,
+    ) -> Self {
+        let (points, _) = collocation_points(particle, mesh, origin);
+        let stencil: Vec<[(usize, f64); 3]> = points
+            .iter()
+            .map(|x| p1_stencil(mesh, origin, *x))
+            .collect();
+        let chc = chc_rows(mesh, &stencil, mass, stiffness);
+        let area = particle.shape.area();
+        let mass = particle.density * area;
+        let inertia = particle.density * second_moment(&particle.shape);
+        RigidBody {
+            centre: particle.centre,
+            mass,
+            inertia,
+            velocity: particle.velocity,
+            omega: particle.angular_velocity,
+            force: particle.force,
+            torque: particle.torque,
+            lambda: vec![DVec2::ZERO; points.len()],
+            points,
+            stencil,
+            chc,
+        }
+    }
+
+    /// z = C H Cᵀ r: the multiplier preconditioner. C H⁻¹ Cᵀ smooths like a
+    /// Green's function; C H Cᵀ is its approximate inverse (exact for points
+    /// on grid nodes away from the boundary points).
+    pub fn precondition(&self, r: &[DVec2], z: &mut [DVec2]) {
+        for (row, zk) in self.chc.iter().zip(z.iter_mut()) {
+            *zk = row.iter().map(|(l, v)| r[*l] * *v).sum();
+        }
+    }
+
+    /// C u: the P1 values of `u` at the collocation points.
+    pub fn collocate(&self, u: &[DVec2], out: &mut Vec<DVec2>) {
+        out.clear();
+        out.extend(
+            self.stencil
+                .iter()
+                .map(|s| s.iter().map(|(k, w)| u[*k] * *w).sum::<DVec2>()),
+        );
+    }
+
+    /// rhs += Cᵀ λ: each multiplier scattered onto its triangle's nodes.
+    pub fn scatter(&self, lambda: &[DVec2], rhs: &mut [DVec2]) {
+        for (s, l) in self.stencil.iter().zip(lambda) {
+            for (k, w) in s {
+                rhs[*k] += *l * *w;
+            }
+        }
+    }
+
+    /// Σ_k λ_k and Σ_k λ_k·(x_k − G)^⊥ of the multipliers `lambda`.
+    pub fn load(&self, lambda: &[DVec2]) -> (DVec2, f64) {
+        lambda
+            .iter()
+            .enumerate()
+            .fold((DVec2::ZERO, 0.0), |(s, t), (k, l)| {
+                (s + *l, t + l.dot(self.arm(k)))
+            })
+    }
+
+    /// (x_k − G)^⊥ = (−(y_k − G_y), x_k − G_x).
+    #[inline]
+    pub fn arm(&self, k: usize) -> DVec2 {
+        (self.points[k] - self.centre).perp()
+    }
+
+    /// The rigid velocity V + ω (x_k − G)^⊥ at point k.
+    #[inline]
+    pub fn rigid_velocity(&self, v: DVec2, omega: f64, k: usize) -> DVec2 {
+        v + self.arm(k) * omega
+    }
+}
+
+/// ∫_P |x − G|² dA per unit density: πa⁴/2 for a disk, πab(a² + b²)/4 for an ellipse.
+fn second_moment(shape: &crate::components::ParticleShape) -> f64 {
+    use crate::components::ParticleShape;
+    match *shape {
+        ParticleShape::Disk { radius } => std::f64::consts::PI * radius.powi(4) / 2.0,
+        ParticleShape::Ellipse {
+            semi_major: a,
+            semi_minor: b,
+        } => std::f64::consts::PI * a * b * (a * a + b * b) / 4.0,
+    }
+}
+
+/// The fine nodes inside the particle farther than h/2 from its boundary, in
+/// grid order, then boundary points about h apart, counter-clockwise; and
+/// the number of the former.
+pub fn collocation_points(p: &RigidParticle, mesh: &Mesh, origin: DVec2) -> (Vec<DVec2>, usize) {
+    let h = mesh.h;
+    let r = p.shape.bounding_radius();
+    let lo = ((p.centre - origin - DVec2::splat(r)) / h).floor();
+    let hi = ((p.centre - origin + DVec2::splat(r)) / h).ceil();
+    let mut pts = Vec::new();
+    for j in lo.y as i64..=hi.y as i64 {
+        for i in lo.x as i64..=hi.x as i64 {
+            let x = origin + DVec2::new(i as f64, j as f64) * h;
+            if p.surface_point(x).1 < -0.5 * h {
+                pts.push(x);
+            }
+        }
+    }
+    // boundary points: the outline's perimeter / h of them, at equal parameter steps
+    let outline = p.shape.outline(p.centre, p.angle, 512);
+    let perimeter: f64 = (0..outline.len())
+        .map(|k| (outline[(k + 1) % outline.len()] - outline[k]).length())
+        .sum();
+    let n = ((perimeter / h).ceil() as usize).max(8);
+    let interior = pts.len();
+    pts.extend(p.shape.outline(p.centre, p.angle, n));
+    (pts, interior)
+}
+
+/// The three (node, weight) pairs of the P1 interpolant at `x`: the fine
+/// triangle holding x (lower if its offset in the square has fx ≥ fy).
+pub fn p1_stencil(mesh: &Mesh, origin: DVec2, x: DVec2) -> [(usize, f64); 3] {
+    let q = (x - origin) / mesh.h;
+    let periodic = mesh.periodic();
+    let (i, j) = (q.x.floor(), q.y.floor());
+    let (fx, fy) = (q.x - i, q.y - j);
+    let wrap = |v: i64, d: usize| -> usize {
+        let cells = mesh.cells[d] as i64;
+        if periodic[d] {
+            v.rem_euclid(cells) as usize
+        } else {
+            v.clamp(0, cells) as usize
+        }
+    };
+    let (i, j) = (i as i64, j as i64);
+    let node = |a: i64, b: i64| mesh.idx(wrap(a, 0), wrap(b, 1));
+    if fx >= fy {
+        [
+            (node(i, j), 1.0 - fx),
+            (node(i + 1, j), fx - fy),
+            (node(i + 1, j + 1), fy),
+        ]
+    } else {
+        [
+            (node(i, j), 1.0 - fy),
+            (node(i + 1, j + 1), fx),
+            (node(i, j + 1), fy - fx),
+        ]
+    }
+}
+
+/// The rows of C H Cᵀ for the P1 stencils of the points, with H at a node
+/// (m + 4s) on the diagonal and −s to each axis neighbour.
+fn chc_rows(
+    mesh: &Mesh,
+    stencil: &[[(usize, f64); 3]],
+    mass: f64,
+    stiffness: f64,
+) -> Vec<Vec<(usize, f64)>> {
+    use std::collections::BTreeMap;
+    let mut by_node: BTreeMap<usize, Vec<(usize, f64)>> = BTreeMap::new();
+    for (k, s) in stencil.iter().enumerate() {
+        for (n, w) in s {
+            if *w != 0.0 {
+                by_node.entry(*n).or_default().push((k, *w));
+            }
+        }
+    }
+    let [nx, ny] = mesh.nodes;
+    let periodic = mesh.periodic();
+    let neighbours = |n: usize| -> Vec<usize> {
+        let (i, j) = ((n % nx) as i64, (n / nx) as i64);
+        let mut v = Vec::with_capacity(4);
+        for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+            let (mut a, mut b) = (i + di, j + dj);
+            if periodic[0] {
+                a = a.rem_euclid(nx as i64);
+            }
+            if periodic[1] {
+                b = b.rem_euclid(ny as i64);
+            }
+            if (0..nx as i64).contains(&a) && (0..ny as i64).contains(&b) {
+                v.push(b as usize * nx + a as usize);
+            }
+        }
+        v
+    };
+    stencil
+        .iter()
+        .map(|s| {
+            let mut row: BTreeMap<usize, f64> = BTreeMap::new();
+            for (n, w) in s {
+                let mut couple = |m: usize, h: f64| {
+                    if let Some(list) = by_node.get(&m) {
+                        for (l, wl) in list {
+                            *row.entry(*l).or_default() += w * h * wl;
+                        }
+                    }
+                };
+                couple(*n, mass + 4.0 * stiffness);
+                for m in neighbours(*n) {
+                    couple(m, -stiffness);
+                }
+            }
+            row.into_iter().collect()
+        })
+        .collect()
+}

@@ -1,0 +1,139 @@
+//! Rigid particles by DLM/FD (SPEC §7a, §8): the collocation operators and
+//! the one-shot Uzawa solve.
+
+mod common;
+use common::Rng;
+
+use cellflow::fluid::dlm::{RigidBody, collocation_points};
+use cellflow::fluid::{Boundary, Flow, Mesh, XBoundary};
+use cellflow::prelude::*;
+
+fn mesh() -> Mesh {
+    let b = Boundary {
+        x: XBoundary::Periodic,
+        periodic_y: false,
+        flow: Flow::Rest,
+        body_force: DVec2::ZERO,
+    };
+    Mesh::new(1.0 / 32.0, [64, 64], b)
+}
+
+/// (C u, λ) = (u, Cᵀ λ) to round-off, for a disk and an ellipse, one of them
+/// across the periodic seam; collocation points are the nodes deeper than
+/// h/2 inside plus boundary points about h apart.
+#[test]
+fn collocation_and_its_transpose_are_adjoint() {
+    let m = mesh();
+    let mut rng = Rng(9);
+    for p in [
+        RigidParticle::new(
+            ParticleShape::Disk { radius: 0.2 },
+            DVec2::new(1.0, 1.0),
+            0.0,
+            1.0,
+        ),
+        RigidParticle::new(
+            ParticleShape::Ellipse {
+                semi_major: 0.3,
+                semi_minor: 0.15,
+            },
+            DVec2::new(0.05, 0.7),
+            0.6,
+            1.0,
+        ),
+    ] {
+        let (pts, interior) = collocation_points(&p, &m, DVec2::ZERO);
+        for (k, x) in pts.iter().enumerate() {
+            let (_, d) = p.surface_point(*x);
+            if k < interior {
+                assert!(d < -0.5 * m.h, "interior point {x} at depth {d}");
+            } else {
+                assert!(d.abs() < 1e-12, "boundary point {x} off the surface by {d}");
+            }
+        }
+        let body = RigidBody::new(&p, &m, DVec2::ZERO, 0.0, 1.0);
+        let u: Vec<DVec2> = (0..m.len())
+            .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
+            .collect();
+        let lambda: Vec<DVec2> = (0..body.points.len())
+            .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
+            .collect();
+        let mut cu = Vec::new();
+        body.collocate(&u, &mut cu);
+        let mut ctl = vec![DVec2::ZERO; m.len()];
+        body.scatter(&lambda, &mut ctl);
+        let a: f64 = cu.iter().zip(&lambda).map(|(x, y)| x.dot(*y)).sum();
+        let b: f64 = u.iter().zip(&ctl).map(|(x, y)| x.dot(*y)).sum();
+        assert!(
+            (a - b).abs() < 1e-12 * a.abs().max(1.0),
+            "(Cu, l) = {a}, (u, CTl) = {b}"
+        );
+        // a linear field is reproduced exactly at the points
+        let lin: Vec<DVec2> = (0..m.len())
+            .map(|k| {
+                let (i, j) = ((k % m.nodes[0]) as f64 * m.h, (k / m.nodes[0]) as f64 * m.h);
+                DVec2::new(0.3 + 0.5 * j, -0.2 * i + 0.1 * j)
+            })
+            .collect();
+        body.collocate(&lin, &mut cu);
+        for (x, v) in body.points.iter().zip(&cu) {
+            // the seam: the field is not periodic, skip points whose triangle wraps
+            if x.x < m.h || x.x > 2.0 - 2.0 * m.h {
+                continue;
+            }
+            let want = DVec2::new(0.3 + 0.5 * x.y, -0.2 * x.x + 0.1 * x.y);
+            assert!((*v - want).length() < 1e-12, "at {x}: {v} vs {want}");
+        }
+    }
+}
+
+fn circle(h: f64, tolerance: f64) -> Simulation {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_circle.ron");
+    let sets: Vec<String> = [
+        format!("domain.h={h}"),
+        "outputs.csv=None".into(),
+        "outputs.png=None".into(),
+        format!("systems=[StokesStep(tolerance: {tolerance}, max_iterations: 5000)]"),
+    ]
+    .into();
+    let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin())
+        .unwrap_or_else(|e| panic!("{e}"));
+    Simulation::new(loaded).unwrap()
+}
+
+/// After a step, the fluid moves rigidly at the collocation points: the rms
+/// of u(x_k) − V − ω(x_k − G)^⊥ is below the solver tolerance times the
+/// largest speed (the convergence criterion, checked here from the fields).
+#[test]
+fn fluid_moves_rigidly_at_the_collocation_points() {
+    let tol = 1e-6;
+    let mut sim = circle(1.0 / 32.0, tol);
+    sim.proceed(3).unwrap();
+    let mut particle = None;
+    sim.for_each_particle(|_, p| particle = Some(p.clone()));
+    let p = particle.unwrap();
+    let mesh = sim.res.fluid.mesh(&sim.res.domain);
+    let body = RigidBody::new(&p, &mesh, sim.res.domain.origin, 0.0, 1.0);
+    let mut at = Vec::new();
+    body.collocate(&sim.res.fluid.velocity, &mut at);
+    let rms = (at
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            (*v - body.rigid_velocity(p.velocity, p.angular_velocity, k)).length_squared()
+        })
+        .sum::<f64>()
+        / at.len() as f64)
+        .sqrt();
+    let speed = sim.res.fluid.max_speed();
+    println!(
+        "omega {:.5}, rms rigid-motion defect {rms:.2e} (speed {speed:.3})",
+        p.angular_velocity
+    );
+    assert!(
+        p.angular_velocity < -0.3,
+        "the circle spins clockwise in this shear"
+    );
+    assert!(rms <= tol * speed, "defect {rms}");
+}
