@@ -9,12 +9,13 @@
 //! particle's pose is first advanced by forward Euler with its last velocity,
 //! then the multipliers at its collocation points make the fluid move rigidly
 //! there, and its new velocity comes out of the same iteration (its
-//! repulsion force and torque included).
+//! repulsion force and torque included). The multipliers start from the last
+//! step's (by grid node inside, by body-fixed index on the boundary).
 //!
 //! Reads: FluidGrid.force, boundary; Params.viscosity; RigidParticle force,
 //! torque. Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
-use crate::fluid::dlm::RigidBody;
+use crate::fluid::dlm::{LambdaGuess, RigidBody};
 use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
@@ -30,6 +31,9 @@ pub struct StokesStep {
     pub extrapolate_pressure: bool,
     #[serde(skip)]
     solve: FluidSolve,
+    /// Each particle's multipliers from the last step (the warm start).
+    #[serde(skip)]
+    lambda: Vec<LambdaGuess>,
 }
 
 impl Default for StokesStep {
@@ -40,6 +44,7 @@ impl Default for StokesStep {
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
             solve: FluidSolve::default(),
+            lambda: Vec::new(),
         }
     }
 }
@@ -83,11 +88,16 @@ impl System for StokesStep {
                 RigidBody::new(p, &solver.mesh, res.domain.origin, m, s)
             })
             .collect();
+        self.lambda.resize(bodies.len(), LambdaGuess::default());
+        for (b, g) in bodies.iter_mut().zip(&self.lambda) {
+            b.start_from(g);
+        }
         self.solve
             .solve("StokesStep", res, &mut bodies, &settings)?;
-        for ((_, p), b) in particles.iter_mut().zip(&bodies) {
+        for (((_, p), b), g) in particles.iter_mut().zip(&bodies).zip(&mut self.lambda) {
             p.velocity = b.velocity;
             p.angular_velocity = b.omega;
+            *g = b.warm_start();
         }
         let n = res.fluid.len();
         ctx.processed(n);

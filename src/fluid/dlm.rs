@@ -44,6 +44,9 @@ pub struct RigidBody {
     /// The rows of C H Cᵀ (point, entry), H = m I + s A the nodal elliptic
     /// operator: the multiplier preconditioner.
     pub(super) chc: Vec<Vec<(usize, f64)>>,
+    /// The first `interior` points are grid nodes (in grid order); the rest
+    /// are body-fixed boundary points.
+    pub interior: usize,
 }
 
 impl RigidBody {
@@ -57,7 +60,7 @@ impl RigidBody {
         mass: f64,
         stiffness: f64,
     ) -> Self {
-        let (points, _) = collocation_points(particle, mesh, origin);
+        let (points, interior) = collocation_points(particle, mesh, origin);
         let stencil: Vec<[(usize, f64); 3]> = points
             .iter()
             .map(|x| p1_stencil(mesh, origin, *x))
@@ -78,6 +81,33 @@ impl RigidBody {
             points,
             stencil,
             chc,
+            interior,
+        }
+    }
+
+    /// The grid node of interior point `k`.
+    pub fn node_of(&self, k: usize) -> usize {
+        self.stencil[k][0].0
+    }
+
+    /// The multipliers as a warm start for the next step: interior ones by
+    /// grid node, boundary ones by their body-fixed index.
+    pub fn warm_start(&self) -> LambdaGuess {
+        LambdaGuess {
+            by_node: (0..self.interior)
+                .map(|k| (self.node_of(k), self.lambda[k]))
+                .collect(),
+            boundary: self.lambda[self.interior..].to_vec(),
+        }
+    }
+
+    /// Starts λ from `guess` where it applies (zero elsewhere).
+    pub fn start_from(&mut self, guess: &LambdaGuess) {
+        for k in 0..self.interior {
+            self.lambda[k] = guess.by_node.get(&self.node_of(k)).copied().unwrap_or(DVec2::ZERO);
+        }
+        if guess.boundary.len() == self.points.len() - self.interior {
+            self.lambda[self.interior..].copy_from_slice(&guess.boundary);
         }
     }
 
@@ -130,6 +160,13 @@ impl RigidBody {
     pub fn rigid_velocity(&self, v: DVec2, omega: f64, k: usize) -> DVec2 {
         v + self.arm(k) * omega
     }
+}
+
+/// A body's multipliers kept from one step to the next.
+#[derive(Clone, Debug, Default)]
+pub struct LambdaGuess {
+    by_node: std::collections::BTreeMap<usize, DVec2>,
+    boundary: Vec<DVec2>,
 }
 
 /// ∫_P |x − G|² dA per unit density: πa⁴/2 for a disk, πab(a² + b²)/4 for an ellipse.
