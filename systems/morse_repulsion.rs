@@ -157,12 +157,25 @@ impl System for MorseRepulsion {
         "MorseRepulsion"
     }
 
-    fn setup(&mut self, _world: &mut World, res: &mut Resources) -> Result<(), SimError> {
+    fn setup(&mut self, world: &mut World, res: &mut Resources) -> Result<(), SimError> {
         self.d0 = if self.range > 0.0 {
             self.range
         } else {
             2.0 * res.domain.h
         };
+        // (only membrane nodes are repelled: without them nothing can overflow)
+        let membranes = world.query_mut::<&Membrane>().into_iter().next().is_some();
+        if membranes && self.steepness * self.d0 > 50.0 {
+            return Err(SimError::Setup {
+                system: self.name().into(),
+                message: format!(
+                    "steepness x range = {:.3e} (beta = {:e} 1/m, d0 = {:e} m): the force e^(beta d0) would overflow; set steepness (the default 1/um suits micrometre-scale scenarios)",
+                    self.steepness * self.d0,
+                    self.steepness,
+                    self.d0
+                ),
+            });
+        }
         if !(self.strength >= 0.0 && self.steepness > 0.0) {
             return Err(SimError::Setup {
                 system: self.name().into(),
