@@ -137,3 +137,63 @@ fn fluid_moves_rigidly_at_the_collocation_points() {
     );
     assert!(rms <= tol * speed, "defect {rms}");
 }
+
+/// `CompoundVesicle` places a disk of area φ·se at the membrane's centre;
+/// in shear (`scenarios/compound_vesicle_shear.ron` on an 80² grid, 100 steps, φ = 0.2)
+/// no membrane node enters the particle and the particle stays inside the
+/// membrane.
+#[test]
+fn compound_vesicle_keeps_its_particle_inside() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/compound_vesicle_shear.ron");
+    let sets: Vec<String> = [
+        "domain.h=0.25",
+        "time.stop=0.05",
+        "outputs.csv=None",
+        "outputs.png=None",
+        "bodies[0].filling_fraction=0.2",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = Simulation::new(loaded).unwrap();
+    let (mut se, mut area) = (0.0, 0.0);
+    sim.for_each_cell(|_, m| se = m.target_area);
+    sim.for_each_particle(|_, p| area = p.shape.area());
+    assert!(
+        (area / se - 0.2).abs() < 1e-12,
+        "filling fraction {}",
+        area / se
+    );
+    for _ in 0..5 {
+        sim.proceed(20).unwrap();
+        let mut p = None;
+        sim.for_each_particle(|_, q| p = Some(q.clone()));
+        let p = p.unwrap();
+        let mut closest = f64::MAX;
+        let mut encloses = false;
+        sim.for_each_cell(|_, m| {
+            for x in &m.positions {
+                closest = closest.min(p.surface_point(*x).1);
+            }
+            // the particle centre inside the membrane polygon (crossing number)
+            let n = m.positions.len();
+            for i in 0..n {
+                let (a, b) = (m.positions[i], m.positions[(i + 1) % n]);
+                if (a.y > p.centre.y) != (b.y > p.centre.y)
+                    && p.centre.x < a.x + (p.centre.y - a.y) / (b.y - a.y) * (b.x - a.x)
+                {
+                    encloses = !encloses;
+                }
+            }
+        });
+        println!(
+            "t = {:.2e} s: closest node {closest:.3e} m from the particle, omega {:.3}",
+            sim.res.clock.time, p.angular_velocity
+        );
+        assert!(closest > 0.0, "a membrane node entered the particle");
+        assert!(encloses, "the particle left the membrane");
+    }
+}

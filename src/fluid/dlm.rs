@@ -104,7 +104,11 @@ impl RigidBody {
     /// Starts λ from `guess` where it applies (zero elsewhere).
     pub fn start_from(&mut self, guess: &LambdaGuess) {
         for k in 0..self.interior {
-            self.lambda[k] = guess.by_node.get(&self.node_of(k)).copied().unwrap_or(DVec2::ZERO);
+            self.lambda[k] = guess
+                .by_node
+                .get(&self.node_of(k))
+                .copied()
+                .unwrap_or(DVec2::ZERO);
         }
         if guess.boundary.len() == self.points.len() - self.interior {
             self.lambda[self.interior..].copy_from_slice(&guess.boundary);

@@ -478,6 +478,14 @@ fn resolve(
     let mut bodies = Vec::new();
     for (i, b) in f.bodies.iter().enumerate() {
         let bp = p.clone().key("bodies").index(i);
+        let mut ctx = BodyCtx {
+            loc,
+            units: &u,
+            domain: &domain,
+            materials: &materials,
+            shapes: &mut shapes,
+            path: bp.clone(),
+        };
         match b {
             BodySpec::Cell {
                 material,
@@ -488,55 +496,16 @@ fn resolve(
                 angle,
                 stretch,
             } => {
-                let mat = *materials.get(material).ok_or_else(|| {
-                    let known: Vec<&str> = materials.keys().map(String::as_str).collect();
-                    loc.at(
-                        &bp.clone().key("material"),
-                        format!(
-                            "unknown material \"{material}\"; defined: {}",
-                            if known.is_empty() {
-                                "none".into()
-                            } else {
-                                known.join(", ")
-                            }
-                        ),
-                    )
-                })?;
-                positive(*radius, loc, bp.clone().key("radius"))?;
-                check(*nodes >= 8, loc, bp.clone().key("nodes"), || {
-                    format!("expected at least 8 nodes, got {nodes}")
-                })?;
-                check(
-                    swelling_ratio.is_finite() && *swelling_ratio > 0.0 && *swelling_ratio <= 1.0,
-                    loc,
-                    bp.clone().key("swelling_ratio"),
-                    || format!("expected a swelling ratio in (0, 1], got {swelling_ratio}"),
+                let cell = ctx.cell(
+                    material,
+                    *radius,
+                    *nodes,
+                    *swelling_ratio,
+                    *centre,
+                    *angle,
+                    *stretch,
                 )?;
-                let r0 = radius * u.length;
-                let shape = shapes.get(*nodes, r0, *swelling_ratio, &mat).clone();
-                let c = *centre * u.length;
-                let rot = DVec2::from_angle(*angle);
-                for (k, x) in [stretch.0, stretch.1].into_iter().enumerate() {
-                    positive(x, loc, bp.clone().key("stretch").index(k))?;
-                }
-                let stretch = DVec2::new(stretch.0, stretch.1);
-                let positions: Vec<DVec2> = shape
-                    .nodes
-                    .iter()
-                    .map(|q| c + rot.rotate(*q * stretch))
-                    .collect();
-                check_inside(&domain, &positions, loc, bp.clone().key("centre"), "cell")?;
-                bodies.push(Body::Cell(CellSetup {
-                    material_name: material.clone(),
-                    material: mat,
-                    radius: r0,
-                    nodes: *nodes,
-                    swelling_ratio: *swelling_ratio,
-                    centre: c,
-                    angle: *angle,
-                    rest_shape: shape,
-                    positions,
-                }));
+                bodies.push(Body::Cell(cell));
             }
             BodySpec::Particle {
                 shape,
@@ -544,47 +513,63 @@ fn resolve(
                 angle,
                 density,
             } => {
-                let sp = bp.clone().key("shape");
-                let shape = match *shape {
-                    ShapeSpec::Disk { radius } => {
-                        positive(radius, loc, sp.clone().key("radius"))?;
-                        ParticleShape::Disk {
-                            radius: radius * u.length,
-                        }
-                    }
-                    ShapeSpec::Ellipse {
-                        semi_major,
-                        semi_minor,
-                    } => {
-                        positive(semi_major, loc, sp.clone().key("semi_major"))?;
-                        positive(semi_minor, loc, sp.clone().key("semi_minor"))?;
-                        ParticleShape::Ellipse {
-                            semi_major: semi_major * u.length,
-                            semi_minor: semi_minor * u.length,
-                        }
-                    }
-                };
-                let c = *centre * u.length;
-                check_inside(
-                    &domain,
-                    &shape.outline(c, *angle, 64),
+                let particle = ctx.particle(shape, *centre, *angle, *density, "shape")?;
+                bodies.push(Body::Particle(particle));
+            }
+            BodySpec::CompoundVesicle {
+                material,
+                radius,
+                nodes,
+                swelling_ratio,
+                filling_fraction,
+                centre,
+                angle,
+                particle_density,
+            } => {
+                check(
+                    filling_fraction.is_finite()
+                        && *filling_fraction > 0.0
+                        && *filling_fraction < 0.9,
                     loc,
-                    bp.clone().key("centre"),
-                    "particle",
+                    bp.clone().key("filling_fraction"),
+                    || format!("expected a filling fraction in (0, 0.9), got {filling_fraction}"),
                 )?;
-                let density = match density {
-                    Some(d) => {
-                        positive(*d, loc, bp.clone().key("density"))?;
-                        u.si(Dim::Density, *d)
-                    }
-                    None => 1000.0,
-                };
-                bodies.push(Body::Particle(ParticleSetup {
-                    shape,
-                    centre: c,
-                    angle: *angle,
-                    density,
-                }));
+                let cell = ctx.cell(
+                    material,
+                    *radius,
+                    *nodes,
+                    *swelling_ratio,
+                    *centre,
+                    *angle,
+                    (1.0, 1.0),
+                )?;
+                // the disk of area φ times the membrane's enclosed (target) area, in file units
+                let a = (filling_fraction * cell.rest_shape.target_area / std::f64::consts::PI)
+                    .sqrt()
+                    / u.length;
+                let shape = ShapeSpec::Disk { radius: a };
+                let particle =
+                    ctx.particle(&shape, *centre, 0.0, *particle_density, "filling_fraction")?;
+                let gap = cell
+                    .positions
+                    .iter()
+                    .map(|x| (*x - particle.centre).length())
+                    .fold(f64::MAX, f64::min)
+                    - a * u.length;
+                check(
+                    gap > 2.0 * domain.h,
+                    loc,
+                    bp.clone().key("filling_fraction"),
+                    || {
+                        format!(
+                            "the particle (radius {:.4e} m) comes within {gap:.3e} m of the membrane; expected more than 2h = {:.3e} m",
+                            a * u.length,
+                            2.0 * domain.h
+                        )
+                    },
+                )?;
+                bodies.push(Body::Cell(cell));
+                bodies.push(Body::Particle(particle));
             }
         }
     }
@@ -693,6 +678,144 @@ fn resolve(
         stability,
     };
     Ok(Loaded { setup, pipeline })
+}
+
+/// What resolving a body needs.
+struct BodyCtx<'a> {
+    loc: &'a Locator<'a>,
+    units: &'a Units,
+    domain: &'a Domain,
+    materials: &'a BTreeMap<String, Material>,
+    shapes: &'a mut ShapeCache,
+    /// The body's path, `bodies[i]`.
+    path: FieldPath,
+}
+
+impl BodyCtx<'_> {
+    /// A cell from its spec fields (file units): its rest shape placed at
+    /// `centre`, rotated by `angle`, scaled by `stretch` along its own axes.
+    #[allow(clippy::too_many_arguments)]
+    fn cell(
+        &mut self,
+        material: &str,
+        radius: f64,
+        nodes: usize,
+        swelling_ratio: f64,
+        centre: DVec2,
+        angle: f64,
+        stretch: (f64, f64),
+    ) -> Result<CellSetup, ScenarioError> {
+        let (loc, u, bp) = (self.loc, self.units, &self.path);
+        let mat = *self.materials.get(material).ok_or_else(|| {
+            let known: Vec<&str> = self.materials.keys().map(String::as_str).collect();
+            loc.at(
+                &bp.clone().key("material"),
+                format!(
+                    "unknown material \"{material}\"; defined: {}",
+                    if known.is_empty() {
+                        "none".into()
+                    } else {
+                        known.join(", ")
+                    }
+                ),
+            )
+        })?;
+        positive(radius, loc, bp.clone().key("radius"))?;
+        check(nodes >= 8, loc, bp.clone().key("nodes"), || {
+            format!("expected at least 8 nodes, got {nodes}")
+        })?;
+        check(
+            swelling_ratio.is_finite() && swelling_ratio > 0.0 && swelling_ratio <= 1.0,
+            loc,
+            bp.clone().key("swelling_ratio"),
+            || format!("expected a swelling ratio in (0, 1], got {swelling_ratio}"),
+        )?;
+        let r0 = radius * u.length;
+        let shape = self.shapes.get(nodes, r0, swelling_ratio, &mat).clone();
+        let c = centre * u.length;
+        let rot = DVec2::from_angle(angle);
+        for (k, x) in [stretch.0, stretch.1].into_iter().enumerate() {
+            positive(x, loc, bp.clone().key("stretch").index(k))?;
+        }
+        let stretch = DVec2::new(stretch.0, stretch.1);
+        let positions: Vec<DVec2> = shape
+            .nodes
+            .iter()
+            .map(|q| c + rot.rotate(*q * stretch))
+            .collect();
+        check_inside(
+            self.domain,
+            &positions,
+            loc,
+            bp.clone().key("centre"),
+            "cell",
+        )?;
+        Ok(CellSetup {
+            material_name: material.to_string(),
+            material: mat,
+            radius: r0,
+            nodes,
+            swelling_ratio,
+            centre: c,
+            angle,
+            rest_shape: shape,
+            positions,
+        })
+    }
+
+    /// A rigid particle from its spec fields (file units); `shape_field`
+    /// names the field a bad shape is reported at.
+    fn particle(
+        &mut self,
+        shape: &ShapeSpec,
+        centre: DVec2,
+        angle: f64,
+        density: Option<f64>,
+        shape_field: &str,
+    ) -> Result<ParticleSetup, ScenarioError> {
+        let (loc, u, bp) = (self.loc, self.units, &self.path);
+        let sp = bp.clone().key(shape_field);
+        let shape = match *shape {
+            ShapeSpec::Disk { radius } => {
+                positive(radius, loc, sp.clone().key("radius"))?;
+                ParticleShape::Disk {
+                    radius: radius * u.length,
+                }
+            }
+            ShapeSpec::Ellipse {
+                semi_major,
+                semi_minor,
+            } => {
+                positive(semi_major, loc, sp.clone().key("semi_major"))?;
+                positive(semi_minor, loc, sp.clone().key("semi_minor"))?;
+                ParticleShape::Ellipse {
+                    semi_major: semi_major * u.length,
+                    semi_minor: semi_minor * u.length,
+                }
+            }
+        };
+        let c = centre * u.length;
+        check_inside(
+            self.domain,
+            &shape.outline(c, angle, 64),
+            loc,
+            bp.clone().key("centre"),
+            "particle",
+        )?;
+        let density = match density {
+            Some(d) => {
+                positive(d, loc, bp.clone().key("density"))?;
+                u.si(Dim::Density, d)
+            }
+            None => 1000.0,
+        };
+        Ok(ParticleSetup {
+            shape,
+            centre: c,
+            angle,
+            density,
+        })
+    }
 }
 
 /// The fluid's boundary conditions from the domain's periodicity and the

@@ -213,6 +213,30 @@ pub enum BodySpec {
         #[serde(default = "no_stretch")]
         stretch: (f64, f64),
     },
+    /// A compound vesicle (SPEC §8, seed §2.3.2): a cell generated as
+    /// `Cell` with a rigid disk at its centre whose area is `filling_fraction`
+    /// times the membrane's enclosed area.
+    CompoundVesicle {
+        /// A key of `materials`.
+        material: String,
+        /// R0 [length]
+        radius: f64,
+        #[serde(default = "default_nodes")]
+        nodes: usize,
+        #[serde(alias = "s_star", default = "one")]
+        swelling_ratio: f64,
+        /// φ = particle area / enclosed area, in (0, 0.9).
+        #[serde(alias = "phi")]
+        filling_fraction: f64,
+        /// Centre of the vesicle and of its particle [length].
+        centre: DVec2,
+        /// Rotation of the membrane's rest shape [rad].
+        #[serde(default)]
+        angle: f64,
+        /// ρs [density] of the particle; 1000 kg/m³ when absent.
+        #[serde(default)]
+        particle_density: Option<f64>,
+    },
     /// A rigid particle.
     Particle {
         shape: ShapeSpec,
@@ -221,7 +245,7 @@ pub enum BodySpec {
         /// θ [rad]
         #[serde(default)]
         angle: f64,
-        /// ρs [density]; the fluid's density (neutrally buoyant) when absent.
+        /// ρs [density]; 1000 kg/m³ (water, plasma) when absent.
         #[serde(default)]
         density: Option<f64>,
     },
