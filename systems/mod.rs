@@ -45,6 +45,28 @@ pub fn register_builtin(r: &mut Registry) {
         .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate);
 }
 
+/// Every membrane, mutably, in cell-id order (the order every reduction uses).
+pub fn cells_mut(world: &mut World) -> Vec<(CellId, &mut Membrane)> {
+    let mut v: Vec<(CellId, &mut Membrane)> = world
+        .query_mut::<(&CellId, &mut Membrane)>()
+        .into_iter()
+        .map(|(id, m)| (*id, m))
+        .collect();
+    v.sort_by_key(|(id, _)| *id);
+    v
+}
+
+/// Every rigid particle, mutably, in particle-id order.
+pub fn particles_mut(world: &mut World) -> Vec<(ParticleId, &mut RigidParticle)> {
+    let mut v: Vec<(ParticleId, &mut RigidParticle)> = world
+        .query_mut::<(&ParticleId, &mut RigidParticle)>()
+        .into_iter()
+        .map(|(id, p)| (*id, p))
+        .collect();
+    v.sort_by_key(|(id, _)| *id);
+    v
+}
+
 /// Runs `kernel` on every membrane in parallel (one task per cell, so the
 /// result does not depend on the thread count) and returns the node count
 /// and the sum of the kernel's return values (an energy), added in cell order.
@@ -52,12 +74,7 @@ pub fn par_membranes(
     world: &mut World,
     kernel: impl Fn(&mut Membrane) -> f64 + Sync,
 ) -> (usize, f64) {
-    let mut cells: Vec<(CellId, &mut Membrane)> = world
-        .query_mut::<(&CellId, &mut Membrane)>()
-        .into_iter()
-        .map(|(id, m)| (*id, m))
-        .collect();
-    cells.sort_by_key(|(id, _)| *id);
+    let mut cells = cells_mut(world);
     let values: Vec<(usize, f64)> = cells
         .par_iter_mut()
         .map(|(_, m)| (m.len(), kernel(m)))

@@ -191,23 +191,11 @@ impl System for MorseRepulsion {
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let (kr, beta, d0) = (self.strength, self.steepness, self.d0);
         let domain = ctx.res.domain.clone();
-        let particles: Vec<RigidParticle> = {
-            let mut v: Vec<(ParticleId, RigidParticle)> = ctx
-                .world
-                .query_mut::<(&ParticleId, &RigidParticle)>()
-                .into_iter()
-                .map(|(id, p)| (*id, p.clone()))
-                .collect();
-            v.sort_by_key(|(id, _)| *id);
-            v.into_iter().map(|(_, p)| p).collect()
-        };
-        let mut cells: Vec<(CellId, &mut Membrane)> = ctx
-            .world
-            .query_mut::<(&CellId, &mut Membrane)>()
+        let particles: Vec<RigidParticle> = super::particles_mut(ctx.world)
             .into_iter()
-            .map(|(id, m)| (*id, m))
+            .map(|(_, p)| p.clone())
             .collect();
-        cells.sort_by_key(|(id, _)| *id);
+        let mut cells = super::cells_mut(ctx.world);
         let positions: Vec<&[DVec2]> = cells.iter().map(|(_, m)| m.positions.as_slice()).collect();
         let disks: Vec<(DVec2, f64)> = positions
             .iter()
@@ -317,14 +305,10 @@ impl System for MorseRepulsion {
         }
         drop(cells);
         if !particles.is_empty() {
-            let mut ps: Vec<(ParticleId, &mut RigidParticle)> = ctx
-                .world
-                .query_mut::<(&ParticleId, &mut RigidParticle)>()
-                .into_iter()
-                .map(|(id, p)| (*id, p))
-                .collect();
-            ps.sort_by_key(|(id, _)| *id);
-            for ((_, p), (f, t)) in ps.iter_mut().zip(&on_particles) {
+            for ((_, p), (f, t)) in super::particles_mut(ctx.world)
+                .iter_mut()
+                .zip(&on_particles)
+            {
                 p.force += *f;
                 p.torque += *t;
             }

@@ -72,13 +72,7 @@ impl System for StokesStep {
         })?;
         // particles: predict the pose with the last velocity (forward Euler),
         // then solve for the new velocities at the new pose
-        let mut particles: Vec<(ParticleId, &mut RigidParticle)> = ctx
-            .world
-            .query_mut::<(&ParticleId, &mut RigidParticle)>()
-            .into_iter()
-            .map(|(id, p)| (*id, p))
-            .collect();
-        particles.sort_by_key(|(id, _)| *id);
+        let mut particles = super::particles_mut(ctx.world);
         let mut bodies: Vec<RigidBody> = particles
             .iter_mut()
             .map(|(_, p)| {
