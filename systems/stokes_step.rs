@@ -29,6 +29,9 @@ pub struct StokesStep {
     pub max_iterations: usize,
     /// Start the pressure iteration from 2pⁿ − pⁿ⁻¹ (true) or from pⁿ (false, the seed's).
     pub extrapolate_pressure: bool,
+    /// Interior collocation nodes of a particle lie deeper than this many h
+    /// below its surface (the seed: 0.5; see `fluid::dlm`).
+    pub collocation_depth: f64,
     #[serde(skip)]
     solve: FluidSolve,
     /// Each particle's multipliers from the last step (the warm start).
@@ -43,6 +46,7 @@ impl Default for StokesStep {
             tolerance: s.tolerance,
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
+            collocation_depth: 1.0,
             solve: FluidSolve::default(),
             lambda: Vec::new(),
         }
@@ -72,6 +76,7 @@ impl System for StokesStep {
         })?;
         // particles: predict the pose with the last velocity (forward Euler),
         // then solve for the new velocities at the new pose
+        let depth = self.collocation_depth;
         let mut particles = super::particles_mut(ctx.world);
         let mut bodies: Vec<RigidBody> = particles
             .iter_mut()
@@ -79,7 +84,7 @@ impl System for StokesStep {
                 p.centre += p.velocity * dt;
                 p.angle += p.angular_velocity * dt;
                 let (m, s) = solver.elliptic_coefficients();
-                RigidBody::new(p, &solver.mesh, res.domain.origin, m, s)
+                RigidBody::new(p, &solver.mesh, res.domain.origin, depth, m, s)
             })
             .collect();
         self.lambda.resize(bodies.len(), LambdaGuess::default());
@@ -106,5 +111,14 @@ impl System for StokesStep {
 impl Configurable for StokesStep {
     const DOC: &'static str =
         "steady Stokes solve of the grid fluid (Uzawa CG, fast elliptic solver)";
-    const PARAMS: &'static [ParamDoc] = &SOLVER_PARAMS;
+    const PARAMS: &'static [ParamDoc] = &[
+        SOLVER_PARAMS[0],
+        SOLVER_PARAMS[1],
+        SOLVER_PARAMS[2],
+        ParamDoc {
+            name: "collocation_depth",
+            dim: Dim::None,
+            doc: "particles: interior collocation nodes deeper than this many h (default 1; the seed's 0.5)",
+        },
+    ];
 }

@@ -42,7 +42,7 @@ fn collocation_and_its_transpose_are_adjoint() {
             1.0,
         ),
     ] {
-        let (pts, interior) = collocation_points(&p, &m, DVec2::ZERO);
+        let (pts, interior) = collocation_points(&p, &m, DVec2::ZERO, 0.5);
         for (k, x) in pts.iter().enumerate() {
             let (_, d) = p.surface_point(*x);
             if k < interior {
@@ -51,7 +51,7 @@ fn collocation_and_its_transpose_are_adjoint() {
                 assert!(d.abs() < 1e-12, "boundary point {x} off the surface by {d}");
             }
         }
-        let body = RigidBody::new(&p, &m, DVec2::ZERO, 0.0, 1.0);
+        let body = RigidBody::new(&p, &m, DVec2::ZERO, 0.5, 0.0, 1.0);
         let u: Vec<DVec2> = (0..m.len())
             .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
             .collect();
@@ -114,7 +114,7 @@ fn fluid_moves_rigidly_at_the_collocation_points() {
     sim.for_each_particle(|_, p| particle = Some(p.clone()));
     let p = particle.unwrap();
     let mesh = sim.res.fluid.mesh(&sim.res.domain);
-    let body = RigidBody::new(&p, &mesh, sim.res.domain.origin, 0.0, 1.0);
+    let body = RigidBody::new(&p, &mesh, sim.res.domain.origin, 1.0, 0.0, 1.0);
     let mut at = Vec::new();
     body.collocate(&sim.res.fluid.velocity, &mut at);
     let rms = (at
@@ -195,5 +195,38 @@ fn compound_vesicle_keeps_its_particle_inside() {
         );
         assert!(closest > 0.0, "a membrane node entered the particle");
         assert!(encloses, "the particle left the membrane");
+    }
+}
+
+/// The collocation depth (the seed's ½h, the default 1h) changes the
+/// result by a discretisation-level amount: on the seed's circle at h = 1/32
+/// after 30 steps the two ω agree within 1 % (measured 0.45 %; at h = 1/64
+/// they agree to 2e-5, see `fluid::dlm`), and both are within 1 % of the
+/// confined Stokes value 0.987473 Gs/2 (reference/validation.md §1).
+#[test]
+fn collocation_depth_agrees_with_the_seeds_choice() {
+    let omega = |depth: f64| {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_circle.ron");
+        let sets: Vec<String> = [
+            "domain.h=0.03125".to_string(),
+            "outputs.csv=None".into(),
+            "outputs.png=None".into(),
+            format!("systems=[StokesStep(tolerance: 1e-6, max_iterations: 3000, collocation_depth: {depth})]"),
+        ]
+        .into();
+        let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin()).unwrap();
+        let mut sim = Simulation::new(loaded).unwrap();
+        sim.proceed(30).unwrap();
+        let mut w = 0.0;
+        sim.for_each_particle(|_, p| w = p.angular_velocity);
+        w
+    };
+    let (seed, default) = (omega(0.5), omega(1.0));
+    let exact = -0.987473 / 2.0;
+    println!("omega: depth 0.5 {seed:.6}, depth 1 {default:.6}, confined Stokes {exact:.6}");
+    assert!((seed / default - 1.0).abs() < 0.01);
+    for w in [seed, default] {
+        assert!((w / exact - 1.0).abs() < 0.01, "omega {w} vs {exact}");
     }
 }

@@ -3,9 +3,15 @@
 //!
 //! The fluid fills each particle; a multiplier λ_k at each collocation point
 //! x_k forces the fluid velocity there to the rigid motion V + ω (x_k − G)^⊥.
-//! The collocation points are the fine grid nodes inside the particle
-//! farther than h/2 from its boundary, plus points on the boundary about h
-//! apart. The collocation value of a velocity is its P1 interpolant at x_k
+//! The collocation points are the fine grid nodes inside the particle deeper
+//! than `depth`·h below its boundary, plus points on the boundary about h
+//! apart. The seed takes depth = ½; nodes that close to the boundary points
+//! make nearly dependent constraints, and depth = 1 (the default of
+//! `StokesStep`) cuts the one-shot iterations by 40–65 % with the same
+//! result once the particle is resolved: on the seed's circle (a = 0.15,
+//! 40 steps) ω differs by 2e-5 relative at h = 1/64 (mean iterations 168 →
+//! 104 at tolerance 1e-5), and by 0.45 % at h = 1/32 (443 → 153 at 1e-6),
+//! where depth 1 lands nearer the exact value (−0.03 % against −0.48 %). The collocation value of a velocity is its P1 interpolant at x_k
 //! (C u); its transpose scatters λ_k onto the three nodes of x_k's triangle
 //! with the same weights (Cᵀλ), so (Cu, λ) = (u, Cᵀλ) exactly.
 //!
@@ -52,15 +58,17 @@ pub struct RigidBody {
 impl RigidBody {
     /// A body for `particle` on `mesh` (whose node (0, 0) is at `origin`),
     /// with collocation points as in SPEC §7a.
-    /// `mass` and `stiffness` are the elliptic operator's m = αh² and s = µ.
+    /// `mass` and `stiffness` are the elliptic operator's m = αh² and s = µ;
+    /// interior collocation nodes lie deeper than `depth`·h.
     pub fn new(
         particle: &RigidParticle,
         mesh: &Mesh,
         origin: DVec2,
+        depth: f64,
         mass: f64,
         stiffness: f64,
     ) -> Self {
-        let (points, interior) = collocation_points(particle, mesh, origin);
+        let (points, interior) = collocation_points(particle, mesh, origin, depth);
         let stencil: Vec<[(usize, f64); 3]> = points
             .iter()
             .map(|x| p1_stencil(mesh, origin, *x))
@@ -185,10 +193,15 @@ fn second_moment(shape: &crate::components::ParticleShape) -> f64 {
     }
 }
 
-/// The fine nodes inside the particle farther than h/2 from its boundary, in
-/// grid order, then boundary points about h apart, counter-clockwise; and
-/// the number of the former.
-pub fn collocation_points(p: &RigidParticle, mesh: &Mesh, origin: DVec2) -> (Vec<DVec2>, usize) {
+/// The fine nodes inside the particle deeper than `depth`·h below its
+/// boundary, in grid order, then boundary points about h apart,
+/// counter-clockwise; and the number of the former.
+pub fn collocation_points(
+    p: &RigidParticle,
+    mesh: &Mesh,
+    origin: DVec2,
+    depth: f64,
+) -> (Vec<DVec2>, usize) {
     let h = mesh.h;
     let r = p.shape.bounding_radius();
     let lo = ((p.centre - origin - DVec2::splat(r)) / h).floor();
@@ -197,7 +210,7 @@ pub fn collocation_points(p: &RigidParticle, mesh: &Mesh, origin: DVec2) -> (Vec
     for j in lo.y as i64..=hi.y as i64 {
         for i in lo.x as i64..=hi.x as i64 {
             let x = origin + DVec2::new(i as f64, j as f64) * h;
-            if p.surface_point(x).1 < -0.5 * h {
+            if p.surface_point(x).1 < -depth * h {
                 pts.push(x);
             }
         }
