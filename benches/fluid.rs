@@ -66,15 +66,15 @@ fn operators(c: &mut Criterion) {
             .map(|k| DVec2::new((k % 13) as f64, (k % 7) as f64))
             .collect();
         let p: Vec<f64> = (0..mesh.coarse_len()).map(|k| (k % 11) as f64).collect();
-        let (mut tri, mut fine) = (Vec::new(), Vec::new());
+        let mut fine = Vec::new();
         let mut div = vec![0.0; mesh.coarse_len()];
         let mut grad = vec![DVec2::ZERO; mesh.len()];
         g.throughput(Throughput::Elements(mesh.len() as u64));
         g.bench_function(BenchmarkId::new("divergence", format!("{nx}x{ny}")), |bn| {
-            bn.iter(|| mesh.divergence(&u, &mut div, &mut tri, &mut fine))
+            bn.iter(|| mesh.divergence(&u, &mut div, &mut fine))
         });
         g.bench_function(BenchmarkId::new("gradient", format!("{nx}x{ny}")), |bn| {
-            bn.iter(|| mesh.gradient(&p, &mut grad, &mut tri, &mut fine))
+            bn.iter(|| mesh.gradient(&p, &mut grad, &mut fine))
         });
     }
     g.finish();

@@ -182,11 +182,11 @@ fn divergence_and_gradient_are_transposes() {
         let q: Vec<f64> = (0..mesh.coarse_len())
             .map(|_| rng.uniform(-1.0, 1.0))
             .collect();
-        let (mut tri, mut fine) = (Vec::new(), Vec::new());
+        let mut fine = Vec::new();
         let mut bv = vec![0.0; mesh.coarse_len()];
-        mesh.divergence(&v, &mut bv, &mut tri, &mut fine);
+        mesh.divergence(&v, &mut bv, &mut fine);
         let mut btq = vec![DVec2::ZERO; mesh.len()];
-        mesh.gradient(&q, &mut btq, &mut tri, &mut fine);
+        mesh.gradient(&q, &mut btq, &mut fine);
         let lhs: f64 = bv.iter().zip(&q).map(|(a, b)| a * b).sum();
         let rhs: f64 = v.iter().zip(&btq).map(|(a, b)| a.dot(*b)).sum();
         assert!(
@@ -216,9 +216,9 @@ fn divergence_of_a_linear_field_is_exact() {
                 DVec2::new(0.3 * i - 0.1 * j, 0.7 * j + 0.2 * i)
             })
             .collect();
-        let (mut tri, mut fine) = (Vec::new(), Vec::new());
+        let mut fine = Vec::new();
         let mut bv = vec![0.0; mesh.coarse_len()];
-        mesh.divergence(&v, &mut bv, &mut tri, &mut fine);
+        mesh.divergence(&v, &mut bv, &mut fine);
         let area = mesh.cells[0] as f64 * h * mesh.cells[1] as f64 * h;
         let total: f64 = bv.iter().sum();
         assert!(
@@ -245,7 +245,7 @@ fn divergence_of_a_linear_field_is_exact() {
         }
         let q = vec![1.0; mesh.coarse_len()];
         let mut g = vec![DVec2::ZERO; mesh.len()];
-        mesh.gradient(&q, &mut g, &mut tri, &mut fine);
+        mesh.gradient(&q, &mut g, &mut fine);
         for j in 1..mesh.nodes[1] - 1 {
             for i in 1..mesh.nodes[0] - 1 {
                 assert!(g[mesh.idx(i, j)].length() < 1e-14);

@@ -273,41 +273,136 @@ impl Mesh {
     }
 
     /// B u: the divergence form ∫ q ∇·u against each coarse basis function [m²/s].
-    /// `tri` and `fine` are scratch.
-    pub fn divergence(
-        &self,
-        u: &[DVec2],
-        out: &mut [f64],
-        tri: &mut Vec<f64>,
-        fine: &mut Vec<f64>,
-    ) {
+    /// `fine` is scratch.
+    ///
+    /// The fine-node sums D_a = Σ_{T∋a} |T| (∇·u)_T / 3 are one stencil pass:
+    /// at a node with all six triangles
+    /// D = (h/6) [2(u_{i+1,j} − u_{i−1,j}) + u_{i+1,j+1} − u_{i,j+1} + u_{i,j−1} − u_{i−1,j−1}]
+    ///   + (h/6) [2(v_{i,j+1} − v_{i,j−1}) + v_{i+1,j+1} − v_{i+1,j} + v_{i−1,j} − v_{i−1,j−1}],
+    /// elsewhere triangle by triangle; then the restriction to the coarse nodes.
+    pub fn divergence(&self, u: &[DVec2], out: &mut [f64], fine: &mut Vec<f64>) {
+        let h6 = self.h / 6.0;
         let half_h = 0.5 * self.h;
-        // |T| (∇·u)_T = (h²/2) (∂x u + ∂y v)
-        self.per_triangle(tri, |[a, b, c, d]| {
-            [
-                half_h * ((u[b].x - u[a].x) + (u[c].y - u[b].y)),
-                half_h * ((u[c].x - u[d].x) + (u[d].y - u[a].y)),
-            ]
-        });
         fine.resize(self.len(), 0.0);
-        self.gather(tri, fine, |acc, t, _| *acc += t / 3.0);
+        let nx = self.nodes[0];
+        fine.par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, o) in row.iter_mut().enumerate() {
+                    *o = match self.neighbourhood(i, j) {
+                        Some([_, e, w, n, s, ne, sw]) => {
+                            let dx = 2.0 * (u[e].x - u[w].x) + u[ne].x - u[n].x + u[s].x - u[sw].x;
+                            let dy = 2.0 * (u[n].y - u[s].y) + u[ne].y - u[e].y + u[w].y - u[sw].y;
+                            h6 * (dx + dy)
+                        }
+                        None => {
+                            let mut acc = 0.0;
+                            self.each_triangle_of(i, j, |[a, b, c, d], t, _| {
+                                acc += half_h
+                                    * if t == 0 {
+                                        (u[b].x - u[a].x) + (u[c].y - u[b].y)
+                                    } else {
+                                        (u[c].x - u[d].x) + (u[d].y - u[a].y)
+                                    }
+                                    / 3.0;
+                            });
+                            acc
+                        }
+                    };
+                }
+            });
         self.restrict(fine, out);
     }
 
     /// Bᵀ q: the fine-node vectors ∫ q ∇·φ_a [m], the gradient term of the
-    /// momentum equation. `tri` and `fine` are scratch.
-    pub fn gradient(&self, q: &[f64], out: &mut [DVec2], tri: &mut Vec<f64>, fine: &mut Vec<f64>) {
+    /// momentum equation. `fine` is scratch.
+    ///
+    /// With Q the fine values of q (prolonged), at a node with all six
+    /// triangles Bᵀq = (h/6) (2(Q_{i−1,j} − Q_{i+1,j}) + Q_{i,j+1} − Q_{i,j−1} +
+    /// Q_{i−1,j−1} − Q_{i+1,j+1}, 2(Q_{i,j−1} − Q_{i,j+1}) + Q_{i+1,j} −
+    /// Q_{i−1,j} + Q_{i−1,j−1} − Q_{i+1,j+1}); elsewhere triangle by triangle.
+    pub fn gradient(&self, q: &[f64], out: &mut [DVec2], fine: &mut Vec<f64>) {
         fine.resize(self.len(), 0.0);
         self.prolong(q, fine);
-        let area3 = self.h * self.h / 6.0; // |T| / 3
-        self.per_triangle(tri, |[a, b, c, d]| {
-            [
-                area3 * (fine[a] + fine[b] + fine[c]),
-                area3 * (fine[a] + fine[c] + fine[d]),
-            ]
-        });
-        let inv_h = 1.0 / self.h;
-        self.gather(tri, out, |acc, t, g| *acc += g * (t * inv_h));
+        let fine = &*fine;
+        let h6 = self.h / 6.0;
+        let nx = self.nodes[0];
+        out.par_chunks_mut(nx)
+            .with_min_len(rows_per_task(nx))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, o) in row.iter_mut().enumerate() {
+                    *o = match self.neighbourhood(i, j) {
+                        Some([_, e, w, n, s, ne, sw]) => {
+                            let diag = fine[sw] - fine[ne];
+                            DVec2::new(
+                                2.0 * (fine[w] - fine[e]) + fine[n] - fine[s] + diag,
+                                2.0 * (fine[s] - fine[n]) + fine[e] - fine[w] + diag,
+                            ) * h6
+                        }
+                        None => {
+                            let mut acc = DVec2::ZERO;
+                            self.each_triangle_of(i, j, |[a, b, c, d], t, g| {
+                                let sum = if t == 0 {
+                                    fine[a] + fine[b] + fine[c]
+                                } else {
+                                    fine[a] + fine[c] + fine[d]
+                                };
+                                acc += g * (sum * h6);
+                            });
+                            acc
+                        }
+                    };
+                }
+            });
+    }
+
+    /// The node (i, j) and its six triangle neighbours [c, e, w, n, s, ne,
+    /// sw] when it has all six triangles (away from walls, or periodic).
+    #[inline]
+    fn neighbourhood(&self, i: usize, j: usize) -> Option<[usize; 7]> {
+        let [nx, ny] = self.nodes;
+        let p = self.periodic();
+        let (w, e) = (step_down(i, nx, p[0])?, step_up(i, nx, p[0])?);
+        let (s, n) = (step_down(j, ny, p[1])?, step_up(j, ny, p[1])?);
+        Some([
+            j * nx + i,
+            j * nx + e,
+            j * nx + w,
+            n * nx + i,
+            s * nx + i,
+            n * nx + e,
+            s * nx + w,
+        ])
+    }
+
+    /// Calls `f(corners, triangle, grad)` for each triangle of node (i, j), in
+    /// the fixed order of `ROLES`: the corners [A, B, C, D] of its square,
+    /// 0 (lower) or 1 (upper), and the node's ∇φ there in units of 1/h.
+    #[inline]
+    fn each_triangle_of(&self, i: usize, j: usize, mut f: impl FnMut([usize; 4], usize, DVec2)) {
+        let [nx, ny] = self.nodes;
+        let [cx, cy] = self.cells;
+        let p = self.periodic();
+        let here = |i: usize, c: usize| (i < c).then_some(i);
+        let (si, sim) = (here(i, cx), step_down(i, cx, p[0]));
+        let (sj, sjm) = (here(j, cy), step_down(j, cy, p[1]));
+        let squares = [
+            (si, sj),
+            (si, sj),
+            (sim, sj),
+            (sim, sjm),
+            (sim, sjm),
+            (si, sjm),
+        ];
+        for ((a, b), (_, _, t, g)) in squares.into_iter().zip(ROLES) {
+            if let (Some(a), Some(b)) = (a, b) {
+                let (r0, r1) = (b * nx, if b + 1 == ny { 0 } else { (b + 1) * nx });
+                let a1 = if a + 1 == nx { 0 } else { a + 1 };
+                f([r0 + a, r0 + a1, r1 + a1, r1 + a], t, g);
+            }
+        }
     }
 
     /// Fine values of the coarse P1 field q: the value at coarse nodes, the

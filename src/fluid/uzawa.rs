@@ -221,7 +221,7 @@ impl StokesSolver {
             .for_each(|(r, a)| *r -= *a * nu);
 
         // u = H⁻¹ (F + Bᵀp + Cᵀλ); bodies move by their momentum balance
-        mesh.gradient(p, &mut self.grad, &mut self.tri, &mut self.fine);
+        mesh.gradient(p, &mut self.grad, &mut self.fine);
         self.grad
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
@@ -248,7 +248,7 @@ impl StokesSolver {
             |m, (b, blk)| m.max(b.velocity.length() + b.omega.abs() * blk.reach),
         );
         let speed = if speed > 0.0 { speed } else { 1.0 };
-        mesh.divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
+        mesh.divergence(u, &mut self.r, &mut self.fine);
         self.r
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
@@ -287,7 +287,7 @@ impl StokesSolver {
                 iterations += 1;
                 // ū = H⁻¹ (Bᵀ w1 + Cᵀ w2) (homogeneous); q = the operator applied to w
                 let mesh = &self.mesh;
-                mesh.gradient(&self.w, &mut self.grad, &mut self.tri, &mut self.fine);
+                mesh.gradient(&self.w, &mut self.grad, &mut self.fine);
                 for (b, blk) in bodies.iter().zip(&blocks) {
                     b.scatter(&blk.w, &mut self.grad);
                 }
@@ -298,7 +298,7 @@ impl StokesSolver {
                     &mut self.ubar,
                     &mut self.comp,
                 );
-                mesh.divergence(&self.ubar, &mut self.sw, &mut self.tri, &mut self.fine);
+                mesh.divergence(&self.ubar, &mut self.sw, &mut self.fine);
                 let mut wq = dot(&self.w, &self.sw);
                 for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
                     let (sl, tl) = b.load(&blk.w);
@@ -358,8 +358,7 @@ impl StokesSolver {
                 }
             }
             // the true residual of the current fields
-            self.mesh
-                .divergence(u, &mut self.r, &mut self.tri, &mut self.fine);
+            self.mesh.divergence(u, &mut self.r, &mut self.fine);
             self.r
                 .par_iter_mut()
                 .with_min_len(PAR_ELEMS)
