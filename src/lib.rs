@@ -42,6 +42,7 @@ pub mod pipeline;
 pub mod resources;
 pub mod scenario;
 pub mod sim;
+pub mod validate;
 
 #[path = "../systems/mod.rs"]
 pub mod systems;

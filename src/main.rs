@@ -63,6 +63,21 @@ enum Command {
     },
     /// List every registered system with its parameters, units and defaults.
     Systems,
+    /// Run a seed case at full resolution against its reference: a Markdown
+    /// and CSV table and a PNG plot in the output folder (cases: jeffery_circle).
+    Validate {
+        /// The case.
+        case: String,
+        /// Output folder [default: out/validate/<case>/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The coarse version (minutes instead of hours).
+        #[arg(long)]
+        quick: bool,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
 }
 
 static INTERRUPT: AtomicBool = AtomicBool::new(false);
@@ -91,6 +106,36 @@ fn main() -> ExitCode {
             threads,
             quiet,
         } => run(&scenario, out, &sets, steps, threads, quiet, &registry),
+        Command::Validate {
+            case,
+            out,
+            quick,
+            threads,
+        } => {
+            if let Some(n) = threads {
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build_global();
+            }
+            let opts = cellflow::validate::Options {
+                out: out.unwrap_or_else(|| PathBuf::from("out/validate").join(&case)),
+                quick,
+            };
+            match cellflow::validate::run(&case, &opts, &registry) {
+                Ok(()) => {
+                    eprintln!("tables and plot in {}", opts.out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: validate {case}: {e}");
+                    ExitCode::from(if cellflow::validate::CASES.contains(&case.as_str()) {
+                        EXIT_FAILED
+                    } else {
+                        EXIT_BAD_INPUT
+                    })
+                }
+            }
+        }
     }
 }
 

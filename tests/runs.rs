@@ -205,3 +205,16 @@ fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
         "summary status {status}"
     );
 }
+
+/// `validate` names its cases: an unknown one is bad input (exit 2, one line).
+#[test]
+fn validate_rejects_an_unknown_case() {
+    let dir = temp_dir("validate_unknown");
+    let r = cellflow(&["validate", "nosuch", "--out", dir.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "stderr: {err}");
+    assert!(
+        err.contains("unknown case `nosuch`; known: jeffery_circle"),
+        "stderr: {err}"
+    );
+}
