@@ -1,8 +1,8 @@
 //! `StokesStep`: steady Stokes each step (SPEC §7a without particles).
 //!
 //! −µΔu + ∇p = f + f_body, ∇·u = 0, u = the undisturbed flow on Dirichlet
-//! nodes, by Uzawa CG on the pressure (preconditioner µ M_p⁻¹), warm-started
-//! from the last pressure. Records `StokesStep.iterations` and
+//! nodes, by Uzawa CG on the pressure (preconditioner µ M_p⁻¹), started from
+//! the last pressures (extrapolated; see `extrapolate_pressure`). Records `StokesStep.iterations` and
 //! `StokesStep.residual` (‖M_p⁻¹Bu‖/‖∇u‖) each step.
 //!
 //! With rigid particles, the one-shot Uzawa CG of SPEC §7a (DLM/FD): each
@@ -59,6 +59,15 @@ impl System for StokesStep {
     }
 
     fn setup(&mut self, _world: &mut World, res: &mut Resources) -> Result<(), SimError> {
+        if !(self.collocation_depth >= 0.0) {
+            return Err(SimError::Setup {
+                system: self.name().into(),
+                message: format!(
+                    "needs collocation_depth >= 0 (in units of h), got {}",
+                    self.collocation_depth
+                ),
+            });
+        }
         self.solve.setup("StokesStep", res, 0.0)
     }
 
