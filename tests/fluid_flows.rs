@@ -362,7 +362,8 @@ fn startup_couette_follows_the_series_solution() {
 /// Start-up Poiseuille from rest under the body force G follows
 /// u = G y(H−y)/(2µ) − (4GH²/(µπ³)) Σ_{n odd} n⁻³ sin(nπy/H) e^{−n²π²νt/H²};
 /// the same backward-Euler bound for mode 1 (λΔt = 0.012, amplitude
-/// 32U/π³) gives 2.1e-3 U: asserted < 4e-3 U.
+/// 32U/π³) gives 2.1e-3 U; the higher modes add to it early on (measured
+/// 3.0e-3 U at 10 µs, 1.3e-4 U at 50 µs): asserted < 4e-3 U.
 #[test]
 fn startup_poiseuille_follows_the_series_solution() {
     let mut sim = load(
