@@ -240,33 +240,17 @@ impl Mesh {
         out: &mut [R],
         f: impl Fn(&mut R, &T, DVec2) + Sync,
     ) {
-        let [nx, _] = self.nodes;
-        let [cx, cy] = self.cells;
-        let p = self.periodic();
-        // the squares right of / left of node i (above / below node j)
-        let here = |i: usize, c: usize| (i < c).then_some(i);
+        let nx = self.nodes[0];
+        let cx = self.cells[0];
         out.par_chunks_mut(nx)
             .with_min_len(rows_per_task(nx))
             .enumerate()
             .for_each(|(j, row)| {
-                let (sj, sjm) = (here(j, cy), step_down(j, cy, p[1]));
                 for (i, o) in row.iter_mut().enumerate() {
-                    let (si, sim) = (here(i, cx), step_down(i, cx, p[0]));
                     let mut acc = R::default();
-                    let sq = |a: Option<usize>, b: Option<usize>| Some(2 * (b? * cx + a?));
-                    let squares = [
-                        sq(si, sj),
-                        sq(si, sj),
-                        sq(sim, sj),
-                        sq(sim, sjm),
-                        sq(sim, sjm),
-                        sq(si, sjm),
-                    ];
-                    for (s, (_, _, t, g)) in squares.into_iter().zip(ROLES) {
-                        if let Some(s) = s {
-                            f(&mut acc, &tri[s + t], g);
-                        }
-                    }
+                    self.each_triangle_of(i, j, |[si, sj], _, t, g| {
+                        f(&mut acc, &tri[2 * (sj * cx + si) + t], g)
+                    });
                     *o = acc;
                 }
             });
@@ -298,7 +282,7 @@ impl Mesh {
                         }
                         None => {
                             let mut acc = 0.0;
-                            self.each_triangle_of(i, j, |[a, b, c, d], t, _| {
+                            self.each_triangle_of(i, j, |_, [a, b, c, d], t, _| {
                                 acc += half_h
                                     * if t == 0 {
                                         (u[b].x - u[a].x) + (u[c].y - u[b].y)
@@ -343,7 +327,7 @@ impl Mesh {
                         }
                         None => {
                             let mut acc = DVec2::ZERO;
-                            self.each_triangle_of(i, j, |[a, b, c, d], t, g| {
+                            self.each_triangle_of(i, j, |_, [a, b, c, d], t, g| {
                                 let sum = if t == 0 {
                                     fine[a] + fine[b] + fine[c]
                                 } else {
@@ -377,11 +361,17 @@ impl Mesh {
         ])
     }
 
-    /// Calls `f(corners, triangle, grad)` for each triangle of node (i, j), in
-    /// the fixed order of `ROLES`: the corners [A, B, C, D] of its square,
-    /// 0 (lower) or 1 (upper), and the node's ∇φ there in units of 1/h.
+    /// Calls `f(square, corners, triangle, grad)` for each triangle of node
+    /// (i, j), in the fixed order of `ROLES`: its square (si, sj), the
+    /// square's corners [A, B, C, D], 0 (lower) or 1 (upper), and the node's
+    /// ∇φ there in units of 1/h.
     #[inline]
-    fn each_triangle_of(&self, i: usize, j: usize, mut f: impl FnMut([usize; 4], usize, DVec2)) {
+    fn each_triangle_of(
+        &self,
+        i: usize,
+        j: usize,
+        mut f: impl FnMut([usize; 2], [usize; 4], usize, DVec2),
+    ) {
         let [nx, ny] = self.nodes;
         let [cx, cy] = self.cells;
         let p = self.periodic();
@@ -400,7 +390,7 @@ impl Mesh {
             if let (Some(a), Some(b)) = (a, b) {
                 let (r0, r1) = (b * nx, if b + 1 == ny { 0 } else { (b + 1) * nx });
                 let a1 = if a + 1 == nx { 0 } else { a + 1 };
-                f([r0 + a, r0 + a1, r1 + a1, r1 + a], t, g);
+                f([a, b], [r0 + a, r0 + a1, r1 + a1, r1 + a], t, g);
             }
         }
     }
