@@ -141,7 +141,9 @@ fn fluid_moves_rigidly_at_the_collocation_points() {
 /// `CompoundVesicle` places a disk of area φ·se at the membrane's centre;
 /// in shear (`scenarios/compound_vesicle_shear.ron` on an 80² grid, 100 steps, φ = 0.2)
 /// no membrane node enters the particle and the particle stays inside the
-/// membrane.
+/// membrane. A smoke test of the coupled pipeline: 100 steps are 2.5e-3
+/// strain units, so the membrane moves little; the long runs that test the
+/// repulsion under tank-treading belong to `validate` (not built yet).
 #[test]
 fn compound_vesicle_keeps_its_particle_inside() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
