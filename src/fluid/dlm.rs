@@ -51,7 +51,7 @@ pub struct RigidBody {
     /// operator: the multiplier preconditioner.
     pub(super) chc: Vec<Vec<(usize, f64)>>,
     /// The first `interior` points are grid nodes (in grid order); the rest
-    /// are body-fixed boundary points.
+    /// are boundary points (body-fixed on an ellipse, lab-fixed on a disk).
     pub interior: usize,
 }
 
@@ -99,7 +99,7 @@ impl RigidBody {
     }
 
     /// The multipliers as a warm start for the next step: interior ones by
-    /// grid node, boundary ones by their body-fixed index.
+    /// grid node, boundary ones by their index (body-fixed on an ellipse).
     pub fn warm_start(&self) -> LambdaGuess {
         LambdaGuess {
             by_node: (0..self.interior)
@@ -195,7 +195,8 @@ fn second_moment(shape: &crate::components::ParticleShape) -> f64 {
 
 /// The fine nodes inside the particle deeper than `depth`·h below its
 /// boundary, in grid order, then boundary points about h apart,
-/// counter-clockwise; and the number of the former.
+/// counter-clockwise (body-fixed for an ellipse, lab-fixed for a disk);
+/// and the number of the former.
 pub fn collocation_points(
     p: &RigidParticle,
     mesh: &Mesh,
@@ -222,7 +223,15 @@ pub fn collocation_points(
         .sum();
     let n = ((perimeter / h).ceil() as usize).max(8);
     let interior = pts.len();
-    pts.extend(p.shape.outline(p.centre, p.angle, n));
+    // a disk's outline does not change as it turns: its boundary points stay
+    // fixed in the lab frame, so a steadily spinning disk keeps the same
+    // points and stencils and the last step's multipliers remain a nearly
+    // exact start (a few iterations a step instead of ~100)
+    let angle = match p.shape {
+        crate::components::ParticleShape::Disk { .. } => 0.0,
+        crate::components::ParticleShape::Ellipse { .. } => p.angle,
+    };
+    pts.extend(p.shape.outline(p.centre, angle, n));
     (pts, interior)
 }
 
