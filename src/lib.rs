@@ -32,6 +32,7 @@
 //! });
 //! ```
 
+pub mod checkpoint;
 pub mod components;
 pub mod error;
 pub mod fluid;
@@ -53,6 +54,7 @@ pub use sim::Simulation;
 
 /// Everything a system (built-in or user) needs.
 pub mod prelude {
+    pub use crate::checkpoint::State;
     pub use crate::components::{
         CellId, Material, Membrane, ParticleId, ParticleShape, RigidParticle,
     };

@@ -34,18 +34,29 @@ struct Cli {
 enum Command {
     /// Run a scenario, writing its outputs to a folder.
     ///
+    /// The run folder gets `checkpoint.bin` on the scenario's
+    /// `outputs.checkpoint` schedule (default every 10 minutes of wall time)
+    /// and at the end; `--resume DIR` continues from it, and the outputs come
+    /// out byte for byte as an uninterrupted run's.
+    ///
     /// Exit codes: 0 done, 1 the simulation failed, 2 bad input, 130 interrupted (Ctrl-C).
     Run {
         /// The scenario file (RON).
-        scenario: PathBuf,
+        #[arg(required_unless_present = "resume")]
+        scenario: Option<PathBuf>,
         /// Output folder [default: out/<scenario name>/].
-        #[arg(long)]
+        #[arg(long, conflicts_with = "resume")]
         out: Option<PathBuf>,
         /// Override a scenario value by its path, in the file's units:
         /// `--set time.stop=2e-3`, `--set bodies[0].swelling_ratio=0.7`.
-        #[arg(long = "set", value_name = "PATH=VALUE")]
+        #[arg(long = "set", value_name = "PATH=VALUE", conflicts_with = "resume")]
         sets: Vec<String>,
-        /// Stop after N steps, whatever the scenario's stop criterion says.
+        /// Continue the run in this folder from its checkpoint (its own
+        /// scenario.ron; no scenario file or --set).
+        #[arg(long, value_name = "DIR", conflicts_with = "scenario")]
+        resume: Option<PathBuf>,
+        /// Stop after N steps in all (counting a resumed run's earlier
+        /// steps), whatever the scenario's stop criterion says.
         #[arg(long)]
         steps: Option<u64>,
         /// Worker threads [default: all cores]. Results are identical for any count.
@@ -102,10 +113,18 @@ fn main() -> ExitCode {
             scenario,
             out,
             sets,
+            resume,
             steps,
             threads,
             quiet,
-        } => run(&scenario, out, &sets, steps, threads, quiet, &registry),
+        } => {
+            let from = match (scenario, resume) {
+                (_, Some(dir)) => From::Checkpoint(dir),
+                (Some(file), None) => From::Scenario { file, out, sets },
+                (None, None) => unreachable!("clap requires a scenario without --resume"),
+            };
+            run(from, steps, threads, quiet, &registry)
+        }
         Command::Validate {
             case,
             out,
@@ -144,10 +163,20 @@ fn bad_input(e: &ScenarioError) -> ExitCode {
     ExitCode::from(EXIT_BAD_INPUT)
 }
 
+/// Where a run starts.
+enum From {
+    /// A scenario file with overrides, into a new (or overwritten) folder.
+    Scenario {
+        file: PathBuf,
+        out: Option<PathBuf>,
+        sets: Vec<String>,
+    },
+    /// A run folder's checkpoint.
+    Checkpoint(PathBuf),
+}
+
 fn run(
-    file: &Path,
-    out: Option<PathBuf>,
-    sets: &[String],
+    from: From,
     steps: Option<u64>,
     threads: Option<usize>,
     quiet: bool,
@@ -164,23 +193,40 @@ fn run(
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     }
-    let loaded = match scenario::load(file, sets, registry) {
-        Ok(l) => l,
-        Err(e) => return bad_input(&e),
-    };
-    let dir = out.unwrap_or_else(|| Path::new("out").join(&loaded.setup.name));
-    let total = steps.unwrap_or_else(|| loaded.setup.time.total_steps());
-    let mut sim = match Simulation::new(loaded) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {}: {e}", file.display());
-            return ExitCode::from(EXIT_BAD_INPUT);
+    let threads = rayon::current_num_threads();
+    let (mut sim, mut outputs, dir) = match from {
+        From::Scenario { file, out, sets } => {
+            let loaded = match scenario::load(&file, &sets, registry) {
+                Ok(l) => l,
+                Err(e) => return bad_input(&e),
+            };
+            let dir = out.unwrap_or_else(|| Path::new("out").join(&loaded.setup.name));
+            let sim = match Simulation::new(loaded) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {}: {e}", file.display());
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            match Outputs::create(&dir, &sim, threads) {
+                Ok(o) => (sim, o, dir),
+                Err(e) => return bad_input(&e),
+            }
         }
+        From::Checkpoint(dir) => match resume(&dir, threads, registry) {
+            Ok((sim, o)) => {
+                if !quiet {
+                    eprintln!("resuming {} at step {}", dir.display(), sim.res.clock.step);
+                }
+                (sim, o, dir)
+            }
+            Err(m) => {
+                eprintln!("error: --resume {}: {m}", dir.display());
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        },
     };
-    let mut outputs = match Outputs::create(&dir, &sim, rayon::current_num_threads()) {
-        Ok(o) => o,
-        Err(e) => return bad_input(&e),
-    };
+    let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
     // First Ctrl-C: stop after the current step with every output intact.
     // A second one exits at once.
     let _ = ctrlc::set_handler(|| {
@@ -199,8 +245,9 @@ fn run(
         Ok(Status::Done) => ExitCode::SUCCESS,
         Ok(Status::Interrupted) => {
             eprintln!(
-                "interrupted at step {}; outputs are complete up to it",
-                sim.res.clock.step
+                "interrupted at step {}; outputs are complete up to it; continue with: cellflow run --resume {}",
+                sim.res.clock.step,
+                dir.display()
             );
             ExitCode::from(EXIT_INTERRUPTED)
         }
@@ -210,6 +257,35 @@ fn run(
             ExitCode::from(EXIT_FAILED)
         }
     }
+}
+
+/// The simulation and outputs of run folder `dir`, put back at its checkpoint.
+fn resume(
+    dir: &Path,
+    threads: usize,
+    registry: &Registry,
+) -> Result<(Simulation, Outputs), String> {
+    let file = dir.join("scenario.ron");
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let loaded = scenario::load_str(&file, &text, &[], registry).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(loaded).map_err(|e| e.to_string())?;
+    let (header, state) = cellflow::checkpoint::read(dir)?;
+    let hash = cellflow::output::scenario_hash(&sim.setup);
+    if header.scenario_hash != hash {
+        return Err(format!(
+            "{} was written for scenario {} but scenario.ron is now {hash}",
+            cellflow::checkpoint::FILE,
+            header.scenario_hash
+        ));
+    }
+    sim.restore(&state)
+        .map_err(|m| format!("{}: {m}", cellflow::checkpoint::FILE))?;
+    if sim.res.clock.step != header.step {
+        return Err(format!("{}: inconsistent step", cellflow::checkpoint::FILE));
+    }
+    let outputs =
+        Outputs::resume(dir, &sim, threads, &header.outputs).map_err(|e| e.to_string())?;
+    Ok((sim, outputs))
 }
 
 fn print_timing(sim: &Simulation) {

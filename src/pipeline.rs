@@ -115,6 +115,19 @@ pub trait System: Send {
     fn writes(&self) -> Writes {
         Writes::ALL
     }
+
+    /// What the system carries from one step to the next beside the world
+    /// and the resources (warm starts, histories), for checkpoints. A system
+    /// whose `run` depends on anything it kept from earlier steps must save
+    /// it here, or a resumed run will differ from an uninterrupted one.
+    fn save_state(&self) -> crate::checkpoint::State {
+        crate::checkpoint::State::new()
+    }
+
+    /// Restores what [`System::save_state`] saved (called after `setup`).
+    fn load_state(&mut self, _state: &crate::checkpoint::State) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Wall time, calls and items processed of one system.
@@ -236,6 +249,36 @@ impl Pipeline {
                 check_finite(world, res, e.system.writes(), e.system.name())?;
                 self.nan_timing.add(t1.elapsed().as_secs_f64(), 0);
             }
+        }
+        Ok(())
+    }
+
+    /// Every system's carried state and timing, keyed by its position and name.
+    pub fn save_state(&self) -> crate::checkpoint::State {
+        let mut s = crate::checkpoint::State::new();
+        for (k, e) in self.entries.iter().enumerate() {
+            let key = format!("{k}.{}", e.system.name());
+            s.nest(&key, e.system.save_state());
+            let t = e.timing;
+            s.put(format!("{key}.timing"), vec![t.calls as f64, t.seconds, t.items as f64]);
+        }
+        s
+    }
+
+    /// Restores [`Pipeline::save_state`]; the pipeline must be the one saved
+    /// (the same scenario).
+    pub fn load_state(&mut self, s: &crate::checkpoint::State) -> Result<(), String> {
+        for (k, e) in self.entries.iter_mut().enumerate() {
+            let key = format!("{k}.{}", e.system.name());
+            e.system
+                .load_state(&s.sub(&key))
+                .map_err(|m| format!("{}: {m}", e.system.name()))?;
+            let t = s.get_len(&format!("{key}.timing"), Some(3))?;
+            e.timing = Timing {
+                calls: t[0] as u64,
+                seconds: t[1],
+                items: t[2] as u64,
+            };
         }
         Ok(())
     }

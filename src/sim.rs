@@ -17,7 +17,8 @@ use crate::error::{ScenarioError, SimError};
 use crate::fluid::FluidGrid;
 use crate::output::Outputs;
 use crate::pipeline::Pipeline;
-use crate::resources::{Clock, Counters, Params, Resources, TypeMap};
+use crate::checkpoint::State;
+use crate::resources::{Clock, Counter, Counters, Params, Resources, TypeMap};
 use crate::scenario::{self, Body, FluidModel, Loaded, Setup, registry::Registry};
 
 /// How a run ended.
@@ -191,7 +192,9 @@ impl Simulation {
         observer: &mut dyn Observer,
     ) -> Result<Status, SimError> {
         if let Some(o) = outputs.as_deref_mut() {
-            o.sample(self, true)?;
+            if !o.is_resumed() {
+                o.sample(self, true)?;
+            }
         }
         let mut status = Status::Done;
         while self.res.clock.step < total_steps {
@@ -217,6 +220,99 @@ impl Simulation {
         }
         observer.on_end(self, &status);
         Ok(status)
+    }
+
+    /// The whole state of the run (see [`crate::checkpoint`]).
+    pub fn save_state(&self) -> State {
+        let mut s = State::new();
+        let r = &self.res;
+        s.put("clock.step", vec![r.clock.step as f64]);
+        s.put(
+            "domain",
+            vec![r.domain.origin.x, r.domain.origin.y, r.domain.shifts as f64],
+        );
+        s.put_vec2("fluid.velocity", &r.fluid.velocity);
+        s.put_vec2("fluid.force", &r.fluid.force);
+        s.put("fluid.pressure", r.fluid.pressure.clone());
+        self.for_each_cell(|id, m| {
+            let k = format!("cell.{}", id.0);
+            s.put_vec2(format!("{k}.positions"), &m.positions);
+            s.put_vec2(format!("{k}.velocities"), &m.velocities);
+            s.put_vec2(format!("{k}.forces"), &m.forces);
+        });
+        self.for_each_particle(|id, p| {
+            s.put(
+                format!("particle.{}", id.0),
+                vec![
+                    p.centre.x,
+                    p.centre.y,
+                    p.angle,
+                    p.velocity.x,
+                    p.velocity.y,
+                    p.angular_velocity,
+                    p.force.x,
+                    p.force.y,
+                    p.torque,
+                ],
+            );
+        });
+        for (name, c) in &r.counters.0 {
+            s.put(
+                format!("counter.{name}"),
+                vec![c.last, c.sum, c.max, c.samples as f64],
+            );
+        }
+        s.put("wall_seconds", vec![self.wall_seconds]);
+        s.nest("systems", self.pipeline.save_state());
+        s
+    }
+
+    /// Puts the run back in the state [`Simulation::save_state`] saved. The
+    /// simulation must be built from the same scenario (same bodies, grid and
+    /// pipeline); a mismatch is an error naming the section.
+    pub fn restore(&mut self, s: &State) -> Result<(), String> {
+        let step = s.get_len("clock.step", Some(1))?[0] as u64;
+        let d = s.get_len("domain", Some(3))?;
+        let r = &mut self.res;
+        r.clock.step = step;
+        r.clock.time = step as f64 * r.clock.dt;
+        r.domain.origin = DVec2::new(d[0], d[1]);
+        r.domain.shifts = d[2] as u64;
+        s.fill_vec2("fluid.velocity", &mut r.fluid.velocity)?;
+        s.fill_vec2("fluid.force", &mut r.fluid.force)?;
+        let p = s.get_len("fluid.pressure", Some(r.fluid.pressure.len()))?;
+        r.fluid.pressure.copy_from_slice(p);
+        for (id, m) in self.world.query_mut::<(&CellId, &mut Membrane)>() {
+            let k = format!("cell.{}", id.0);
+            s.fill_vec2(&format!("{k}.positions"), &mut m.positions)?;
+            s.fill_vec2(&format!("{k}.velocities"), &mut m.velocities)?;
+            s.fill_vec2(&format!("{k}.forces"), &mut m.forces)?;
+        }
+        for (id, p) in self.world.query_mut::<(&ParticleId, &mut RigidParticle)>() {
+            let v = s.get_len(&format!("particle.{}", id.0), Some(9))?;
+            p.centre = DVec2::new(v[0], v[1]);
+            p.angle = v[2];
+            p.velocity = DVec2::new(v[3], v[4]);
+            p.angular_velocity = v[5];
+            p.force = DVec2::new(v[6], v[7]);
+            p.torque = v[8];
+        }
+        let mut counters = Counters::default();
+        for name in s.names().filter_map(|n| n.strip_prefix("counter.")) {
+            let v = s.get_len(&format!("counter.{name}"), Some(4))?;
+            counters.0.insert(
+                name.to_string(),
+                Counter {
+                    last: v[0],
+                    sum: v[1],
+                    max: v[2],
+                    samples: v[3] as u64,
+                },
+            );
+        }
+        self.res.counters = counters;
+        self.wall_seconds = s.get_len("wall_seconds", Some(1))?[0];
+        self.pipeline.load_state(&s.sub("systems"))
     }
 
     /// Calls `f` for each membrane in cell-id order, without copying.

@@ -116,6 +116,14 @@ impl System for NavierStokesStep {
     fn writes(&self) -> Writes {
         Writes::FLUID
     }
+
+    fn save_state(&self) -> State {
+        self.solve.save_state()
+    }
+
+    fn load_state(&mut self, s: &State) -> Result<(), String> {
+        self.solve.load_state(s)
+    }
 }
 
 impl Configurable for NavierStokesStep {

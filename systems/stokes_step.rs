@@ -115,6 +115,24 @@ impl System for StokesStep {
     fn writes(&self) -> Writes {
         Writes::FLUID | Writes::PARTICLES
     }
+
+    fn save_state(&self) -> State {
+        let mut s = self.solve.save_state();
+        s.put("particles", vec![self.lambda.len() as f64]);
+        for (k, g) in self.lambda.iter().enumerate() {
+            s.nest(&format!("lambda.{k}"), g.save());
+        }
+        s
+    }
+
+    fn load_state(&mut self, s: &State) -> Result<(), String> {
+        self.solve.load_state(s)?;
+        let n = s.get_len("particles", Some(1))?[0] as usize;
+        self.lambda = (0..n)
+            .map(|k| LambdaGuess::load(&s.sub(&format!("lambda.{k}"))))
+            .collect::<Result<_, _>>()?;
+        Ok(())
+    }
 }
 
 impl Configurable for StokesStep {

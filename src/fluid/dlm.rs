@@ -175,10 +175,30 @@ impl RigidBody {
 }
 
 /// A body's multipliers kept from one step to the next.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct LambdaGuess {
     by_node: std::collections::BTreeMap<usize, DVec2>,
     boundary: Vec<DVec2>,
+}
+
+impl LambdaGuess {
+    /// For checkpoints: the nodes, their multipliers, the boundary multipliers.
+    pub fn save(&self) -> crate::checkpoint::State {
+        let mut s = crate::checkpoint::State::new();
+        s.put("nodes", self.by_node.keys().map(|k| *k as f64).collect());
+        s.put_vec2("by_node", &self.by_node.values().copied().collect::<Vec<_>>());
+        s.put_vec2("boundary", &self.boundary);
+        s
+    }
+
+    pub fn load(s: &crate::checkpoint::State) -> Result<Self, String> {
+        let nodes = s.get("nodes")?;
+        let values = s.get_vec2("by_node", Some(nodes.len()))?;
+        Ok(LambdaGuess {
+            by_node: nodes.iter().map(|k| *k as usize).zip(values).collect(),
+            boundary: s.get_vec2("boundary", None)?,
+        })
+    }
 }
 
 /// ∫_P |x − G|² dA per unit density: πa⁴/2 for a disk, πab(a² + b²)/4 for an ellipse.

@@ -69,6 +69,21 @@ impl FluidSolve {
         self.solver.as_ref().map(|s| &s.mesh)
     }
 
+    /// What the solve carries between steps (the pressure history).
+    pub fn save_state(&self) -> crate::checkpoint::State {
+        let mut s = crate::checkpoint::State::new();
+        if let Some(solver) = &self.solver {
+            s.put("pressure_history", solver.pressure_history().to_vec());
+        }
+        s
+    }
+
+    pub fn load_state(&mut self, s: &crate::checkpoint::State) -> Result<(), String> {
+        let solver = self.solver.as_mut().ok_or("restored before setup")?;
+        solver.set_pressure_history(s.get("pressure_history")?.to_vec());
+        Ok(())
+    }
+
     /// The solver, once set up.
     pub fn solver(&self) -> Option<&StokesSolver> {
         self.solver.as_ref()

@@ -139,6 +139,16 @@ impl StokesSolver {
         self.nu
     }
 
+    /// The previous solve's pressure, kept for the extrapolated start (empty
+    /// before the first solve): state for checkpoints.
+    pub fn pressure_history(&self) -> &[f64] {
+        &self.p_prev
+    }
+
+    pub fn set_pressure_history(&mut self, p: Vec<f64>) {
+        self.p_prev = p;
+    }
+
     /// Solves the (quasi-)Stokes problem. On entry `u` holds the Dirichlet
     /// values on the Dirichlet nodes (its other values are ignored, unless
     /// α > 0: then `u` itself is u*), and `p` the starting pressure; `f` is

@@ -1,7 +1,7 @@
 //! cells.csv, particles.csv and domain.csv: long-format time series.
 
 use std::fs::File;
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter, Seek, Write};
 use std::path::Path;
 
 use super::Writer;
@@ -21,24 +21,54 @@ pub struct CsvFiles {
     row: String,
 }
 
-fn open(dir: &Path, name: &str, header: &str) -> io::Result<BufWriter<File>> {
-    let mut w = BufWriter::new(File::create(dir.join(name))?);
+/// Creates `name` with its header, or (resuming) opens it cut back to the
+/// length it had at the checkpoint, `at[name]`.
+fn open(
+    dir: &Path,
+    name: &str,
+    header: &str,
+    at: Option<&serde_json::Value>,
+) -> io::Result<BufWriter<File>> {
+    let path = dir.join(name);
+    if let Some(at) = at {
+        let len = at.get(name).and_then(serde_json::Value::as_u64).ok_or_else(|| {
+            io::Error::other(format!("the checkpoint does not record the length of {name}"))
+        })?;
+        let f = std::fs::OpenOptions::new().write(true).open(&path)?;
+        if f.metadata()?.len() < len {
+            return Err(io::Error::other(format!(
+                "{} is shorter than at the checkpoint ({len} bytes)",
+                path.display()
+            )));
+        }
+        f.set_len(len)?;
+        let mut w = BufWriter::new(f);
+        w.seek(io::SeekFrom::End(0))?;
+        return Ok(w);
+    }
+    let mut w = BufWriter::new(File::create(path)?);
     writeln!(w, "{header}")?;
     w.flush()?;
     Ok(w)
 }
 
 impl CsvFiles {
-    /// Creates the files that have something to hold (cells.csv only with cells, …).
-    pub fn create(dir: &Path, cells: bool, particles: bool) -> io::Result<Self> {
+    /// Creates the files that have something to hold (cells.csv only with
+    /// cells, …); resuming from writer position `at`, reopens them instead.
+    pub fn create(
+        dir: &Path,
+        cells: bool,
+        particles: bool,
+        at: Option<&serde_json::Value>,
+    ) -> io::Result<Self> {
         Ok(CsvFiles {
             cells: cells
-                .then(|| open(dir, "cells.csv", CELLS_HEADER))
+                .then(|| open(dir, "cells.csv", CELLS_HEADER, at))
                 .transpose()?,
             particles: particles
-                .then(|| open(dir, "particles.csv", PARTICLES_HEADER))
+                .then(|| open(dir, "particles.csv", PARTICLES_HEADER, at))
                 .transpose()?,
-            domain: open(dir, "domain.csv", DOMAIN_HEADER)?,
+            domain: open(dir, "domain.csv", DOMAIN_HEADER, at)?,
             row: String::new(),
         })
     }
@@ -116,5 +146,21 @@ impl Writer for CsvFiles {
     /// Appends one sample (one row per entity) and flushes.
     fn write(&mut self, sim: &Simulation) -> Result<(), SimError> {
         Ok(self.append(sim)?)
+    }
+
+    /// The files' lengths.
+    fn position(&mut self) -> Result<serde_json::Value, SimError> {
+        let mut m = serde_json::Map::new();
+        for (name, w) in [
+            ("cells.csv", self.cells.as_mut()),
+            ("particles.csv", self.particles.as_mut()),
+            ("domain.csv", Some(&mut self.domain)),
+        ] {
+            if let Some(w) = w {
+                w.flush()?;
+                m.insert(name.into(), w.get_ref().metadata()?.len().into());
+            }
+        }
+        Ok(m.into())
     }
 }

@@ -22,6 +22,11 @@ use crate::sim::{Simulation, Status};
 
 pub use summary::{Manifest, Summary, fnv1a64, utc_timestamp};
 
+/// The fingerprint of a setup's resolved scenario text (manifest.json, checkpoints).
+pub fn scenario_hash(setup: &crate::scenario::Setup) -> String {
+    format!("{:016x}", fnv1a64(setup.text.as_bytes()))
+}
+
 /// Writes `bytes` to `path` atomically: a sibling temporary file renamed over it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let mut tmp = path.as_os_str().to_owned();
@@ -42,7 +47,19 @@ pub trait Writer {
     fn flush(&mut self) -> Result<(), SimError> {
         Ok(())
     }
+    /// Where the writer stands (file lengths, frame counters), for a
+    /// checkpoint; flushes first.
+    fn position(&mut self) -> Result<serde_json::Value, SimError> {
+        Ok(serde_json::Value::Null)
+    }
+    /// Continues from a checkpoint's `position`.
+    fn resume(&mut self, _at: &serde_json::Value) -> Result<(), String> {
+        Ok(())
+    }
 }
+
+/// Wall time between checkpoints when the scenario sets no schedule [s].
+pub const CHECKPOINT_WALL_SECONDS: f64 = 600.0;
 
 struct Scheduled {
     every: Schedule,
@@ -57,26 +74,67 @@ pub struct Outputs {
     writers: Vec<Scheduled>,
     manifest: Manifest,
     last_summary: Instant,
+    /// The scenario's checkpoint schedule (else every
+    /// [`CHECKPOINT_WALL_SECONDS`] of wall time).
+    checkpoint: Option<Schedule>,
+    last_checkpoint: Instant,
+    resumed: bool,
 }
 
 impl Outputs {
     /// Creates `dir` and its files for `sim`'s setup.
     pub fn create(dir: &Path, sim: &Simulation, threads: usize) -> Result<Self, ScenarioError> {
+        Self::open(dir, sim, threads, None)
+    }
+
+    /// Continues the run folder `dir` from the checkpoint whose writer
+    /// positions are `at` (`sim` restored from it): the time series are cut
+    /// back to their lengths then, so the rows to come are written once.
+    pub fn resume(
+        dir: &Path,
+        sim: &Simulation,
+        threads: usize,
+        at: &serde_json::Value,
+    ) -> Result<Self, ScenarioError> {
+        Self::open(dir, sim, threads, Some(at))
+    }
+
+    fn open(
+        dir: &Path,
+        sim: &Simulation,
+        threads: usize,
+        resume: Option<&serde_json::Value>,
+    ) -> Result<Self, ScenarioError> {
         let err = |source| ScenarioError::Output {
             dir: dir.to_path_buf(),
             source,
         };
         std::fs::create_dir_all(dir).map_err(err)?;
         let setup = &sim.setup;
-        write_atomic(&dir.join("scenario.ron"), setup.text.as_bytes()).map_err(err)?;
-        let manifest = Manifest {
-            cellflow_version: env!("CARGO_PKG_VERSION").to_string(),
-            scenario: setup.file.display().to_string(),
-            scenario_hash: format!("{:016x}", fnv1a64(setup.text.as_bytes())),
-            overrides: setup.overrides.clone(),
-            threads,
-            started: utc_timestamp(SystemTime::now()),
-            ended: None,
+        let now = utc_timestamp(SystemTime::now());
+        let manifest = match resume {
+            None => {
+                write_atomic(&dir.join("scenario.ron"), setup.text.as_bytes()).map_err(err)?;
+                Manifest {
+                    cellflow_version: env!("CARGO_PKG_VERSION").to_string(),
+                    scenario: setup.file.display().to_string(),
+                    scenario_hash: scenario_hash(setup),
+                    overrides: setup.overrides.clone(),
+                    threads,
+                    started: now,
+                    ended: None,
+                    resumed: Vec::new(),
+                }
+            }
+            Some(_) => {
+                let mut m = Manifest::read(dir).map_err(err)?;
+                m.resumed.push(format!(
+                    "{now} at step {} with {threads} threads",
+                    sim.res.clock.step
+                ));
+                m.ended = None;
+                m
+            }
         };
         manifest.write(dir).map_err(err)?;
         let has_cells = sim
@@ -100,9 +158,11 @@ impl Outputs {
             })
         };
         if let Some(s) = setup.outputs.csv {
+            // the CSV writer, when there is one, is the first
+            let at = resume.map(|r| &r["writers"][0]["at"]);
             add(
                 s,
-                Box::new(csv::CsvFiles::create(dir, has_cells, has_particles).map_err(err)?),
+                Box::new(csv::CsvFiles::create(dir, has_cells, has_particles, at).map_err(err)?),
             );
         }
         if let Some(s) = setup.outputs.vtk {
@@ -114,17 +174,55 @@ impl Outputs {
                 Box::new(png::PngWriter::create(dir, width).map_err(err)?),
             );
         }
-        if setup.outputs.rest_shapes {
+        if setup.outputs.rest_shapes && resume.is_none() {
             png::write_rest_shapes(dir, setup).map_err(err)?;
+        }
+        if let Some(r) = resume {
+            for (k, w) in writers.iter_mut().enumerate() {
+                let at = &r["writers"][k];
+                w.last = at["last"].as_u64();
+                w.writer
+                    .resume(&at["at"])
+                    .map_err(|m| err(io::Error::other(m)))?;
+            }
         }
         let o = Outputs {
             dir: dir.to_path_buf(),
             writers,
             manifest,
             last_summary: Instant::now(),
+            checkpoint: setup.outputs.checkpoint,
+            last_checkpoint: Instant::now(),
+            resumed: resume.is_some(),
         };
         o.write_summary(sim, &Status::Running).map_err(err)?;
         Ok(o)
+    }
+
+    /// Whether this folder continues a checkpoint (its initial state is
+    /// already written).
+    pub fn is_resumed(&self) -> bool {
+        self.resumed
+    }
+
+    /// Writes `checkpoint.bin`: the simulation's state and every writer's
+    /// position (see [`crate::checkpoint`]).
+    pub fn checkpoint(&mut self, sim: &Simulation) -> Result<(), SimError> {
+        let mut writers = Vec::new();
+        for s in &mut self.writers {
+            writers.push(serde_json::json!({ "last": s.last, "at": s.writer.position()? }));
+        }
+        let header = crate::checkpoint::Header {
+            format: crate::checkpoint::FORMAT,
+            cellflow_version: env!("CARGO_PKG_VERSION").to_string(),
+            scenario_hash: scenario_hash(&sim.setup),
+            step: sim.res.clock.step,
+            outputs: serde_json::json!({ "writers": writers }),
+            sections: Vec::new(),
+        };
+        crate::checkpoint::write(&self.dir, header, &sim.save_state())?;
+        self.last_checkpoint = Instant::now();
+        Ok(())
     }
 
     /// Writes whatever is due after the current step (everything when `all`).
@@ -141,11 +239,23 @@ impl Outputs {
             self.write_summary(sim, &Status::Running)?;
             self.last_summary = Instant::now();
         }
+        let due = match self.checkpoint {
+            Some(s) => !all && s.due(c.step, c.time, c.dt),
+            None => self.last_checkpoint.elapsed().as_secs_f64() > CHECKPOINT_WALL_SECONDS,
+        };
+        if due {
+            self.checkpoint(sim)?;
+        }
         Ok(())
     }
 
-    /// The final state (where the last step was not sampled), summary and manifest.
+    /// The final state (where the last step was not sampled), summary and
+    /// manifest; first a checkpoint, unless the run failed (a run that was
+    /// done or interrupted can then be continued with `--resume`).
     pub fn finish(&mut self, sim: &Simulation, status: &Status) -> Result<(), SimError> {
+        if !matches!(status, Status::Failed(_)) {
+            self.checkpoint(sim)?;
+        }
         let step = sim.res.clock.step;
         for s in &mut self.writers {
             if s.last != Some(step) {

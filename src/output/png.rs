@@ -54,6 +54,18 @@ impl Writer for PngWriter {
         self.frame += 1;
         Ok(())
     }
+
+    fn position(&mut self) -> Result<serde_json::Value, SimError> {
+        Ok(serde_json::json!({ "frame": self.frame }))
+    }
+
+    fn resume(&mut self, at: &serde_json::Value) -> Result<(), String> {
+        self.frame = at
+            .get("frame")
+            .and_then(serde_json::Value::as_u64)
+            .ok_or("the checkpoint has no PNG frame count")? as usize;
+        Ok(())
+    }
 }
 
 /// A perceptually ordered colour map (dark blue → teal → yellow), t in [0, 1].

@@ -4,7 +4,7 @@ use std::io;
 use std::path::Path;
 use std::time::SystemTime;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::membrane::CellDiagnostics;
 use crate::pipeline::TimingRow;
@@ -13,7 +13,7 @@ use crate::scenario::Setup;
 use crate::sim::{Simulation, Status};
 
 /// What is needed to reproduce a run from its folder alone.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Manifest {
     pub cellflow_version: String,
     pub scenario: String,
@@ -23,9 +23,19 @@ pub struct Manifest {
     pub threads: usize,
     pub started: String,
     pub ended: Option<String>,
+    /// When and where the run was continued from a checkpoint.
+    #[serde(default)]
+    pub resumed: Vec<String>,
 }
 
 impl Manifest {
+    pub fn read(dir: &Path) -> io::Result<Self> {
+        let path = dir.join("manifest.json");
+        let text = std::fs::read(&path)?;
+        serde_json::from_slice(&text)
+            .map_err(|e| io::Error::other(format!("{}: {e}", path.display())))
+    }
+
     pub fn write(&self, dir: &Path) -> io::Result<()> {
         let json = serde_json::to_vec_pretty(self).map_err(io::Error::other)?;
         super::write_atomic(&dir.join("manifest.json"), &json)

@@ -174,4 +174,24 @@ impl Writer for VtkWriter {
         self.frames.push((sim.res.clock.time, files));
         Ok(self.write_collection()?)
     }
+
+    /// The frames so far: (time as f64 bits, files).
+    fn position(&mut self) -> Result<serde_json::Value, SimError> {
+        let frames: Vec<(u64, &Vec<String>)> =
+            self.frames.iter().map(|(t, f)| (t.to_bits(), f)).collect();
+        Ok(serde_json::json!({ "frames": frames }))
+    }
+
+    fn resume(&mut self, at: &serde_json::Value) -> Result<(), String> {
+        let frames: Vec<(u64, Vec<String>)> = at
+            .get("frames")
+            .cloned()
+            .and_then(|v| serde_json::from_value(v).ok())
+            .ok_or("the checkpoint has no VTK frame list")?;
+        self.frames = frames
+            .into_iter()
+            .map(|(t, f)| (f64::from_bits(t), f))
+            .collect();
+        self.write_collection().map_err(|e| e.to_string())
+    }
 }

@@ -134,6 +134,8 @@ pub struct OutputsSetup {
     pub csv: Option<Schedule>,
     pub vtk: Option<Schedule>,
     pub png: Option<(Schedule, u32)>,
+    /// When `checkpoint.bin` is written (None: by wall time).
+    pub checkpoint: Option<Schedule>,
 }
 
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -651,6 +653,11 @@ fn resolve(
             }
             None => None,
         },
+        checkpoint: f
+            .outputs
+            .checkpoint
+            .map(|c| sched(c.every, op.clone().key("checkpoint").key("every")))
+            .transpose()?,
     };
 
     let pipeline = build_pipeline(&fluid, f.default_systems, f.nan_check, loc, registry, &u)?;

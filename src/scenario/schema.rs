@@ -298,6 +298,10 @@ pub struct OutputsSpec {
     /// and all of them in `rest_shapes.json`, written once at the start.
     #[serde(default)]
     pub rest_shapes: bool,
+    /// `checkpoint.bin`, the state to continue from with `run --resume`
+    /// (default: every 10 minutes of wall time, and at the end).
+    #[serde(default)]
+    pub checkpoint: Option<FrameSpec>,
 }
 
 impl OutputsSpec {
@@ -315,6 +319,7 @@ impl Default for OutputsSpec {
             vtk: None,
             png: None,
             rest_shapes: false,
+            checkpoint: None,
         }
     }
 }

@@ -1,0 +1,232 @@
+//! Checkpoints: the whole state of a run, so that a run stopped (even killed)
+//! continues with `cellflow run --resume DIR` and its outputs come out byte
+//! for byte as an uninterrupted run's.
+//!
+//! `checkpoint.bin` in the run folder, replaced atomically each time:
+//!
+//! ```text
+//! cellflow-checkpoint 1\n          magic and format version
+//! {JSON header}\n                  scenario hash, step, the output writers'
+//!                                  positions, the table of sections
+//! f64 values, little-endian        each section's, in table order
+//! ```
+//!
+//! Every float is in the binary part (exact); the JSON holds only integers
+//! and strings, so the file reads the same on any machine. What is saved:
+//! the clock, the window, the fluid's velocity, pressure and force, every
+//! membrane's nodes, every particle's pose, velocity and loads, the counters
+//! and timings, and each system's carried state ([`crate::System::save_state`]:
+//! the pressure history of the solvers, the multipliers' warm start). User
+//! resources in `Resources::user` are not saved.
+
+use std::collections::BTreeMap;
+use std::io;
+use std::path::Path;
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+/// The format this build writes and reads.
+pub const FORMAT: u32 = 1;
+const MAGIC: &str = "cellflow-checkpoint";
+/// The file name inside a run folder.
+pub const FILE: &str = "checkpoint.bin";
+
+/// Named arrays of numbers: what a part of the run carries between steps.
+/// Integers are stored as f64 (exact below 2⁵³).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct State(BTreeMap<String, Vec<f64>>);
+
+impl State {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn put(&mut self, name: impl Into<String>, values: Vec<f64>) {
+        self.0.insert(name.into(), values);
+    }
+
+    pub fn put_vec2(&mut self, name: impl Into<String>, values: &[DVec2]) {
+        self.put(name, values.iter().flat_map(|v| [v.x, v.y]).collect());
+    }
+
+    /// The section `name`, or an error naming it.
+    pub fn get(&self, name: &str) -> Result<&[f64], String> {
+        self.0
+            .get(name)
+            .map(Vec::as_slice)
+            .ok_or_else(|| format!("the checkpoint has no section `{name}`"))
+    }
+
+    /// The section `name` as `len` values (any length when `None`).
+    pub fn get_len(&self, name: &str, len: Option<usize>) -> Result<&[f64], String> {
+        let v = self.get(name)?;
+        match len {
+            Some(n) if v.len() != n => Err(format!(
+                "section `{name}` holds {} values, this run expects {n}",
+                v.len()
+            )),
+            _ => Ok(v),
+        }
+    }
+
+    /// The section `name` as points (`len` of them when given).
+    pub fn get_vec2(&self, name: &str, len: Option<usize>) -> Result<Vec<DVec2>, String> {
+        let v = self.get_len(name, len.map(|n| 2 * n))?;
+        if v.len() % 2 != 0 {
+            return Err(format!("section `{name}` does not hold (x, y) pairs"));
+        }
+        Ok(v.chunks_exact(2).map(|c| DVec2::new(c[0], c[1])).collect())
+    }
+
+    /// Copies `name` into `out`, checking the length.
+    pub fn fill_vec2(&self, name: &str, out: &mut [DVec2]) -> Result<(), String> {
+        let v = self.get_vec2(name, Some(out.len()))?;
+        out.copy_from_slice(&v);
+        Ok(())
+    }
+
+    /// Adds every section of `inner` under `prefix/`.
+    pub fn nest(&mut self, prefix: &str, inner: State) {
+        for (k, v) in inner.0 {
+            self.0.insert(format!("{prefix}/{k}"), v);
+        }
+    }
+
+    /// The sections under `prefix/`, with the prefix taken off.
+    pub fn sub(&self, prefix: &str) -> State {
+        let p = format!("{prefix}/");
+        State(
+            self.0
+                .range(p.clone()..)
+                .take_while(|(k, _)| k.starts_with(&p))
+                .map(|(k, v)| (k[p.len()..].to_string(), v.clone()))
+                .collect(),
+        )
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.0.keys().map(String::as_str)
+    }
+}
+
+/// The JSON header.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Header {
+    pub format: u32,
+    pub cellflow_version: String,
+    /// FNV-1a 64 of the resolved scenario text (as in manifest.json).
+    pub scenario_hash: String,
+    /// The step the state is at (after its outputs were written).
+    pub step: u64,
+    /// The output writers' positions (file lengths, frame counters).
+    pub outputs: serde_json::Value,
+    /// (name, number of f64) in file order.
+    pub sections: Vec<(String, usize)>,
+}
+
+/// Writes `state` with `header` (whose `sections` is filled in here) to
+/// `dir/checkpoint.bin`, atomically.
+pub fn write(dir: &Path, mut header: Header, state: &State) -> io::Result<()> {
+    header.sections = state.0.iter().map(|(k, v)| (k.clone(), v.len())).collect();
+    let json = serde_json::to_string(&header).map_err(io::Error::other)?;
+    let total: usize = state.0.values().map(Vec::len).sum();
+    let mut bytes = Vec::with_capacity(json.len() + 64 + 8 * total);
+    bytes.extend_from_slice(format!("{MAGIC} {FORMAT}\n").as_bytes());
+    bytes.extend_from_slice(json.as_bytes());
+    bytes.push(b'\n');
+    for v in state.0.values() {
+        for x in v {
+            bytes.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    crate::output::write_atomic(&dir.join(FILE), &bytes)
+}
+
+/// Reads `dir/checkpoint.bin`. Errors say what is wrong with the file.
+pub fn read(dir: &Path) -> Result<(Header, State), String> {
+    let path = dir.join(FILE);
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bad = |m: &str| format!("{}: {m}", path.display());
+    let line_end = |from: usize| {
+        bytes[from..]
+            .iter()
+            .position(|b| *b == b'\n')
+            .map(|k| from + k)
+    };
+    let first = line_end(0).ok_or_else(|| bad("not a cellflow checkpoint"))?;
+    let magic = std::str::from_utf8(&bytes[..first]).unwrap_or("");
+    let version = magic
+        .strip_prefix(MAGIC)
+        .map(str::trim)
+        .ok_or_else(|| bad("not a cellflow checkpoint"))?;
+    if version != FORMAT.to_string() {
+        return Err(bad(&format!(
+            "checkpoint format {version}, this build reads format {FORMAT}"
+        )));
+    }
+    let second = line_end(first + 1).ok_or_else(|| bad("truncated header"))?;
+    let header: Header = serde_json::from_slice(&bytes[first + 1..second])
+        .map_err(|e| bad(&format!("header: {e}")))?;
+    let mut at = second + 1;
+    let mut state = State::new();
+    for (name, n) in &header.sections {
+        let end = at + 8 * n;
+        if end > bytes.len() {
+            return Err(bad(&format!("truncated at section `{name}`")));
+        }
+        let v = bytes[at..end]
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        state.put(name.clone(), v);
+        at = end;
+    }
+    if at != bytes.len() {
+        return Err(bad("trailing bytes after the last section"));
+    }
+    Ok((header, state))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sections_round_trip_bit_for_bit() {
+        let dir = std::env::temp_dir().join(format!("cellflow-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut s = State::new();
+        s.put("a", vec![0.1, -0.0, f64::MIN_POSITIVE, 1e300]);
+        s.put_vec2("b/c", &[DVec2::new(1.0 / 3.0, 2.0)]);
+        let mut inner = State::new();
+        inner.put("x", vec![7.0]);
+        s.nest("sys", inner.clone());
+        let header = Header {
+            format: FORMAT,
+            cellflow_version: "test".into(),
+            scenario_hash: "0".into(),
+            step: 5,
+            outputs: serde_json::Value::Null,
+            sections: Vec::new(),
+        };
+        write(&dir, header, &s).unwrap();
+        let (h, back) = read(&dir).unwrap();
+        assert_eq!(h.step, 5);
+        let bits = |s: &State| -> Vec<u64> {
+            s.0.values().flatten().map(|x| x.to_bits()).collect()
+        };
+        assert_eq!(bits(&back), bits(&s));
+        assert_eq!(back.sub("sys"), inner);
+        // a truncated file is refused with a message, not a panic
+        let path = dir.join(FILE);
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() - 3]).unwrap();
+        assert!(read(&dir).unwrap_err().contains("truncated"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,185 @@
+//! Checkpoint and resume: a run stopped (cleanly or killed) and continued
+//! with `run --resume` writes the same bytes as one that was never stopped;
+//! a folder that cannot be resumed is bad input with a clear message.
+
+mod common;
+use common::*;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Two cells in a sheared Navier–Stokes channel, CSV every 7 steps (so a
+/// stop between samples leaves a final row that the resumed run must drop),
+/// PNG frames every 40.
+fn cells_ns(max_steps: u64) -> String {
+    scenario(
+        r#"Cell(material: "rbc", radius: 2.0, nodes: 50, swelling_ratio: 0.7, centre: (6.0, 5.0), angle: 0.3),
+    Cell(material: "rbc", radius: 1.8, nodes: 40, centre: (14.0, 5.0), stretch: (1.2, 0.8))"#,
+        "",
+        &format!("dt: 1e-5, max_steps: {max_steps}"),
+    )
+    .replace(
+        "fluid: FreeDraining(drag: 1.0),",
+        "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
+    )
+    .replace(
+        "outputs: (csv: (every: Steps(5))),",
+        "outputs: (csv: (every: Steps(7)), png: (every: Steps(40), width: 200), checkpoint: (every: Steps(20))),",
+    )
+}
+
+/// A rigid ellipse turning in Couette flow between walls (Stokes, DLM/FD):
+/// the multipliers' warm start and the pressure history are carried state.
+fn ellipse_stokes(max_steps: u64) -> String {
+    format!(
+        r#"Scenario(
+    name: "ellipse",
+    domain: (size: (2.0, 1.0), h: 0.03125, periodic: (true, false)),
+    fluid: Stokes(viscosity: 1.0, flow: Shear(rate: 1.0)),
+    systems: [StokesStep(tolerance: 1e-6, max_iterations: 3000)],
+    bodies: [Particle(shape: Ellipse(semi_major: 0.2, semi_minor: 0.1), centre: (1.0, 0.5), angle: 0.7, density: 1.0)],
+    time: (dt: 0.01, max_steps: {max_steps}),
+    outputs: (csv: (every: Steps(3)), checkpoint: (every: Steps(10))),
+)"#
+    )
+}
+
+fn write(dir: &Path, text: &str) -> PathBuf {
+    let f = dir.join("s.ron");
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
+fn ok(args: &[&str]) {
+    let r = cellflow(args);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
+/// The files of `a` and `b` that must agree byte for byte.
+fn assert_same_outputs(a: &Path, b: &Path, files: &[&str]) {
+    for f in files {
+        let x = std::fs::read(a.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        let y = std::fs::read(b.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(x.len() > 200, "{f} has rows");
+        assert!(x == y, "{f} differs between the resumed and the uninterrupted run");
+    }
+}
+
+fn resume_after_stop(name: &str, text: impl Fn(u64) -> String, stop: u64, total: u64, files: &[&str]) {
+    let dir = temp_dir(name);
+    let full = dir.join("full");
+    let part = dir.join("part");
+    let f = write(&dir, &text(total));
+    ok(&["run", f.to_str().unwrap(), "--quiet", "--out", full.to_str().unwrap()]);
+    // the same scenario stopped early by --steps, then resumed to its end
+    ok(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--steps",
+        &stop.to_string(),
+        "--out",
+        part.to_str().unwrap(),
+    ]);
+    ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
+    assert_same_outputs(&full, &part, files);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(part.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"].as_u64(), Some(total));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(part.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["resumed"].as_array().map(Vec::len), Some(1));
+}
+
+#[test]
+fn a_stopped_navier_stokes_run_resumes_to_the_same_bytes() {
+    // stop at 45: not a CSV step (7), not a checkpoint step (20); the frame
+    // drawn at 45 is overwritten by the one of step 80, as numbered in the
+    // uninterrupted run (0, 40, 80, 120)
+    resume_after_stop(
+        "resume_ns",
+        cells_ns,
+        45,
+        120,
+        &["cells.csv", "domain.csv", "png/frame_000002.png", "png/frame_000003.png"],
+    );
+    let png = Path::new(env!("CARGO_TARGET_TMPDIR")).join("resume_ns/part/png");
+    assert!(!png.join("frame_000004.png").exists(), "no extra frame");
+}
+
+#[test]
+fn a_stopped_particle_run_resumes_to_the_same_bytes() {
+    resume_after_stop(
+        "resume_particle",
+        ellipse_stokes,
+        16,
+        40,
+        &["particles.csv", "domain.csv"],
+    );
+}
+
+/// SIGKILL leaves rows past the last checkpoint; the resumed run cuts them
+/// back and rewrites them identically.
+#[test]
+fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
+    let dir = temp_dir("resume_killed");
+    let total = 400;
+    let f = write(&dir, &cells_ns(total));
+    let full = dir.join("full");
+    ok(&["run", f.to_str().unwrap(), "--quiet", "--out", full.to_str().unwrap()]);
+    let part = dir.join("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cellflow"))
+        .args(["run", f.to_str().unwrap(), "--quiet", "--out", part.to_str().unwrap()])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let ckpt = part.join("checkpoint.bin");
+    let t0 = Instant::now();
+    while !ckpt.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(60), "no checkpoint appeared");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(30));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read(&ckpt).unwrap();
+    let header: serde_json::Value = serde_json::from_slice(
+        text.split(|b| *b == b'\n').nth(1).unwrap(),
+    )
+    .unwrap();
+    let at = header["step"].as_u64().unwrap();
+    assert!(at < total, "killed before the end (checkpoint at step {at})");
+    ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
+    assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
+}
+
+#[test]
+fn resume_refuses_a_folder_it_cannot_continue() {
+    let dir = temp_dir("resume_bad");
+    // no run there at all
+    let r = cellflow(&["run", "--resume", dir.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("scenario.ron"), "{err}");
+    // a run whose scenario.ron was edited after the checkpoint
+    let f = write(&dir, &ellipse_stokes(5));
+    let out = dir.join("out");
+    ok(&["run", f.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    let s = out.join("scenario.ron");
+    let edited = std::fs::read_to_string(&s).unwrap().replace("angle: 0.7", "angle: 0.8");
+    std::fs::write(&s, edited).unwrap();
+    let r = cellflow(&["run", "--resume", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("was written for scenario"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    // --resume takes no scenario file
+    let r = cellflow(&["run", f.to_str().unwrap(), "--resume", out.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+}
