@@ -138,6 +138,62 @@ fn fluid_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// The seed's Jeffery domain ([0, 2]², h = 1/128, periodic in x, Couette
+/// flow between walls, Stokes, Δt = 1e-3) holding `body` (or nothing).
+fn jeffery_domain(body: &str) -> Simulation {
+    let text = format!(
+        "Scenario(name: \"bench\", domain: (size: (2.0, 2.0), h: 0.0078125, periodic: (true, false)),
+         fluid: Stokes(viscosity: 1.0, flow: Shear(rate: 1.0)),
+         systems: [StokesStep(tolerance: 1e-5, max_iterations: 3000)],
+         bodies: [{body}], time: (dt: 1e-3, max_steps: 1000000000), outputs: (csv: None), nan_check: false)"
+    );
+    common::simulation(&text)
+}
+
+/// The cost of a Stokes step with one rigid particle against one without,
+/// in the seed's Jeffery domain, after 20 steps (spin-up from rest, so the
+/// multipliers' warm start is in its steady regime).
+fn particle_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("system");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_secs(1));
+    for (name, body) in [
+        ("none", ""),
+        (
+            "disk",
+            "Particle(shape: Disk(radius: 0.15), centre: (1.0, 1.0), density: 1.0)",
+        ),
+        (
+            "ellipse",
+            "Particle(shape: Ellipse(semi_major: 0.1, semi_minor: 0.05), centre: (1.0, 1.0), angle: 0.7853981633974483, density: 1.0)",
+        ),
+    ] {
+        let mut sim = jeffery_domain(body);
+        sim.proceed(20).unwrap();
+        let before = sim.res.counters.get("StokesStep.iterations").copied();
+        g.throughput(Throughput::Elements(sim.res.fluid.len() as u64));
+        g.bench_function(BenchmarkId::new("stokes_step_particle", name), |bn| {
+            bn.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    let t0 = seconds_of(&sim, "StokesStep");
+                    sim.step().unwrap();
+                    total += Duration::from_secs_f64(seconds_of(&sim, "StokesStep") - t0);
+                }
+                total
+            })
+        });
+        let after = sim.res.counters.get("StokesStep.iterations").copied();
+        if let (Some(a), Some(b)) = (after, before) {
+            eprintln!(
+                "stokes_step_particle/{name}: mean Uzawa iterations per measured step {:.1}",
+                (a.sum - b.sum) / (a.samples - b.samples).max(1) as f64
+            );
+        }
+    }
+    g.finish();
+}
+
 /// The engine's own accumulated time of system `name` [s].
 fn seconds_of(sim: &Simulation, name: &str) -> f64 {
     sim.pipeline
@@ -148,5 +204,5 @@ fn seconds_of(sim: &Simulation, name: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
-criterion_group!(benches, elliptic, operators, fluid_step);
+criterion_group!(benches, elliptic, operators, fluid_step, particle_step);
 criterion_main!(benches);

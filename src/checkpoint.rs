@@ -192,6 +192,36 @@ pub fn read(dir: &Path) -> Result<(Header, State), String> {
     Ok((header, state))
 }
 
+/// The simulation and outputs of run folder `dir`, put back at its
+/// checkpoint: the run rebuilt from `dir/scenario.ron`, its state restored,
+/// its time series cut back to their length at the checkpoint.
+pub fn resume(
+    dir: &Path,
+    threads: usize,
+    registry: &crate::scenario::registry::Registry,
+) -> Result<(crate::Simulation, crate::output::Outputs), String> {
+    let file = dir.join("scenario.ron");
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let loaded =
+        crate::scenario::load_str(&file, &text, &[], registry).map_err(|e| e.to_string())?;
+    let mut sim = crate::Simulation::new(loaded).map_err(|e| e.to_string())?;
+    let (header, state) = read(dir)?;
+    let hash = crate::output::scenario_hash(&sim.setup);
+    if header.scenario_hash != hash {
+        return Err(format!(
+            "{FILE} was written for scenario {} but scenario.ron is now {hash}",
+            header.scenario_hash
+        ));
+    }
+    sim.restore(&state).map_err(|m| format!("{FILE}: {m}"))?;
+    if sim.res.clock.step != header.step {
+        return Err(format!("{FILE}: inconsistent step"));
+    }
+    let outputs = crate::output::Outputs::resume(dir, &sim, threads, &header.outputs)
+        .map_err(|e| e.to_string())?;
+    Ok((sim, outputs))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,9 +247,8 @@ mod tests {
         write(&dir, header, &s).unwrap();
         let (h, back) = read(&dir).unwrap();
         assert_eq!(h.step, 5);
-        let bits = |s: &State| -> Vec<u64> {
-            s.0.values().flatten().map(|x| x.to_bits()).collect()
-        };
+        let bits =
+            |s: &State| -> Vec<u64> { s.0.values().flatten().map(|x| x.to_bits()).collect() };
         assert_eq!(bits(&back), bits(&s));
         assert_eq!(back.sub("sys"), inner);
         // a truncated file is refused with a message, not a panic

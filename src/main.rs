@@ -79,7 +79,7 @@ enum Command {
     Validate {
         /// The case.
         case: String,
-        /// Output folder [default: out/validate/<case>/].
+        /// Output folder [default: out/validate/<case>/, or <case>-quick/ with --quick].
         #[arg(long)]
         out: Option<PathBuf>,
         /// The coarse version (minutes instead of hours).
@@ -137,7 +137,13 @@ fn main() -> ExitCode {
                     .build_global();
             }
             let opts = cellflow::validate::Options {
-                out: out.unwrap_or_else(|| PathBuf::from("out/validate").join(&case)),
+                out: out.unwrap_or_else(|| {
+                    PathBuf::from("out/validate").join(if quick {
+                        format!("{case}-quick")
+                    } else {
+                        case.clone()
+                    })
+                }),
                 quick,
             };
             match cellflow::validate::run(&case, &opts, &registry) {
@@ -213,7 +219,7 @@ fn run(
                 Err(e) => return bad_input(&e),
             }
         }
-        From::Checkpoint(dir) => match resume(&dir, threads, registry) {
+        From::Checkpoint(dir) => match cellflow::checkpoint::resume(&dir, threads, registry) {
             Ok((sim, o)) => {
                 if !quiet {
                     eprintln!("resuming {} at step {}", dir.display(), sim.res.clock.step);
@@ -257,35 +263,6 @@ fn run(
             ExitCode::from(EXIT_FAILED)
         }
     }
-}
-
-/// The simulation and outputs of run folder `dir`, put back at its checkpoint.
-fn resume(
-    dir: &Path,
-    threads: usize,
-    registry: &Registry,
-) -> Result<(Simulation, Outputs), String> {
-    let file = dir.join("scenario.ron");
-    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-    let loaded = scenario::load_str(&file, &text, &[], registry).map_err(|e| e.to_string())?;
-    let mut sim = Simulation::new(loaded).map_err(|e| e.to_string())?;
-    let (header, state) = cellflow::checkpoint::read(dir)?;
-    let hash = cellflow::output::scenario_hash(&sim.setup);
-    if header.scenario_hash != hash {
-        return Err(format!(
-            "{} was written for scenario {} but scenario.ron is now {hash}",
-            cellflow::checkpoint::FILE,
-            header.scenario_hash
-        ));
-    }
-    sim.restore(&state)
-        .map_err(|m| format!("{}: {m}", cellflow::checkpoint::FILE))?;
-    if sim.res.clock.step != header.step {
-        return Err(format!("{}: inconsistent step", cellflow::checkpoint::FILE));
-    }
-    let outputs =
-        Outputs::resume(dir, &sim, threads, &header.outputs).map_err(|e| e.to_string())?;
-    Ok((sim, outputs))
 }
 
 fn print_timing(sim: &Simulation) {

@@ -260,7 +260,10 @@ impl Pipeline {
             let key = format!("{k}.{}", e.system.name());
             s.nest(&key, e.system.save_state());
             let t = e.timing;
-            s.put(format!("{key}.timing"), vec![t.calls as f64, t.seconds, t.items as f64]);
+            s.put(
+                format!("{key}.timing"),
+                vec![t.calls as f64, t.seconds, t.items as f64],
+            );
         }
         s
     }

@@ -12,12 +12,12 @@ use glam::DVec2;
 use hecs::World;
 use serde::Serialize;
 
+use crate::checkpoint::State;
 use crate::components::{CellId, Membrane, ParticleId, RigidParticle};
 use crate::error::{ScenarioError, SimError};
 use crate::fluid::FluidGrid;
 use crate::output::Outputs;
 use crate::pipeline::Pipeline;
-use crate::checkpoint::State;
 use crate::resources::{Clock, Counter, Counters, Params, Resources, TypeMap};
 use crate::scenario::{self, Body, FluidModel, Loaded, Setup, registry::Registry};
 

@@ -67,16 +67,31 @@ fn assert_same_outputs(a: &Path, b: &Path, files: &[&str]) {
         let x = std::fs::read(a.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         let y = std::fs::read(b.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(x.len() > 200, "{f} has rows");
-        assert!(x == y, "{f} differs between the resumed and the uninterrupted run");
+        assert!(
+            x == y,
+            "{f} differs between the resumed and the uninterrupted run"
+        );
     }
 }
 
-fn resume_after_stop(name: &str, text: impl Fn(u64) -> String, stop: u64, total: u64, files: &[&str]) {
+fn resume_after_stop(
+    name: &str,
+    text: impl Fn(u64) -> String,
+    stop: u64,
+    total: u64,
+    files: &[&str],
+) {
     let dir = temp_dir(name);
     let full = dir.join("full");
     let part = dir.join("part");
     let f = write(&dir, &text(total));
-    ok(&["run", f.to_str().unwrap(), "--quiet", "--out", full.to_str().unwrap()]);
+    ok(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        full.to_str().unwrap(),
+    ]);
     // the same scenario stopped early by --steps, then resumed to its end
     ok(&[
         "run",
@@ -107,7 +122,12 @@ fn a_stopped_navier_stokes_run_resumes_to_the_same_bytes() {
         cells_ns,
         45,
         120,
-        &["cells.csv", "domain.csv", "png/frame_000002.png", "png/frame_000003.png"],
+        &[
+            "cells.csv",
+            "domain.csv",
+            "png/frame_000002.png",
+            "png/frame_000003.png",
+        ],
     );
     let png = Path::new(env!("CARGO_TARGET_TMPDIR")).join("resume_ns/part/png");
     assert!(!png.join("frame_000004.png").exists(), "no extra frame");
@@ -132,29 +152,45 @@ fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     let total = 400;
     let f = write(&dir, &cells_ns(total));
     let full = dir.join("full");
-    ok(&["run", f.to_str().unwrap(), "--quiet", "--out", full.to_str().unwrap()]);
+    ok(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        full.to_str().unwrap(),
+    ]);
     let part = dir.join("part");
     let mut child = Command::new(env!("CARGO_BIN_EXE_cellflow"))
-        .args(["run", f.to_str().unwrap(), "--quiet", "--out", part.to_str().unwrap()])
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            part.to_str().unwrap(),
+        ])
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let ckpt = part.join("checkpoint.bin");
     let t0 = Instant::now();
     while !ckpt.exists() {
-        assert!(t0.elapsed() < Duration::from_secs(60), "no checkpoint appeared");
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     std::thread::sleep(Duration::from_millis(30));
     child.kill().unwrap();
     child.wait().unwrap();
     let text = std::fs::read(&ckpt).unwrap();
-    let header: serde_json::Value = serde_json::from_slice(
-        text.split(|b| *b == b'\n').nth(1).unwrap(),
-    )
-    .unwrap();
+    let header: serde_json::Value =
+        serde_json::from_slice(text.split(|b| *b == b'\n').nth(1).unwrap()).unwrap();
     let at = header["step"].as_u64().unwrap();
-    assert!(at < total, "killed before the end (checkpoint at step {at})");
+    assert!(
+        at < total,
+        "killed before the end (checkpoint at step {at})"
+    );
     ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
     assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
 }
@@ -170,9 +206,17 @@ fn resume_refuses_a_folder_it_cannot_continue() {
     // a run whose scenario.ron was edited after the checkpoint
     let f = write(&dir, &ellipse_stokes(5));
     let out = dir.join("out");
-    ok(&["run", f.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+    ok(&[
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let s = out.join("scenario.ron");
-    let edited = std::fs::read_to_string(&s).unwrap().replace("angle: 0.7", "angle: 0.8");
+    let edited = std::fs::read_to_string(&s)
+        .unwrap()
+        .replace("angle: 0.7", "angle: 0.8");
     std::fs::write(&s, edited).unwrap();
     let r = cellflow(&["run", "--resume", out.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&r.stderr);
@@ -180,6 +224,11 @@ fn resume_refuses_a_folder_it_cannot_continue() {
     assert!(err.contains("was written for scenario"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     // --resume takes no scenario file
-    let r = cellflow(&["run", f.to_str().unwrap(), "--resume", out.to_str().unwrap()]);
+    let r = cellflow(&[
+        "run",
+        f.to_str().unwrap(),
+        "--resume",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(r.status.code(), Some(2));
 }

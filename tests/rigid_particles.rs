@@ -202,8 +202,8 @@ fn compound_vesicle_keeps_its_particle_inside() {
 
 /// The collocation depth (the seed's ½h, the default 1h) changes the
 /// result by a discretisation-level amount: on the seed's circle at h = 1/32
-/// after 30 steps the two ω agree within 1 % (measured 0.45 %; at h = 1/64
-/// they agree to 2e-5, see `fluid::dlm`), and both are within 1 % of the
+/// after 30 steps the two ω agree within 1 % (0.71 % measured after 40
+/// steps; 4e-4 at h = 1/64, see `fluid::dlm`), and both are within 1 % of the
 /// confined Stokes value 0.987473 Gs/2 (reference/validation.md §1).
 #[test]
 fn collocation_depth_agrees_with_the_seeds_choice() {

@@ -7,11 +7,12 @@
 //! than `depth`·h below its boundary, plus points on the boundary about h
 //! apart. The seed takes depth = ½; nodes that close to the boundary points
 //! make nearly dependent constraints, and depth = 1 (the default of
-//! `StokesStep`) cuts the one-shot iterations by 40–65 % with the same
+//! `StokesStep`) cuts the one-shot iterations by 35–65 % with the same
 //! result once the particle is resolved: on the seed's circle (a = 0.15,
-//! 40 steps) ω differs by 2e-5 relative at h = 1/64 (mean iterations 168 →
-//! 104 at tolerance 1e-5), and by 0.45 % at h = 1/32 (443 → 153 at 1e-6),
-//! where depth 1 lands nearer the exact value (−0.03 % against −0.48 %). The collocation value of a velocity is its P1 interpolant at x_k
+//! 40 steps from rest) ω differs by 4e-4 relative at h = 1/64 (mean
+//! iterations 61 → 39 at tolerance 1e-5; −0.003 % and −0.045 % from the
+//! exact value), and by 0.71 % at h = 1/32 (212 → 72 at 1e-6), where depth 1
+//! lands nearer the exact value (+0.01 % against −0.70 %). The collocation value of a velocity is its P1 interpolant at x_k
 //! (C u); its transpose scatters λ_k onto the three nodes of x_k's triangle
 //! with the same weights (Cᵀλ), so (Cu, λ) = (u, Cᵀλ) exactly.
 //!
@@ -186,7 +187,10 @@ impl LambdaGuess {
     pub fn save(&self) -> crate::checkpoint::State {
         let mut s = crate::checkpoint::State::new();
         s.put("nodes", self.by_node.keys().map(|k| *k as f64).collect());
-        s.put_vec2("by_node", &self.by_node.values().copied().collect::<Vec<_>>());
+        s.put_vec2(
+            "by_node",
+            &self.by_node.values().copied().collect::<Vec<_>>(),
+        );
         s.put_vec2("boundary", &self.boundary);
         s
     }

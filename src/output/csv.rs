@@ -31,9 +31,14 @@ fn open(
 ) -> io::Result<BufWriter<File>> {
     let path = dir.join(name);
     if let Some(at) = at {
-        let len = at.get(name).and_then(serde_json::Value::as_u64).ok_or_else(|| {
-            io::Error::other(format!("the checkpoint does not record the length of {name}"))
-        })?;
+        let len = at
+            .get(name)
+            .and_then(serde_json::Value::as_u64)
+            .ok_or_else(|| {
+                io::Error::other(format!(
+                    "the checkpoint does not record the length of {name}"
+                ))
+            })?;
         let f = std::fs::OpenOptions::new().write(true).open(&path)?;
         if f.metadata()?.len() < len {
             return Err(io::Error::other(format!(

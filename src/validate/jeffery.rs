@@ -1,0 +1,502 @@
+//! The Jeffery-orbit cases: a rigid circle and a rigid ellipse centred
+//! between walls in shear, Stokes, DLM/FD (seed §2.3.1, Figs. 2.3 and 2.4;
+//! reference/validation.md §1–§2).
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use super::{Options, run_folder, scenario_text};
+use crate::output::write_atomic;
+use crate::prelude::*;
+
+/// |ω|/(Gs/2) of a circle centred between walls, against κ = 2a/H (B, validation.md §1).
+const CONFINED_CIRCLE: [(f64, f64); 9] = [
+    (0.05, 0.998630),
+    (0.10, 0.994486),
+    (0.125, 0.991347),
+    (0.15, 0.987473),
+    (0.20, 0.977434),
+    (0.25, 0.964158),
+    (0.30, 0.947390),
+    (0.40, 0.902178),
+    (0.50, 0.839145),
+];
+
+fn reference_at(kappa: f64) -> f64 {
+    let t = &CONFINED_CIRCLE;
+    for w in t.windows(2) {
+        let ((k0, v0), (k1, v1)) = (w[0], w[1]);
+        if (k0..=k1).contains(&kappa) {
+            return v0 + (v1 - v0) * (kappa - k0) / (k1 - k0);
+        }
+    }
+    f64::NAN
+}
+
+struct CircleRow {
+    /// The periodic length L of the channel.
+    length: f64,
+    h: f64,
+    radius: f64,
+    steps: u64,
+    omega: f64,
+    reference: f64,
+    iterations: f64,
+    seconds: f64,
+}
+
+/// The circle at each radius and grid, in the seed's periodic length L = 2
+/// and in L = 4: with L = 2 = H the periodic images of the circle slow it
+/// less than a lone circle in an infinite channel (the reference), by up to
+/// +0.6 % at a = 0.25.
+pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
+    let (lengths, grids, radii, steps, window): (&[f64], &[f64], &[f64], u64, u64) = if opts.quick {
+        (&[2.0], &[1.0 / 32.0, 1.0 / 64.0], &[0.1, 0.15], 150, 50)
+    } else {
+        (
+            &[2.0, 4.0],
+            &[1.0 / 64.0, 1.0 / 128.0],
+            &[0.1, 0.15, 0.2, 0.25],
+            300,
+            100,
+        )
+    };
+    let mut rows: Vec<CircleRow> = Vec::new();
+    for &length in lengths {
+        for &h in grids {
+            for &a in radii {
+                let sets = vec![
+                    format!("domain.size=({length}, 2.0)"),
+                    format!("bodies[0].centre=({}, 1.0)", length / 2.0),
+                    format!("domain.h={h}"),
+                    format!("bodies[0].shape=Disk(radius: {a})"),
+                    "outputs.csv=None".into(),
+                    "outputs.png=None".into(),
+                    format!("time.max_steps={steps}"),
+                ];
+                let loaded = scenario_text("jeffery_circle", &sets, registry)?;
+                let mut sim = Simulation::new(loaded).map_err(|e| e.to_string())?;
+                let t0 = Instant::now();
+                let (mut sum, mut n) = (0.0, 0);
+                for step in 1..=steps {
+                    sim.step().map_err(|e| e.to_string())?;
+                    if step > steps - window {
+                        sim.for_each_particle(|_, p| sum += p.angular_velocity);
+                        n += 1;
+                    }
+                }
+                let gs = sim.res.params.shear_rate.unwrap_or(1.0);
+                let row = CircleRow {
+                    length,
+                    h,
+                    radius: a,
+                    steps,
+                    omega: (sum / n as f64).abs() / (gs / 2.0),
+                    reference: reference_at(2.0 * a / sim.res.domain.size.y),
+                    iterations: sim
+                        .res
+                        .counters
+                        .get("StokesStep.iterations")
+                        .map_or(0.0, |c| c.mean()),
+                    seconds: t0.elapsed().as_secs_f64(),
+                };
+                eprintln!(
+                    "jeffery_circle L = {length}, h = 1/{:.0}, a = {a}: |omega|/(Gs/2) = {:.5} (reference {:.5}, {:+.2} %), {:.1} iterations/step, {:.0} s",
+                    1.0 / h,
+                    row.omega,
+                    row.reference,
+                    100.0 * (row.omega / row.reference - 1.0),
+                    row.iterations,
+                    row.seconds
+                );
+                rows.push(row);
+                write_circle_tables(&opts.out, &rows, window)?;
+            }
+        }
+    }
+    plot_circle(&opts.out.join("jeffery_circle.png"), &rows)
+}
+
+fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<(), String> {
+    let mut md = format!(
+        "# jeffery_circle: circle centred between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
+         |ω|/(Gs/2) averaged over the last {window} steps, against the confined Stokes\n\
+         reference (reference/validation.md §1).\n\n\
+         | L | h | a | κ = 2a/H | steps | measured | reference | error | Uzawa its/step | wall s |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let mut csv = String::from(
+        "length,h,a,kappa,steps,omega_scaled,reference,rel_error,iterations,seconds\n",
+    );
+    for r in rows {
+        let err = r.omega / r.reference - 1.0;
+        let _ = writeln!(
+            md,
+            "| {} | 1/{:.0} | {} | {} | {} | {:.5} | {:.5} | {:+.2} % | {:.1} | {:.0} |",
+            r.length,
+            1.0 / r.h,
+            r.radius,
+            r.radius,
+            r.steps,
+            r.omega,
+            r.reference,
+            100.0 * err,
+            r.iterations,
+            r.seconds
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.length,
+            r.h,
+            r.radius,
+            r.radius,
+            r.steps,
+            r.omega,
+            r.reference,
+            err,
+            r.iterations,
+            r.seconds
+        );
+    }
+    write_atomic(&dir.join("jeffery_circle.md"), md.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("jeffery_circle.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+}
+
+fn plot_circle(path: &Path, rows: &[CircleRow]) -> Result<(), String> {
+    use plotters::prelude::*;
+    crate::output::png::register_font();
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "circle between walls in shear: |ω|/(Gs/2) vs κ = 2a/H",
+            ("sans-serif", 22),
+        )
+        .margin(20)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..0.3, 0.94..1.01)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("κ = 2a/H")
+        .y_desc("|ω| / (Gs/2)")
+        .draw()
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(LineSeries::new(
+            CONFINED_CIRCLE.iter().copied(),
+            BLACK.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?
+        .label("confined Stokes reference")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    let colors = [RED, BLUE, GREEN, MAGENTA];
+    let mut series: Vec<(f64, f64)> = rows.iter().map(|r| (r.length, r.h)).collect();
+    series.dedup();
+    for (k, (length, h)) in series.iter().enumerate() {
+        let c = colors[k % colors.len()];
+        let filled = *length > 2.0;
+        let style = if filled {
+            c.filled()
+        } else {
+            c.stroke_width(2)
+        };
+        chart
+            .draw_series(
+                rows.iter()
+                    .filter(|r| (r.length, r.h) == (*length, *h))
+                    .map(move |r| Circle::new((r.radius, r.omega), 5, style)),
+            )
+            .map_err(|e| e.to_string())?
+            .label(format!("cellflow, L = {length}, h = 1/{:.0}", 1.0 / h))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, style));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerLeft)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
+/// The ellipse's semi-axes, start angle and shear rate (validation.md §2).
+const ELLIPSE: (f64, f64, f64, f64) = (0.1, 0.05, std::f64::consts::FRAC_PI_4, 1.0);
+/// |ω|max, |ω|min and the period of the ellipse centred between walls at H = 2 (B).
+const CONFINED_ELLIPSE: (f64, f64, f64) = (0.80139, 0.19617, 15.8509);
+
+/// Jeffery's unbounded orbit: θ(t), continuous, and |ω|max, |ω|min, period.
+pub fn jeffery_theta(t: f64) -> f64 {
+    let (a, b, theta0, gs) = ELLIPSE;
+    let phi = -gs * a * b * t / (a * a + b * b) + ((a / b) * theta0.tan()).atan();
+    // atan2 keeps θ in φ's quadrant; the difference θ − φ stays within ±π/2
+    let d = (b * phi.sin()).atan2(a * phi.cos()) - phi;
+    phi + (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// What one ellipse run gives.
+struct EllipseRow {
+    h: f64,
+    max_omega: f64,
+    min_omega: f64,
+    /// The time θ takes to fall by 2π (interpolated between samples); None
+    /// if the run has not got that far.
+    period: Option<f64>,
+    steps: u64,
+    iterations: f64,
+    seconds: f64,
+    /// (t, θ, ω) samples.
+    history: Vec<(f64, f64, f64)>,
+}
+
+/// The ellipse 0.1 × 0.05 from θ0 = π/4 through one orbit, at h = 1/128
+/// and 1/192 (`--quick`: 1/32 and 1/64, half an orbit). Each run is a run
+/// folder under the output folder, checkpointed: rerunning the validation
+/// continues unfinished runs instead of starting over.
+pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
+    let (grids, stop): (&[f64], f64) = if opts.quick {
+        (&[1.0 / 32.0, 1.0 / 64.0], 8.5)
+    } else {
+        (&[1.0 / 128.0, 1.0 / 192.0], 16.0)
+    };
+    let mut rows = Vec::new();
+    for &h in grids {
+        let dir = opts.out.join(format!("h{:.0}", 1.0 / h));
+        let sets = vec![format!("domain.h={h}"), format!("time.stop={stop}")];
+        let t0 = Instant::now();
+        let sim = run_folder(&dir, "jeffery_ellipse", &sets, registry)?;
+        let history = read_particle_history(&dir.join("particles.csv"))?;
+        let row = ellipse_row(h, &sim, history, t0.elapsed().as_secs_f64());
+        eprintln!(
+            "jeffery_ellipse h = 1/{:.0}: |omega| max {:.5}, min {:.5}, period {}, {:.0} iterations/step",
+            1.0 / h,
+            row.max_omega,
+            row.min_omega,
+            row.period
+                .map_or("not reached".into(), |p| format!("{p:.4}")),
+            row.iterations
+        );
+        rows.push(row);
+        write_ellipse_tables(&opts.out, &rows)?;
+    }
+    plot_ellipse(&opts.out.join("jeffery_ellipse.png"), &rows)
+}
+
+fn ellipse_row(
+    h: f64,
+    sim: &Simulation,
+    history: Vec<(f64, f64, f64)>,
+    seconds: f64,
+) -> EllipseRow {
+    let gs = ELLIPSE.3;
+    // skip the spin-up from rest (the first few steps)
+    let settled = history.iter().filter(|(t, _, _)| *t >= 0.05);
+    let (max_omega, min_omega) = settled.fold((0.0_f64, f64::INFINITY), |(hi, lo), (_, _, w)| {
+        (hi.max(w.abs() / gs), lo.min(w.abs() / gs))
+    });
+    let theta0 = history.first().map_or(ELLIPSE.2, |s| s.1);
+    let target = theta0 - std::f64::consts::TAU;
+    let period = history.windows(2).find_map(|w| {
+        let ((t0, a, _), (t1, b, _)) = (w[0], w[1]);
+        (a > target && b <= target).then(|| t0 + (t1 - t0) * (a - target) / (a - b))
+    });
+    EllipseRow {
+        h,
+        max_omega,
+        min_omega,
+        period,
+        steps: sim.res.clock.step,
+        iterations: sim
+            .res
+            .counters
+            .get("StokesStep.iterations")
+            .map_or(0.0, |c| c.mean()),
+        seconds: seconds.max(sim.wall_seconds),
+        history,
+    }
+}
+
+/// (t, θ, ω) of particle 0 from a particles.csv.
+fn read_particle_history(path: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() < 9 || f[2] != "0" {
+            continue;
+        }
+        let num = |k: usize| {
+            f[k].parse::<f64>()
+                .map_err(|e| format!("{}: {e}", path.display()))
+        };
+        out.push((num(0)?, num(5)?, num(8)?));
+    }
+    Ok(out)
+}
+
+fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
+    let (rmax, rmin, rper) = CONFINED_ELLIPSE;
+    let pct = |x: f64, r: f64| format!("{:+.2} %", 100.0 * (x / r - 1.0));
+    let mut md = format!(
+        "# jeffery_ellipse: ellipse 0.1 × 0.05 from θ0 = π/4 between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
+         Against the confined Stokes reference (reference/validation.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
+         period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π.\n\n\
+         | h | steps | \\|ω\\|max | error | \\|ω\\|min | error | period | error | Uzawa its/step | wall s |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let mut csv = String::from(
+        "h,steps,max_omega,max_error,min_omega,min_error,period,period_error,iterations,seconds\n",
+    );
+    for r in rows {
+        let (per, per_err) = match r.period {
+            Some(p) => (format!("{p:.4}"), pct(p, rper)),
+            None => ("not reached".into(), "–".into()),
+        };
+        let _ = writeln!(
+            md,
+            "| 1/{:.0} | {} | {:.5} | {} | {:.5} | {} | {per} | {per_err} | {:.0} | {:.0} |",
+            1.0 / r.h,
+            r.steps,
+            r.max_omega,
+            pct(r.max_omega, rmax),
+            r.min_omega,
+            pct(r.min_omega, rmin),
+            r.iterations,
+            r.seconds
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.h,
+            r.steps,
+            r.max_omega,
+            r.max_omega / rmax - 1.0,
+            r.min_omega,
+            r.min_omega / rmin - 1.0,
+            r.period.map_or(String::new(), |p| p.to_string()),
+            r.period
+                .map_or(String::new(), |p| (p / rper - 1.0).to_string()),
+            r.iterations,
+            r.seconds
+        );
+    }
+    write_atomic(&dir.join("jeffery_ellipse.md"), md.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("jeffery_ellipse.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+}
+
+/// θ(t) and ω(t) of each run against Jeffery's unbounded orbit.
+fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
+    use plotters::prelude::*;
+    crate::output::png::register_font();
+    let root = BitMapBackend::new(path, (1000, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (top, bottom) = root.split_vertically(450);
+    let t_end = rows
+        .iter()
+        .filter_map(|r| r.history.last().map(|s| s.0))
+        .fold(1.0_f64, f64::max);
+    let jeffery: Vec<(f64, f64)> = (0..=1000)
+        .map(|k| {
+            let t = t_end * k as f64 / 1000.0;
+            (t, jeffery_theta(t))
+        })
+        .collect();
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    let mut chart = ChartBuilder::on(&top)
+        .caption("ellipse between walls in shear: θ(t)", ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, -6.5..1.0)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t Gs")
+        .y_desc("θ [rad]")
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(LineSeries::new(
+            jeffery.iter().copied(),
+            BLACK.stroke_width(2),
+        ))
+        .map_err(e)?
+        .label("Jeffery, unbounded")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    let colors = [RED, BLUE, GREEN];
+    for (k, r) in rows.iter().enumerate() {
+        let c = colors[k % colors.len()];
+        chart
+            .draw_series(LineSeries::new(r.history.iter().map(|s| (s.0, s.1)), c))
+            .map_err(e)?
+            .label(format!("cellflow, h = 1/{:.0}", 1.0 / r.h))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .draw()
+        .map_err(e)?;
+    let mut chart = ChartBuilder::on(&bottom)
+        .caption("|ω|(t) / Gs", ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, 0.0..0.9)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t Gs")
+        .y_desc("|ω| / Gs")
+        .draw()
+        .map_err(e)?;
+    let (a, b, _, gs) = ELLIPSE;
+    let jeffery_omega = jeffery.iter().map(|(t, th)| {
+        (
+            *t,
+            gs * (a * a * th.sin().powi(2) + b * b * th.cos().powi(2)) / (a * a + b * b),
+        )
+    });
+    chart
+        .draw_series(LineSeries::new(jeffery_omega, BLACK.stroke_width(2)))
+        .map_err(e)?;
+    for (k, r) in rows.iter().enumerate() {
+        let c = colors[k % colors.len()];
+        chart
+            .draw_series(LineSeries::new(
+                r.history
+                    .iter()
+                    .filter(|s| s.0 >= 0.05)
+                    .map(|s| (s.0, s.2.abs() / gs)),
+                c,
+            ))
+            .map_err(e)?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Jeffery's θ(t) starts at θ0, turns clockwise at the rate of the
+    /// orbit equation, and falls by 2π in one period 5π/Gs.
+    #[test]
+    fn jeffery_orbit_formula() {
+        let (a, b, theta0, gs) = ELLIPSE;
+        assert!((jeffery_theta(0.0) - theta0).abs() < 1e-14);
+        let rate =
+            |th: f64| -gs * (a * a * th.sin().powi(2) + b * b * th.cos().powi(2)) / (a * a + b * b);
+        for t in [0.3, 2.0, 7.0, 12.5] {
+            let d = 1e-5;
+            let num = (jeffery_theta(t + d) - jeffery_theta(t - d)) / (2.0 * d);
+            assert!((num - rate(jeffery_theta(t))).abs() < 1e-8, "t = {t}");
+        }
+        let period = 5.0 * std::f64::consts::PI / gs;
+        assert!((jeffery_theta(period) - (theta0 - std::f64::consts::TAU)).abs() < 1e-12);
+    }
+}
