@@ -257,6 +257,12 @@ fn run(
             );
             ExitCode::from(EXIT_INTERRUPTED)
         }
+        Ok(Status::Stopped(reason)) => {
+            if !quiet {
+                eprintln!("stopped at step {}: {reason}", sim.res.clock.step);
+            }
+            ExitCode::SUCCESS
+        }
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: simulation failed: {e}");

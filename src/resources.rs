@@ -154,6 +154,9 @@ pub struct Resources {
     pub fluid: FluidGrid,
     pub params: Params,
     pub counters: Counters,
+    /// Set by a system (e.g. `SteadyState`) to end the run after this step,
+    /// with the reason.
+    pub stop: Option<String>,
     /// User resources, by type.
     pub user: TypeMap,
 }

@@ -28,6 +28,8 @@ pub enum Status {
     Running,
     Done,
     Interrupted,
+    /// A system ended the run before its stop time (the reason).
+    Stopped(String),
     Failed(String),
 }
 
@@ -145,6 +147,7 @@ impl Simulation {
             domain: setup.domain.clone(),
             params,
             counters: Counters::default(),
+            stop: None,
             user: TypeMap::default(),
         };
         pipeline.setup(&mut world, &mut res)?;
@@ -214,6 +217,10 @@ impl Simulation {
                 o.sample(self, false)?;
             }
             observer.on_step(self, total_steps);
+            if let Some(reason) = self.res.stop.take() {
+                status = Status::Stopped(reason);
+                break;
+            }
         }
         if let Some(o) = outputs {
             o.finish(self, &status)?;

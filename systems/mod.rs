@@ -14,6 +14,7 @@ pub mod morse_repulsion;
 pub mod navier_stokes_step;
 pub mod spread_forces;
 pub mod spring_force;
+pub mod steady_state;
 pub mod stokes_step;
 
 pub use area_penalty::AreaPenalty;
@@ -26,6 +27,7 @@ pub use morse_repulsion::MorseRepulsion;
 pub use navier_stokes_step::NavierStokesStep;
 pub use spread_forces::SpreadForces;
 pub use spring_force::SpringForce;
+pub use steady_state::SteadyState;
 pub use stokes_step::StokesStep;
 
 use crate::prelude::*;
@@ -42,7 +44,8 @@ pub fn register_builtin(r: &mut Registry) {
         .register::<NavierStokesStep>("NavierStokesStep", Stage::Fluid)
         .register::<InterpolateVelocity>("InterpolateVelocity", Stage::Interpolate)
         .register::<FreeDrainingVelocity>("FreeDrainingVelocity", Stage::Interpolate)
-        .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate);
+        .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate)
+        .register::<SteadyState>("SteadyState", Stage::Diagnostics);
 }
 
 /// Every membrane, mutably, in cell-id order (the order every reduction uses).

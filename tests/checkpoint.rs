@@ -11,12 +11,13 @@ use std::time::{Duration, Instant};
 
 /// Two cells in a sheared Navier–Stokes channel, CSV every 7 steps (so a
 /// stop between samples leaves a final row that the resumed run must drop),
-/// PNG frames every 40.
+/// PNG frames every 40; a `SteadyState` detector with windows of 10 steps
+/// and tolerances it never meets (its window sums are carried state).
 fn cells_ns(max_steps: u64) -> String {
     scenario(
         r#"Cell(material: "rbc", radius: 2.0, nodes: 50, swelling_ratio: 0.7, centre: (6.0, 5.0), angle: 0.3),
     Cell(material: "rbc", radius: 1.8, nodes: 40, centre: (14.0, 5.0), stretch: (1.2, 0.8))"#,
-        "",
+        "SteadyState(window: 1e-4, windows: 2, angle_tolerance: 1e-12, velocity_tolerance: 1e-12)",
         &format!("dt: 1e-5, max_steps: {max_steps}"),
     )
     .replace(
@@ -110,6 +111,10 @@ fn resume_after_stop(
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(part.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["resumed"].as_array().map(Vec::len), Some(1));
+    // the counters (solver iterations, window means) continue exactly
+    let full_summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(full.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["counters"], full_summary["counters"]);
 }
 
 #[test]

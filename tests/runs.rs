@@ -218,3 +218,61 @@ fn validate_rejects_an_unknown_case() {
         "stderr: {err}"
     );
 }
+
+/// `SteadyState` ends a run once the window means of every cell's
+/// inclination and tank-treading velocity agree: a cell barely moving over
+/// 2e-3 ms of a sheared channel is steady within 5° after its first three
+/// windows of 10 steps (step 30), and summary.json says why; with a
+/// tolerance no run meets, the same run goes to its stop.
+#[test]
+fn steady_state_ends_a_run_whose_cells_have_settled() {
+    let run = |name: &str, angle_tolerance: f64| -> serde_json::Value {
+        let dir = temp_dir(name);
+        let f = dir.join("s.ron");
+        let text = scenario(
+            ONE_CELL,
+            &format!(
+                "SteadyState(window: 1e-4, windows: 3, angle_tolerance: {angle_tolerance}, velocity_tolerance: 100.0)"
+            ),
+            "dt: 1e-5, max_steps: 200",
+        )
+        .replace(
+            "fluid: FreeDraining(drag: 1.0),",
+            "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
+        );
+        std::fs::write(&f, text).unwrap();
+        let o = dir.join("out");
+        let r = cellflow(&[
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap()
+    };
+    let steady = run("steady_stop", 5f64.to_radians());
+    assert_eq!(steady["steps"], 30);
+    assert!(
+        steady["status"]["stopped"]
+            .as_str()
+            .is_some_and(|s| s.starts_with("steady")),
+        "{}",
+        steady["status"]
+    );
+    assert!(
+        steady["counters"]["SteadyState.time"]["last"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    let never = run("steady_never", 1e-15);
+    assert_eq!(never["steps"], 200);
+    assert_eq!(never["status"], "done");
+}
