@@ -240,8 +240,14 @@ pub fn jeffery_theta(t: f64) -> f64 {
 /// What one ellipse run gives.
 struct EllipseRow {
     h: f64,
+    /// |ω|max and |ω|min of the fit of ω(θ) (see [`fit_omega`]).
     max_omega: f64,
     min_omega: f64,
+    /// The same of the raw samples (grid noise included).
+    raw_max: f64,
+    raw_min: f64,
+    /// The rms of the samples about the fit: the grid-locking noise.
+    noise: f64,
     /// The time θ takes to fall by 2π (interpolated between samples); None
     /// if the run has not got that far.
     period: Option<f64>,
@@ -271,10 +277,12 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         let history = read_particle_history(&dir.join("particles.csv"))?;
         let row = ellipse_row(h, &sim, history, t0.elapsed().as_secs_f64());
         eprintln!(
-            "jeffery_ellipse h = 1/{:.0}: |omega| max {:.5}, min {:.5}, period {}, {:.0} iterations/step",
+            "jeffery_ellipse h = 1/{:.0}: |omega| max {:.5}, min {:.5} (fit; raw {:.5}, {:.5}), period {}, {:.0} iterations/step",
             1.0 / h,
             row.max_omega,
             row.min_omega,
+            row.raw_max,
+            row.raw_min,
             row.period
                 .map_or("not reached".into(), |p| format!("{p:.4}")),
             row.iterations
@@ -285,6 +293,66 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
     plot_ellipse(&opts.out.join("jeffery_ellipse.png"), &rows)
 }
 
+/// Least-squares fit of ω as a function of θ by 1, cos 2θ, sin 2θ, cos 4θ,
+/// sin 4θ (ω(θ) has period π; Jeffery's is c0 + c1 cos 2θ). As the body
+/// turns over the fixed grid its interior nodes come and go, which makes ω
+/// jitter about the smooth orbit (±5 % at h = 1/64, ±1 % at 1/128); the
+/// extremes of the raw samples are biased by that noise, those of the fit
+/// are not. Returns the coefficients and the rms residual.
+pub fn fit_omega(samples: &[(f64, f64)]) -> ([f64; 5], f64) {
+    let mut a = [[0.0; 6]; 5];
+    for (th, w) in samples {
+        let b = fourier(*th);
+        for i in 0..5 {
+            for j in 0..5 {
+                a[i][j] += b[i] * b[j];
+            }
+            a[i][5] += b[i] * w;
+        }
+    }
+    // Gauss–Jordan elimination with partial pivoting on the normal equations
+    for col in 0..5 {
+        let piv = (col..5)
+            .max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()))
+            .unwrap_or(col);
+        a.swap(col, piv);
+        for row in 0..5 {
+            if row != col && a[col][col] != 0.0 {
+                let f = a[row][col] / a[col][col];
+                for k in col..6 {
+                    a[row][k] -= f * a[col][k];
+                }
+            }
+        }
+    }
+    let c: [f64; 5] = std::array::from_fn(|i| {
+        if a[i][i] != 0.0 {
+            a[i][5] / a[i][i]
+        } else {
+            0.0
+        }
+    });
+    let ss: f64 = samples
+        .iter()
+        .map(|(th, w)| (w - eval_fourier(&c, *th)).powi(2))
+        .sum();
+    (c, (ss / samples.len().max(1) as f64).sqrt())
+}
+
+fn fourier(th: f64) -> [f64; 5] {
+    [
+        1.0,
+        (2.0 * th).cos(),
+        (2.0 * th).sin(),
+        (4.0 * th).cos(),
+        (4.0 * th).sin(),
+    ]
+}
+
+fn eval_fourier(c: &[f64; 5], th: f64) -> f64 {
+    fourier(th).iter().zip(c).map(|(b, c)| b * c).sum()
+}
+
 fn ellipse_row(
     h: f64,
     sim: &Simulation,
@@ -293,10 +361,21 @@ fn ellipse_row(
 ) -> EllipseRow {
     let gs = ELLIPSE.3;
     // skip the spin-up from rest (the first few steps)
-    let settled = history.iter().filter(|(t, _, _)| *t >= 0.05);
-    let (max_omega, min_omega) = settled.fold((0.0_f64, f64::INFINITY), |(hi, lo), (_, _, w)| {
-        (hi.max(w.abs() / gs), lo.min(w.abs() / gs))
-    });
+    let settled: Vec<(f64, f64)> = history
+        .iter()
+        .filter(|(t, _, _)| *t >= 0.05)
+        .map(|(_, th, w)| (*th, *w))
+        .collect();
+    let extremes = |it: &mut dyn Iterator<Item = f64>| {
+        it.fold((0.0_f64, f64::INFINITY), |(hi, lo), w| {
+            (hi.max(w.abs() / gs), lo.min(w.abs() / gs))
+        })
+    };
+    let (raw_max, raw_min) = extremes(&mut settled.iter().map(|s| s.1));
+    let (c, noise) = fit_omega(&settled);
+    let (max_omega, min_omega) = extremes(
+        &mut (0..3600).map(|k| eval_fourier(&c, std::f64::consts::PI * k as f64 / 3600.0)),
+    );
     let theta0 = history.first().map_or(ELLIPSE.2, |s| s.1);
     let target = theta0 - std::f64::consts::TAU;
     let period = history.windows(2).find_map(|w| {
@@ -307,6 +386,9 @@ fn ellipse_row(
         h,
         max_omega,
         min_omega,
+        raw_max,
+        raw_min,
+        noise: noise / gs,
         period,
         steps: sim.res.clock.step,
         iterations: sim
@@ -343,12 +425,15 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
     let mut md = format!(
         "# jeffery_ellipse: ellipse 0.1 × 0.05 from θ0 = π/4 between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
          Against the confined Stokes reference (reference/validation.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
-         period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π.\n\n\
-         | h | steps | \\|ω\\|max | error | \\|ω\\|min | error | period | error | Uzawa its/step | wall s |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n"
+         period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π.\n\
+         |ω|max and |ω|min are those of a least-squares fit of ω(θ) by 1, cos 2θ, sin 2θ, cos 4θ, sin 4θ: as the\n\
+         body turns over the fixed grid, ω jitters about the smooth orbit (rms about the fit: `noise`), and the\n\
+         raw extremes (in brackets) carry that noise.\n\n\
+         | h | steps | \\|ω\\|max (raw) | error | \\|ω\\|min (raw) | error | noise | period | error | Uzawa its/step | wall s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     let mut csv = String::from(
-        "h,steps,max_omega,max_error,min_omega,min_error,period,period_error,iterations,seconds\n",
+        "h,steps,max_omega,max_error,min_omega,min_error,raw_max,raw_min,noise,period,period_error,iterations,seconds\n",
     );
     for r in rows {
         let (per, per_err) = match r.period {
@@ -357,25 +442,31 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
         };
         let _ = writeln!(
             md,
-            "| 1/{:.0} | {} | {:.5} | {} | {:.5} | {} | {per} | {per_err} | {:.0} | {:.0} |",
+            "| 1/{:.0} | {} | {:.5} ({:.5}) | {} | {:.5} ({:.5}) | {} | {:.4} | {per} | {per_err} | {:.0} | {:.0} |",
             1.0 / r.h,
             r.steps,
             r.max_omega,
+            r.raw_max,
             pct(r.max_omega, rmax),
             r.min_omega,
+            r.raw_min,
             pct(r.min_omega, rmin),
+            r.noise,
             r.iterations,
             r.seconds
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.h,
             r.steps,
             r.max_omega,
             r.max_omega / rmax - 1.0,
             r.min_omega,
             r.min_omega / rmin - 1.0,
+            r.raw_max,
+            r.raw_min,
+            r.noise,
             r.period.map_or(String::new(), |p| p.to_string()),
             r.period
                 .map_or(String::new(), |p| (p / rper - 1.0).to_string()),
@@ -482,6 +573,24 @@ fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fit recovers Jeffery's ω(θ) = c0 + c1 cos 2θ from noisy samples.
+    #[test]
+    fn omega_fit_recovers_a_smooth_orbit_under_noise() {
+        let samples: Vec<(f64, f64)> = (0..2000)
+            .map(|k| {
+                let th = -0.01 * k as f64;
+                let noise = 0.01 * (37.0 * th).sin();
+                (th, -0.5 + 0.3 * (2.0 * th).cos() + noise)
+            })
+            .collect();
+        let (c, rms) = fit_omega(&samples);
+        assert!(
+            (c[0] + 0.5).abs() < 1e-3 && (c[1] - 0.3).abs() < 1e-3,
+            "{c:?}"
+        );
+        assert!((rms - 0.01 / 2f64.sqrt()).abs() < 1e-3, "rms {rms}");
+    }
 
     /// Jeffery's θ(t) starts at θ0, turns clockwise at the rate of the
     /// orbit equation, and falls by 2π in one period 5π/Gs.

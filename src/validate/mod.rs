@@ -25,7 +25,7 @@ use crate::output::{Outputs, scenario_hash};
 use crate::prelude::*;
 use crate::scenario::Loaded;
 
-pub use jeffery::jeffery_theta;
+pub use jeffery::{fit_omega, jeffery_theta};
 
 /// The cases `validate` knows.
 pub const CASES: &[&str] = &["jeffery_circle", "jeffery_ellipse"];
