@@ -489,6 +489,11 @@ fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
         .iter()
         .filter_map(|r| r.history.last().map(|s| s.0))
         .fold(1.0_f64, f64::max);
+    let theta_lo = rows
+        .iter()
+        .flat_map(|r| r.history.iter().map(|s| s.1))
+        .fold(jeffery_theta(t_end), f64::min)
+        - 0.3;
     let jeffery: Vec<(f64, f64)> = (0..=1000)
         .map(|k| {
             let t = t_end * k as f64 / 1000.0;
@@ -501,7 +506,7 @@ fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, -6.5..1.0)
+        .build_cartesian_2d(0.0..t_end, theta_lo..1.0)
         .map_err(e)?;
     chart
         .configure_mesh()
