@@ -55,6 +55,20 @@ impl Domain {
             && (self.periodic[1] || (0.0..=self.size.y).contains(&q.y))
     }
 
+    /// The periodic shift that brings displacement `d` to its minimum image:
+    /// `a + image_shift(b − a)` is the image of `a` nearest `b`.
+    #[inline]
+    pub fn image_shift(&self, d: DVec2) -> DVec2 {
+        let mut s = DVec2::ZERO;
+        for k in 0..2 {
+            if self.periodic[k] {
+                let l = self.size[k];
+                s[k] = l * (d[k] / l).round();
+            }
+        }
+        s
+    }
+
     /// Shortest distance from `p` to a wall (infinite when every side is periodic).
     pub fn wall_distance(&self, p: DVec2) -> f64 {
         let q = p - self.origin;

@@ -12,6 +12,7 @@ pub mod integrate_membranes;
 pub mod interpolate_velocity;
 pub mod morse_repulsion;
 pub mod navier_stokes_step;
+pub mod overlap_check;
 pub mod spread_forces;
 pub mod spring_force;
 pub mod steady_state;
@@ -25,6 +26,7 @@ pub use integrate_membranes::IntegrateMembranes;
 pub use interpolate_velocity::InterpolateVelocity;
 pub use morse_repulsion::MorseRepulsion;
 pub use navier_stokes_step::NavierStokesStep;
+pub use overlap_check::OverlapCheck;
 pub use spread_forces::SpreadForces;
 pub use spring_force::SpringForce;
 pub use steady_state::SteadyState;
@@ -45,7 +47,8 @@ pub fn register_builtin(r: &mut Registry) {
         .register::<InterpolateVelocity>("InterpolateVelocity", Stage::Interpolate)
         .register::<FreeDrainingVelocity>("FreeDrainingVelocity", Stage::Interpolate)
         .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate)
-        .register::<SteadyState>("SteadyState", Stage::Diagnostics);
+        .register::<SteadyState>("SteadyState", Stage::Diagnostics)
+        .register::<OverlapCheck>("OverlapCheck", Stage::Diagnostics);
 }
 
 /// Every membrane, mutably, in cell-id order (the order every reduction uses).

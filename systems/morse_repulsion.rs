@@ -229,7 +229,7 @@ impl System for MorseRepulsion {
                     }
                     if use_particles {
                         for (k, p) in particles.iter().enumerate() {
-                            let shift = min_image(p.centre - *x, &domain);
+                            let shift = domain.image_shift(p.centre - *x);
                             let xs = *x + shift; // the node's image nearest the particle
                             if (xs - p.centre).length() > p.shape.bounding_radius() + d0 {
                                 continue;
@@ -245,7 +245,7 @@ impl System for MorseRepulsion {
                 }
                 for &b in &neighbours[a] {
                     let xb = positions[b];
-                    let shift = min_image(disks[b].0 - disks[a].0, &domain);
+                    let shift = domain.image_shift(disks[b].0 - disks[a].0);
                     let reach = disks[b].1 + d0;
                     let nb = xb.len();
                     for (i, x) in xa.iter().enumerate() {
@@ -323,20 +323,6 @@ impl System for MorseRepulsion {
     }
 }
 
-/// The periodic shift that brings displacement `d` to its minimum image
-/// (added to the first point to get the image nearest the second).
-#[inline]
-fn min_image(d: DVec2, domain: &Domain) -> DVec2 {
-    let mut s = DVec2::ZERO;
-    for k in 0..2 {
-        if domain.periodic[k] {
-            let l = domain.size[k];
-            s[k] = l * (d[k] / l).round();
-        }
-    }
-    s
-}
-
 /// For each cell, the other cells whose bounding disks (grown by d0) overlap
 /// its own, found through a uniform grid of bins at least as wide as the
 /// largest grown disk diameter; each list is in increasing index order.
@@ -394,7 +380,7 @@ fn broad_phase(disks: &[(DVec2, f64)], d0: f64, domain: &Domain) -> Vec<Vec<usiz
             .into_iter()
             .filter(|&b| {
                 let (cb, rb) = disks[b];
-                let d = (cb - *ca) - min_image(cb - *ca, domain);
+                let d = (cb - *ca) - domain.image_shift(cb - *ca);
                 d.length() <= ra + rb + d0
             })
             .collect();

@@ -276,3 +276,57 @@ fn steady_state_ends_a_run_whose_cells_have_settled() {
     assert_eq!(never["steps"], 200);
     assert_eq!(never["status"], "done");
 }
+
+/// `OverlapCheck` counts membrane nodes inside other cells and beyond the
+/// walls: two cells whose centres are 3 µm apart (radius 2.8 µm) overlap,
+/// two 12 µm apart do not, and their nearest node is R0 = 2.8 µm below the
+/// centre line, 2.2 µm from the walls. (A cell beyond a wall is refused at
+/// load, so the wall count is only seen at zero here.)
+#[test]
+fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
+    let run = |name: &str, bodies: &str| -> serde_json::Value {
+        let dir = temp_dir(name);
+        let f = dir.join("s.ron");
+        let text = scenario(bodies, "OverlapCheck", "dt: 1e-7, max_steps: 2")
+            .replace("h: 0.25),", "h: 0.25, periodic: (true, false)),");
+        std::fs::write(&f, text).unwrap();
+        let o = dir.join("out");
+        let r = cellflow(&[
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap();
+        s["counters"].clone()
+    };
+    let cell = |x: f64, y: f64| {
+        format!(r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: ({x}, {y}))"#)
+    };
+    let apart = run(
+        "overlap_apart",
+        &[cell(4.0, 5.0), cell(16.0, 5.0)].join(", "),
+    );
+    assert_eq!(apart["OverlapCheck.nodes_in_cells"]["max"], 0.0);
+    assert_eq!(apart["OverlapCheck.nodes_beyond_walls"]["max"], 0.0);
+    let gap = apart["OverlapCheck.min_wall_gap"]["last"].as_f64().unwrap();
+    assert!((gap - 2.2e-6).abs() < 0.05e-6, "wall gap {gap}");
+    let overlapping = run(
+        "overlap_cells",
+        &[cell(8.0, 5.0), cell(11.0, 5.0)].join(", "),
+    );
+    assert!(
+        overlapping["OverlapCheck.nodes_in_cells"]["max"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+}
