@@ -192,14 +192,12 @@ pub fn read(dir: &Path) -> Result<(Header, State), String> {
     Ok((header, state))
 }
 
-/// The simulation and outputs of run folder `dir`, put back at its
-/// checkpoint: the run rebuilt from `dir/scenario.ron`, its state restored,
-/// its time series cut back to their length at the checkpoint.
-pub fn resume(
+/// The simulation of run folder `dir`, rebuilt from `dir/scenario.ron` and
+/// put back in the state of its checkpoint, with the checkpoint's header.
+pub fn restore(
     dir: &Path,
-    threads: usize,
     registry: &crate::scenario::registry::Registry,
-) -> Result<(crate::Simulation, crate::output::Outputs), String> {
+) -> Result<(crate::Simulation, Header), String> {
     let file = dir.join("scenario.ron");
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
     let loaded =
@@ -217,6 +215,17 @@ pub fn resume(
     if sim.res.clock.step != header.step {
         return Err(format!("{FILE}: inconsistent step"));
     }
+    Ok((sim, header))
+}
+
+/// [`restore`], and the folder's outputs reopened to continue the run: its
+/// time series cut back to their length at the checkpoint.
+pub fn resume(
+    dir: &Path,
+    threads: usize,
+    registry: &crate::scenario::registry::Registry,
+) -> Result<(crate::Simulation, crate::output::Outputs), String> {
+    let (sim, header) = restore(dir, registry)?;
     let outputs = crate::output::Outputs::resume(dir, &sim, threads, &header.outputs)
         .map_err(|e| e.to_string())?;
     Ok((sim, outputs))

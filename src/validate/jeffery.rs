@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use super::{Options, run_folder, scenario_text};
+use super::{Options, read_columns, run_folder, scenario_text};
 use crate::output::write_atomic;
 use crate::prelude::*;
 
@@ -274,7 +274,14 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         let sets = vec![format!("domain.h={h}"), format!("time.stop={stop}")];
         let t0 = Instant::now();
         let sim = run_folder(&dir, "jeffery_ellipse", &sets, registry)?;
-        let history = read_particle_history(&dir.join("particles.csv"))?;
+        let history = read_columns(
+            &dir.join("particles.csv"),
+            ("particle", "0"),
+            &["t", "theta", "omega"],
+        )?
+        .into_iter()
+        .map(|r| (r[0], r[1], r[2]))
+        .collect();
         let row = ellipse_row(h, &sim, history, t0.elapsed().as_secs_f64());
         eprintln!(
             "jeffery_ellipse h = 1/{:.0}: |omega| max {:.5}, min {:.5} (fit; raw {:.5}, {:.5}), period {}, {:.0} iterations/step",
@@ -399,24 +406,6 @@ fn ellipse_row(
         seconds: seconds.max(sim.wall_seconds),
         history,
     }
-}
-
-/// (t, θ, ω) of particle 0 from a particles.csv.
-fn read_particle_history(path: &Path) -> Result<Vec<(f64, f64, f64)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut out = Vec::new();
-    for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() < 9 || f[2] != "0" {
-            continue;
-        }
-        let num = |k: usize| {
-            f[k].parse::<f64>()
-                .map_err(|e| format!("{}: {e}", path.display()))
-        };
-        out.push((num(0)?, num(5)?, num(8)?));
-    }
-    Ok(out)
 }
 
 fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {

@@ -15,7 +15,12 @@
 //!   orbit at h = 1/128 and 1/192: |ω|max, |ω|min, the period and θ(t)
 //!   against Jeffery (seed Fig. 2.4; validation.md §2). `--quick`: h = 1/32
 //!   and 1/64, half an orbit.
+//! - `compound_vesicle_shear`: the tank-treading inclination of a vesicle
+//!   with a disk inside, s* = 0.84 and 0.95, φ = 0.05–0.2 (seed Fig. 2.7;
+//!   validation.md §3), each run stopped by `SteadyState`. `--quick`:
+//!   s* = 0.84, φ = 0.05 and 0.2 on a grid twice as coarse, 5 strain units.
 
+mod compound;
 mod jeffery;
 
 use std::path::{Path, PathBuf};
@@ -28,7 +33,11 @@ use crate::scenario::Loaded;
 pub use jeffery::{fit_omega, jeffery_theta};
 
 /// The cases `validate` knows.
-pub const CASES: &[&str] = &["jeffery_circle", "jeffery_ellipse"];
+pub const CASES: &[&str] = &[
+    "jeffery_circle",
+    "jeffery_ellipse",
+    "compound_vesicle_shear",
+];
 
 /// The shipped scenarios the cases start from, built into the binary.
 const SCENARIOS: &[(&str, &str)] = &[
@@ -39,6 +48,10 @@ const SCENARIOS: &[(&str, &str)] = &[
     (
         "jeffery_ellipse",
         include_str!("../../scenarios/jeffery_ellipse.ron"),
+    ),
+    (
+        "compound_vesicle_shear",
+        include_str!("../../scenarios/compound_vesicle_shear.ron"),
     ),
 ];
 
@@ -55,11 +68,49 @@ pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String
     match case {
         "jeffery_circle" => jeffery::circle(opts, registry),
         "jeffery_ellipse" => jeffery::ellipse(opts, registry),
+        "compound_vesicle_shear" => compound::shear(opts, registry),
         _ => Err(format!(
             "unknown case `{case}`; known: {}",
             CASES.join(", ")
         )),
     }
+}
+
+/// The columns `cols` (by header name) of the rows of CSV file `path` whose
+/// column `key` reads `value` (e.g. the rows of cell 0), as numbers.
+fn read_columns(
+    path: &Path,
+    (key, value): (&str, &str),
+    cols: &[&str],
+) -> Result<Vec<Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let index = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| format!("{}: no column `{name}`", path.display()))
+    };
+    let k = index(key)?;
+    let idx: Vec<usize> = cols.iter().map(|c| index(c)).collect::<Result<_, _>>()?;
+    let mut out = Vec::new();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != header.len() || f[k] != value {
+            continue;
+        }
+        let row = idx
+            .iter()
+            .map(|i| {
+                f[*i]
+                    .parse::<f64>()
+                    .map_err(|e| format!("{}: {e} in `{line}`", path.display()))
+            })
+            .collect::<Result<Vec<f64>, String>>()?;
+        out.push(row);
+    }
+    Ok(out)
 }
 
 /// The shipped scenario `name` with overrides `sets`.
@@ -75,7 +126,8 @@ fn scenario_text(name: &str, sets: &[String], registry: &Registry) -> Result<Loa
 
 /// Runs the shipped scenario `name` with `sets` to its stop in run folder
 /// `dir`, continuing from the folder's checkpoint when it holds the same
-/// scenario (a validation stopped earlier), and returns the final state.
+/// scenario (a validation stopped earlier), and returns the final state. A
+/// run that already ended there is read back from its checkpoint, not run.
 fn run_folder(
     dir: &Path,
     name: &str,
@@ -87,7 +139,19 @@ fn run_folder(
     let threads = rayon::current_num_threads();
     let same = std::fs::read(dir.join("scenario.ron"))
         .is_ok_and(|t| format!("{:016x}", crate::output::fnv1a64(&t)) == want);
-    let (mut sim, mut outputs) = if same && dir.join(crate::checkpoint::FILE).exists() {
+    let resumable = same && dir.join(crate::checkpoint::FILE).exists();
+    // a run that already ended there (done, or stopped by SteadyState) is
+    // only read back, not continued
+    let ended = resumable
+        && std::fs::read(dir.join("summary.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .is_some_and(|v| v["status"] == "done" || v["status"].get("stopped").is_some());
+    if ended {
+        let (sim, _) = crate::checkpoint::restore(dir, registry)?;
+        return Ok(sim);
+    }
+    let (mut sim, mut outputs) = if resumable {
         let (sim, o) = crate::checkpoint::resume(dir, threads, registry)?;
         eprintln!(
             "{name}: continuing {} at step {}",
