@@ -19,9 +19,14 @@
 //!   with a disk inside, s* = 0.84 and 0.95, φ = 0.05–0.2 (seed Fig. 2.7;
 //!   validation.md §3), each run stopped by `SteadyState`. `--quick`:
 //!   s* = 0.84, φ = 0.05 and 0.2 on a grid twice as coarse, 5 strain units.
+//! - `compound_vesicle_poiseuille`: the migration of a compound vesicle from
+//!   near the wall to the centre line, φ = 0.2, 0.3, 0.4 (seed Figs.
+//!   2.8–2.9), Stokes. `--quick`: φ = 0.2 and 0.4 on a grid twice as coarse
+//!   to 10 ms, and φ = 0.2 again at solver tolerance 1e-4.
 
 mod compound;
 mod jeffery;
+mod poiseuille;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -53,6 +58,10 @@ const SCENARIOS: &[(&str, &str)] = &[
         "compound_vesicle_shear",
         include_str!("../../scenarios/compound_vesicle_shear.ron"),
     ),
+    (
+        "compound_vesicle_poiseuille",
+        include_str!("../../scenarios/compound_vesicle_poiseuille.ron"),
+    ),
 ];
 
 /// What a validation run is asked to do.
@@ -69,6 +78,7 @@ pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String
         "jeffery_circle" => jeffery::circle(opts, registry),
         "jeffery_ellipse" => jeffery::ellipse(opts, registry),
         "compound_vesicle_shear" => compound::shear(opts, registry),
+        "compound_vesicle_poiseuille" => poiseuille::poiseuille(opts, registry),
         _ => Err(format!(
             "unknown case `{case}`; known: {}",
             CASES.join(", ")

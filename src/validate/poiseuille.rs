@@ -1,0 +1,213 @@
+//! The compound vesicle in Poiseuille flow, Stokes (seed §2.3.2, Figs.
+//! 2.8–2.9): from 3 µm above the bottom wall the vesicle migrates toward the
+//! centre line, pushing its disk (which alone could not cross streamlines in
+//! creeping flow); once there the disk moves horizontally.
+//!
+//! One run folder per φ = 0.2, 0.3, 0.4 (`phi0.20/`, checkpointed) of
+//! `scenarios/compound_vesicle_poiseuille.ron`. The table gives the heights
+//! of the disk and of the membrane's centroid at the end, the time the disk
+//! takes to come within 0.5 µm of the centre line, its final velocity's
+//! angle to the flow, and the overlap counters; the plot, the disk's height
+//! against time (Fig. 2.8).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::{Options, read_columns, run_folder};
+use crate::output::write_atomic;
+use crate::prelude::*;
+
+struct Row {
+    phi: f64,
+    tolerance: f64,
+    t_end: f64,
+    particle_y: f64,
+    cell_y: f64,
+    /// When the disk first came within 0.5 µm of the centre line [s].
+    t_centre: Option<f64>,
+    /// atan(|vy| / vx) of the disk at the end [deg].
+    heading: f64,
+    nodes_in_particle: f64,
+    min_gap: f64,
+    iterations: f64,
+    seconds: f64,
+    /// (t [ms], disk height [µm]).
+    history: Vec<(f64, f64)>,
+}
+
+pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
+    // the quick tier also repeats φ = 0.2 at a tighter tolerance: the
+    // solver tolerance's effect on the migration
+    let runs: &[(f64, f64)] = if opts.quick {
+        &[(0.2, 1e-3), (0.2, 1e-4), (0.4, 1e-3)]
+    } else {
+        &[(0.2, 1e-3), (0.3, 1e-3), (0.4, 1e-3)]
+    };
+    let extra: &[&str] = if opts.quick {
+        &["domain.h=0.25", "time.stop=10.0"]
+    } else {
+        &[]
+    };
+    let mut rows = Vec::new();
+    for &(phi, tol) in runs {
+        let dir = opts.out.join(format!("phi{phi:.2}_tol{tol:.0e}"));
+        let mut sets = vec![
+            format!("bodies[0].filling_fraction={phi}"),
+            format!(
+                "systems=[StokesStep(tolerance: {tol:e}, max_iterations: 3000), OverlapCheck(every: 200)]"
+            ),
+        ];
+        sets.extend(extra.iter().map(|x| x.to_string()));
+        let sim = run_folder(&dir, "compound_vesicle_poiseuille", &sets, registry)?;
+        let row = analyse(phi, tol, &dir, &sim)?;
+        eprintln!(
+            "compound_vesicle_poiseuille phi = {phi}, tolerance {tol:e}: disk at {:.3} um, membrane centroid at {:.3} um after {:.2} ms (centre line 5 um; within 0.5 um at {}), heading {:.2} deg",
+            row.particle_y,
+            row.cell_y,
+            row.t_end * 1e3,
+            row.t_centre.map_or("never".into(), |t| format!("{:.2} ms", t * 1e3)),
+            row.heading
+        );
+        rows.push(row);
+        write_tables(&opts.out, &rows)?;
+    }
+    plot(&opts.out.join("compound_vesicle_poiseuille.png"), &rows)
+}
+
+fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row, String> {
+    let h = sim.res.domain.size.y;
+    let y0 = sim.res.domain.origin.y;
+    let parts = read_columns(
+        &dir.join("particles.csv"),
+        ("particle", "0"),
+        &["t", "gy", "vx", "vy"],
+    )?;
+    let cells = read_columns(&dir.join("cells.csv"), ("cell", "0"), &["t", "cy"])?;
+    let last = parts.last().ok_or("no particle rows")?;
+    let c = &sim.res.counters;
+    Ok(Row {
+        phi,
+        tolerance,
+        t_end: last[0],
+        particle_y: (last[1] - y0) * 1e6,
+        cell_y: cells.last().map_or(f64::NAN, |r| (r[1] - y0) * 1e6),
+        t_centre: parts
+            .iter()
+            .find(|r| (r[1] - y0 - 0.5 * h).abs() < 0.5e-6)
+            .map(|r| r[0]),
+        heading: last[3].abs().atan2(last[2]).to_degrees(),
+        nodes_in_particle: c
+            .get("OverlapCheck.nodes_in_particles")
+            .map_or(f64::NAN, |x| x.max),
+        min_gap: c
+            .get("OverlapCheck.min_particle_gap")
+            .map_or(f64::NAN, |x| x.last),
+        iterations: c.get("StokesStep.iterations").map_or(0.0, |x| x.mean()),
+        seconds: sim.wall_seconds,
+        history: parts
+            .iter()
+            .map(|r| (r[0] * 1e3, (r[1] - y0) * 1e6))
+            .collect(),
+    })
+}
+
+fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
+    let mut md = String::from(
+        "# compound_vesicle_poiseuille: compound vesicle (s* = 0.9) from 3 µm above the wall, Poiseuille 1 cm/s, Stokes\n\n\
+         Heights above the bottom wall (centre line at 5 µm). The seed (Fig. 2.8): the vesicle migrates to the centre\n\
+         line carrying the disk, which then moves horizontally.\n\n\
+         | φ | solver tolerance | t [ms] | disk height [µm] | membrane centroid [µm] | disk within 0.5 µm of the centre at | disk heading [deg] | nodes in disk (max) | min gap [µm] | Uzawa its/step | wall s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut csv = String::from(
+        "phi,tolerance,t_end,particle_y_um,cell_y_um,t_centre,heading_deg,nodes_in_particle,min_gap_m,iterations,seconds\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {:e} | {:.2} | {:.3} | {:.3} | {} | {:.2} | {} | {:.3} | {:.1} | {:.0} |",
+            r.phi,
+            r.tolerance,
+            r.t_end * 1e3,
+            r.particle_y,
+            r.cell_y,
+            r.t_centre
+                .map_or("–".into(), |t| format!("{:.2} ms", t * 1e3)),
+            r.heading,
+            r.nodes_in_particle,
+            r.min_gap * 1e6,
+            r.iterations,
+            r.seconds
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.phi,
+            r.tolerance,
+            r.t_end,
+            r.particle_y,
+            r.cell_y,
+            r.t_centre.map_or(String::new(), |t| t.to_string()),
+            r.heading,
+            r.nodes_in_particle,
+            r.min_gap,
+            r.iterations,
+            r.seconds
+        );
+    }
+    write_atomic(&dir.join("compound_vesicle_poiseuille.md"), md.as_bytes())
+        .map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("compound_vesicle_poiseuille.csv"), csv.as_bytes())
+        .map_err(|e| e.to_string())
+}
+
+/// The disk's height against time for each run (Fig. 2.8).
+fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
+    use plotters::prelude::*;
+    crate::output::png::register_font();
+    let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    let t_end = rows
+        .iter()
+        .filter_map(|r| r.history.last().map(|h| h.0))
+        .fold(1.0_f64, f64::max);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "compound vesicle in Poiseuille flow: height of the disk",
+            ("sans-serif", 22),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, 2.0..6.0)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [ms]")
+        .y_desc("height above the wall [µm]")
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(LineSeries::new([(0.0, 5.0), (t_end, 5.0)], BLACK.stroke_width(1)))
+        .map_err(e)?
+        .label("centre line")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    let palette = [RED, BLUE, GREEN, MAGENTA];
+    for (k, r) in rows.iter().enumerate() {
+        let c = palette[k % palette.len()];
+        chart
+            .draw_series(LineSeries::new(r.history.iter().copied(), c.stroke_width(2)))
+            .map_err(e)?
+            .label(format!("φ = {}, tolerance {:e}", r.phi, r.tolerance))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(|e| e.to_string())
+}
