@@ -271,7 +271,9 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
     let mut rows = Vec::new();
     for &h in grids {
         let dir = opts.out.join(format!("h{:.0}", 1.0 / h));
-        let sets = vec![format!("domain.h={h}"), format!("time.stop={stop}")];
+        // Debug formatting writes 16.0 as `16.0`, as the override was typed when
+        // the h = 1/128 run of the validation was started by hand
+        let sets = vec![format!("domain.h={h:?}"), format!("time.stop={stop:?}")];
         let t0 = Instant::now();
         let sim = run_folder(&dir, "jeffery_ellipse", &sets, registry)?;
         let history = read_columns(
