@@ -219,27 +219,16 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
 /// ψ against φ (with the range bars) beside the reference, and ψ(strain) of each run.
 fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     use plotters::prelude::*;
-    crate::output::png::register_font();
-    let root = BitMapBackend::new(path, (1000, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = super::canvas(path, (1000, 900))?;
     let (top, bottom) = root.split_vertically(450);
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-    let mut chart = ChartBuilder::on(&top)
-        .caption(
-            "compound vesicle in shear: inclination vs filling fraction",
-            ("sans-serif", 22),
-        )
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(-0.01..0.22, 10.0..40.0)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("φ")
-        .y_desc("ψ [deg]")
-        .draw()
-        .map_err(e)?;
+    let mut chart = super::chart(
+        &top,
+        "compound vesicle in shear: inclination vs filling fraction",
+        -0.01..0.22,
+        10.0..40.0,
+        ("φ", "ψ [deg]"),
+    )?;
     for (s, c) in [(0.84, RED), (0.95, BLUE)] {
         let refs: Vec<(f64, f64)> = REFERENCE
             .iter()
@@ -272,29 +261,18 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             )
             .map_err(e)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(e)?;
+    super::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     let strain_end = rows
         .iter()
         .filter_map(|r| r.history.last().map(|h| h.0))
         .fold(1.0_f64, f64::max);
-    let mut chart = ChartBuilder::on(&bottom)
-        .caption("ψ over time", ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..strain_end, 0.0..50.0)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("strain Gs t")
-        .y_desc("ψ [deg]")
-        .draw()
-        .map_err(e)?;
+    let mut chart = super::chart(
+        &bottom,
+        "ψ over time",
+        0.0..strain_end,
+        0.0..50.0,
+        ("strain Gs t", "ψ [deg]"),
+    )?;
     let palette = [
         RED,
         BLUE,
@@ -313,12 +291,6 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             .label(format!("s* = {}, φ = {}", r.s, r.phi))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(e)?;
+    super::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(|e| e.to_string())
 }

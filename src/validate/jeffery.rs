@@ -165,25 +165,14 @@ fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<()
 
 fn plot_circle(path: &Path, rows: &[CircleRow]) -> Result<(), String> {
     use plotters::prelude::*;
-    crate::output::png::register_font();
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "circle between walls in shear: |ω|/(Gs/2) vs κ = 2a/H",
-            ("sans-serif", 22),
-        )
-        .margin(20)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..0.3, 0.94..1.01)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("κ = 2a/H")
-        .y_desc("|ω| / (Gs/2)")
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let root = super::canvas(path, (900, 600))?;
+    let mut chart = super::chart(
+        &root,
+        "circle between walls in shear: |ω|/(Gs/2) vs κ = 2a/H",
+        0.0..0.3,
+        0.94..1.01,
+        ("κ = 2a/H", "|ω| / (Gs/2)"),
+    )?;
     chart
         .draw_series(LineSeries::new(
             CONFINED_CIRCLE.iter().copied(),
@@ -213,13 +202,7 @@ fn plot_circle(path: &Path, rows: &[CircleRow]) -> Result<(), String> {
             .label(format!("cellflow, L = {length}, h = 1/{:.0}", 1.0 / h))
             .legend(move |(x, y)| Circle::new((x + 10, y), 5, style));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerLeft)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    super::legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -472,9 +455,7 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
 /// θ(t) and ω(t) of each run against Jeffery's unbounded orbit.
 fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
     use plotters::prelude::*;
-    crate::output::png::register_font();
-    let root = BitMapBackend::new(path, (1000, 900)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = super::canvas(path, (1000, 900))?;
     let (top, bottom) = root.split_vertically(450);
     let t_end = rows
         .iter()
@@ -492,19 +473,13 @@ fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
         })
         .collect();
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-    let mut chart = ChartBuilder::on(&top)
-        .caption("ellipse between walls in shear: θ(t)", ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, theta_lo..1.0)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("t Gs")
-        .y_desc("θ [rad]")
-        .draw()
-        .map_err(e)?;
+    let mut chart = super::chart(
+        &top,
+        "ellipse between walls in shear: θ(t)",
+        0.0..t_end,
+        theta_lo..1.0,
+        ("t Gs", "θ [rad]"),
+    )?;
     chart
         .draw_series(LineSeries::new(
             jeffery.iter().copied(),
@@ -522,25 +497,14 @@ fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
             .label(format!("cellflow, h = 1/{:.0}", 1.0 / r.h))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(e)?;
-    let mut chart = ChartBuilder::on(&bottom)
-        .caption("|ω|(t) / Gs", ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, 0.0..0.9)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("t Gs")
-        .y_desc("|ω| / Gs")
-        .draw()
-        .map_err(e)?;
+    super::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    let mut chart = super::chart(
+        &bottom,
+        "|ω|(t) / Gs",
+        0.0..t_end,
+        0.0..0.9,
+        ("t Gs", "|ω| / Gs"),
+    )?;
     let (a, b, _, gs) = ELLIPSE;
     let jeffery_omega = jeffery.iter().map(|(t, th)| {
         (

@@ -65,7 +65,8 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
             row.particle_y,
             row.cell_y,
             row.t_end * 1e3,
-            row.t_centre.map_or("never".into(), |t| format!("{:.2} ms", t * 1e3)),
+            row.t_centre
+                .map_or("never".into(), |t| format!("{:.2} ms", t * 1e3)),
             row.heading
         );
         rows.push(row);
@@ -164,32 +165,24 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
 /// The disk's height against time for each run (Fig. 2.8).
 fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     use plotters::prelude::*;
-    crate::output::png::register_font();
-    let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = super::canvas(path, (1000, 500))?;
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
     let t_end = rows
         .iter()
         .filter_map(|r| r.history.last().map(|h| h.0))
         .fold(1.0_f64, f64::max);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "compound vesicle in Poiseuille flow: height of the disk",
-            ("sans-serif", 22),
-        )
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, 2.0..6.0)
-        .map_err(e)?;
+    let mut chart = super::chart(
+        &root,
+        "compound vesicle in Poiseuille flow: height of the disk",
+        0.0..t_end,
+        2.0..6.0,
+        ("t [ms]", "height above the wall [µm]"),
+    )?;
     chart
-        .configure_mesh()
-        .x_desc("t [ms]")
-        .y_desc("height above the wall [µm]")
-        .draw()
-        .map_err(e)?;
-    chart
-        .draw_series(LineSeries::new([(0.0, 5.0), (t_end, 5.0)], BLACK.stroke_width(1)))
+        .draw_series(LineSeries::new(
+            [(0.0, 5.0), (t_end, 5.0)],
+            BLACK.stroke_width(1),
+        ))
         .map_err(e)?
         .label("centre line")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
@@ -197,17 +190,14 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     for (k, r) in rows.iter().enumerate() {
         let c = palette[k % palette.len()];
         chart
-            .draw_series(LineSeries::new(r.history.iter().copied(), c.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                r.history.iter().copied(),
+                c.stroke_width(2),
+            ))
             .map_err(e)?
             .label(format!("φ = {}, tolerance {:e}", r.phi, r.tolerance))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(e)?;
+    super::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(|e| e.to_string())
 }
