@@ -165,8 +165,6 @@ fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
 /// code 1, and summary.json says `failed` with the same message.
 #[test]
 fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
-    let dir = temp_dir("diverged");
-    let f = dir.join("s.ron");
     let text = scenario(
         ONE_CELL
             .replace(
@@ -181,15 +179,7 @@ fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
         "fluid: FreeDraining(drag: 1.0),",
         "fluid: NavierStokes(density: 1.0, viscosity: 0.012),",
     );
-    std::fs::write(&f, text).unwrap();
-    let o = dir.join("out");
-    let r = cellflow(&[
-        "run",
-        f.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        o.to_str().unwrap(),
-    ]);
+    let (r, o) = run_scenario("diverged", &text, &[]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "stderr: {err}");
     assert!(
@@ -197,8 +187,7 @@ fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
         "stderr: {err}"
     );
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap();
+    let summary = read_json(&o.join("summary.json"));
     let status = summary["status"].to_string();
     assert!(
         status.contains("did not converge"),
@@ -227,8 +216,6 @@ fn validate_rejects_an_unknown_case() {
 #[test]
 fn steady_state_ends_a_run_whose_cells_have_settled() {
     let run = |name: &str, angle_tolerance: f64| -> serde_json::Value {
-        let dir = temp_dir(name);
-        let f = dir.join("s.ron");
         let text = scenario(
             ONE_CELL,
             &format!(
@@ -240,22 +227,14 @@ fn steady_state_ends_a_run_whose_cells_have_settled() {
             "fluid: FreeDraining(drag: 1.0),",
             "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
         );
-        std::fs::write(&f, text).unwrap();
-        let o = dir.join("out");
-        let r = cellflow(&[
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            o.to_str().unwrap(),
-        ]);
+        let (r, o) = run_scenario(name, &text, &[]);
         assert_eq!(
             r.status.code(),
             Some(0),
             "{}",
             String::from_utf8_lossy(&r.stderr)
         );
-        serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap()
+        read_json(&o.join("summary.json"))
     };
     let steady = run("steady_stop", 5f64.to_radians());
     assert_eq!(steady["steps"], 30);
@@ -285,28 +264,16 @@ fn steady_state_ends_a_run_whose_cells_have_settled() {
 #[test]
 fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
     let run = |name: &str, bodies: &str| -> serde_json::Value {
-        let dir = temp_dir(name);
-        let f = dir.join("s.ron");
         let text = scenario(bodies, "OverlapCheck", "dt: 1e-7, max_steps: 2")
             .replace("h: 0.25),", "h: 0.25, periodic: (true, false)),");
-        std::fs::write(&f, text).unwrap();
-        let o = dir.join("out");
-        let r = cellflow(&[
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            o.to_str().unwrap(),
-        ]);
+        let (r, o) = run_scenario(name, &text, &[]);
         assert_eq!(
             r.status.code(),
             Some(0),
             "{}",
             String::from_utf8_lossy(&r.stderr)
         );
-        let s: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(o.join("summary.json")).unwrap()).unwrap();
-        s["counters"].clone()
+        read_json(&o.join("summary.json"))["counters"].clone()
     };
     let cell = |x: f64, y: f64| {
         format!(r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: ({x}, {y}))"#)

@@ -20,6 +20,29 @@ pub fn cellflow(args: &[&str]) -> Output {
         .expect("the cellflow binary runs")
 }
 
+/// Writes `text` as `s.ron` in a fresh folder `name` and runs it into
+/// `name/out` (quietly, with `args` added); returns the output and the run folder.
+pub fn run_scenario(name: &str, text: &str, args: &[&str]) -> (Output, PathBuf) {
+    let dir = temp_dir(name);
+    let f = dir.join("s.ron");
+    std::fs::write(&f, text).unwrap();
+    let o = dir.join("out");
+    let mut all = vec![
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        o.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    (cellflow(&all), o)
+}
+
+/// The JSON file at `path`.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
 /// A small valid scenario; `{BODIES}`, `{TIME}` and `{SYSTEMS}` are filled in.
 pub const BASE: &str = r#"// a test scenario
 Scenario(
