@@ -21,8 +21,8 @@
 //!   s* = 0.84, φ = 0.05 and 0.2 on a grid twice as coarse, 5 strain units.
 //! - `compound_vesicle_poiseuille`: the migration of a compound vesicle from
 //!   near the wall to the centre line, φ = 0.2, 0.3, 0.4 (seed Figs.
-//!   2.8–2.9), Stokes. `--quick`: φ = 0.2 and 0.4 on a grid twice as coarse
-//!   to 10 ms, and φ = 0.2 again at solver tolerance 1e-4.
+//!   2.8–2.9), Stokes, to 10 ms. `--quick`: φ = 0.2 and 0.3 on a grid twice
+//!   as coarse, and φ = 0.2 again at solver tolerance 1e-3.
 
 mod compound;
 mod jeffery;

@@ -36,18 +36,15 @@ struct Row {
 }
 
 pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
-    // the quick tier also repeats φ = 0.2 at a tighter tolerance: the
-    // solver tolerance's effect on the migration
+    // the quick tier also repeats φ = 0.2 at a looser tolerance: the
+    // solver tolerance's effect on the migration (φ = 0.4 does not fit its
+    // coarse grid: the disk would come within 2h of the membrane)
     let runs: &[(f64, f64)] = if opts.quick {
-        &[(0.2, 1e-3), (0.2, 1e-4), (0.4, 1e-3)]
+        &[(0.2, 1e-4), (0.2, 1e-3), (0.3, 1e-4)]
     } else {
-        &[(0.2, 1e-3), (0.3, 1e-3), (0.4, 1e-3)]
+        &[(0.2, 1e-4), (0.3, 1e-4), (0.4, 1e-4)]
     };
-    let extra: &[&str] = if opts.quick {
-        &["domain.h=0.25", "time.stop=10.0"]
-    } else {
-        &[]
-    };
+    let extra: &[&str] = if opts.quick { &["domain.h=0.25"] } else { &[] };
     let mut rows = Vec::new();
     for &(phi, tol) in runs {
         let dir = opts.out.join(format!("phi{phi:.2}_tol{tol:.0e}"));
