@@ -6,12 +6,24 @@
 //!    Uzawa PCG with the Cahouet–Chabard preconditioner µ M_p⁻¹ + (ρ/Δt) A_p⁻¹,
 //!    warm-started from the last pressure.
 //!
-//! Records `NavierStokesStep.iterations`, `.residual` and `.advection_substeps`.
+//! 3. with rigid particles, SPEC §7c steps 5–7: half a step of each
+//!    particle's motion, the rigid-body projection of the fluid at the
+//!    predicted pose (the velocity at its collocation points set to the
+//!    least-squares rigid fit V + ω (x − G)^⊥), and the second half step
+//!    (see `move_particles`). The seed's scheme projects, advects and
+//!    diffuses in separate fractional steps; here projection and diffusion
+//!    are the one quasi-Stokes solve of step 2, as without particles.
 //!
-//! Reads: FluidGrid.force, boundary; Params.density, viscosity; Clock.dt.
-//! Writes: FluidGrid.velocity, pressure.
+//! Records `NavierStokesStep.iterations`, `.residual`, `.advection_substeps`
+//! and, with particles, `.rigid_defect` (the rms of the rigid-motion defect
+//! left by the projection, relative to the largest rigid speed).
+//!
+//! Reads: FluidGrid.force, boundary; Params.density, viscosity; Clock.dt;
+//! RigidParticle pose, velocities, force.
+//! Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
 use crate::fluid::advection::Advection;
+use crate::fluid::dlm::RigidBody;
 use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
@@ -53,23 +65,58 @@ impl Default for NavierStokesStep {
     }
 }
 
+impl NavierStokesStep {
+    /// SPEC §7c steps 5–7 for every rigid particle, after the fluid step:
+    /// half a step of the particle's predictor–corrector with its
+    /// non-hydrodynamic force F (repulsion), the rigid-body projection of
+    /// the fluid at the predicted pose (V, ω the least-squares fit of the
+    /// velocity at its collocation points, then the velocity there made
+    /// rigid), and the second half step. F is the force the force systems
+    /// left on the particle at the start of the step (the seed re-evaluates
+    /// it at each sub-step: the same when the particle's repulsion changes
+    /// little over one Δt).
+    fn move_particles(&self, world: &mut World, res: &mut Resources) {
+        let Some(solver) = self.solve.solver() else {
+            return;
+        };
+        let dt = self.dt;
+        let mesh = &solver.mesh;
+        let (m, st) = solver.elliptic_coefficients();
+        let nx = mesh.nodes[0];
+        let mass = |k: usize| mesh.mass(k % nx, k / nx);
+        let fixed = |k: usize| mesh.is_dirichlet(k % nx, k / nx);
+        let mut worst: f64 = 0.0;
+        let mut any = false;
+        for (_, p) in super::particles_mut(world) {
+            any = true;
+            let accel = p.force / (p.density * p.shape.area());
+            // step 5: to t + Δt/2
+            let v5 = p.velocity + accel * (0.5 * dt);
+            p.centre += (p.velocity + v5) * (0.25 * dt);
+            p.angle += p.angular_velocity * (0.5 * dt);
+            // step 6: the rigid-body projection at the predicted pose
+            let body = RigidBody::new(p, mesh, res.domain.origin, 1.0, m, st);
+            let (v6, w6, defect) = body.project_rigid(&mut res.fluid.velocity, &mass, &fixed);
+            worst = worst.max(defect);
+            // step 7: to t + Δt
+            let v7 = v6 + accel * (0.5 * dt);
+            p.centre += (v6 + v7) * (0.25 * dt);
+            p.angle += w6 * (0.5 * dt);
+            p.velocity = v7;
+            p.angular_velocity = w6;
+        }
+        if any {
+            res.counters.record("NavierStokesStep.rigid_defect", worst);
+        }
+    }
+}
+
 impl System for NavierStokesStep {
     fn name(&self) -> &'static str {
         "NavierStokesStep"
     }
 
-    fn setup(&mut self, world: &mut World, res: &mut Resources) -> Result<(), SimError> {
-        if world
-            .query_mut::<&RigidParticle>()
-            .into_iter()
-            .next()
-            .is_some()
-        {
-            return Err(SimError::Setup {
-                system: self.name().into(),
-                message: "rigid particles need the Stokes fluid model (Navier-Stokes with particles, SPEC 7c, is not built yet)".into(),
-            });
-        }
+    fn setup(&mut self, _world: &mut World, res: &mut Resources) -> Result<(), SimError> {
         if !(res.params.density > 0.0) || !(self.cfl > 0.0 && self.cfl <= 1.0) {
             return Err(SimError::Setup {
                 system: self.name().into(),
@@ -108,13 +155,14 @@ impl System for NavierStokesStep {
             .record("NavierStokesStep.advection_substeps", q as f64);
         self.solve
             .solve("NavierStokesStep", res, &mut [], &settings)?;
+        self.move_particles(ctx.world, res);
         let n = res.fluid.len();
         ctx.processed(n);
         Ok(())
     }
 
     fn writes(&self) -> Writes {
-        Writes::FLUID
+        Writes::FLUID | Writes::PARTICLES
     }
 
     fn save_state(&self) -> State {

@@ -232,3 +232,62 @@ fn collocation_depth_agrees_with_the_seeds_choice() {
         assert!((w / exact - 1.0).abs() < 0.01, "omega {w} vs {exact}");
     }
 }
+
+/// Navier–Stokes with a rigid particle (SPEC §7c: the rigid-body
+/// projection after the fluid step): the seed's circle a = 0.15 in Couette
+/// flow at Re = Gs a²/ν = 0.02, h = 1/32, so nearly Stokes. The projection
+/// leaves the fluid rigid at the collocation points (defect below 1e-9 of
+/// the rigid speed) with multipliers of zero net force and torque, the
+/// circle stays centred, and over t = 0.5–0.6 it turns at |ω|/(Gs/2) =
+/// 0.9931 (measured): +0.57 % from the confined Stokes value 0.987473
+/// (+0.40 % at h = 1/64, settled at 0.9914 by t = 1), where the one-shot DLM
+/// solve of `StokesStep` gives 0.9875 on this grid. Asserted: within 1 %.
+/// Without the zero-force-and-torque condition the projection fed momentum
+/// into the channel and the particle oscillated with a growing amplitude.
+#[test]
+fn navier_stokes_carries_a_rigid_particle_by_projection() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_circle.ron");
+    let sets: Vec<String> = [
+        "domain.h=0.03125",
+        "outputs.csv=None",
+        "outputs.png=None",
+        "fluid=NavierStokes(density: 1.0, viscosity: 1.0, flow: Shear(rate: 1.0))",
+        "systems=[]",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = Simulation::new(loaded).unwrap();
+    let (mut sum, mut n) = (0.0, 0);
+    for step in 1..=600 {
+        sim.step().unwrap();
+        if step > 500 {
+            sim.for_each_particle(|_, p| sum += p.angular_velocity);
+            n += 1;
+        }
+    }
+    let ratio = (sum / n as f64).abs() / 0.5;
+    let defect = sim
+        .res
+        .counters
+        .get("NavierStokesStep.rigid_defect")
+        .unwrap()
+        .max;
+    let mut centre = DVec2::ZERO;
+    sim.for_each_particle(|_, p| centre = p.centre);
+    eprintln!(
+        "NS circle: |omega|/(Gs/2) = {ratio:.5}, projection defect {defect:.1e}, centre {centre}"
+    );
+    assert!(defect < 1e-9, "rigid defect {defect}");
+    assert!(
+        (centre - DVec2::new(1.0, 1.0)).length() < 1e-3,
+        "centre {centre}"
+    );
+    assert!(
+        (ratio / 0.987473 - 1.0).abs() < 0.01,
+        "|omega|/(Gs/2) = {ratio}"
+    );
+}

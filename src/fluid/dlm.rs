@@ -175,6 +175,153 @@ impl RigidBody {
     }
 }
 
+impl RigidBody {
+    /// The rigid-body projection of SPEC §7c step 6 ([2.2.78]–[2.2.79]):
+    /// the smallest change of `u` in the lumped-mass norm, u += M⁻¹ Cᵀ λ,
+    /// that makes its values at the collocation points a rigid motion
+    /// V + ω (x_k − G)^⊥, with multipliers of zero net force and torque
+    /// (λ ∈ Λ₀), so the fluid's linear and angular momentum are kept and
+    /// (V, ω) is their momentum fit. With G = C M⁻¹ Cᵀ and R the rigid
+    /// modes at the points: λ = G⁻¹(R ξ − C u), Rᵀλ = 0, so
+    /// (Rᵀ G⁻¹ R) ξ = Rᵀ G⁻¹ C u, a 3 × 3 system after four solves with G
+    /// (Jacobi-preconditioned CG; G couples only points that share a node).
+    /// `mass[k]` is node k's lumped mass; Dirichlet nodes (`fixed`) are not
+    /// changed. Returns (V, ω) and the rms defect left, relative to the
+    /// largest rigid speed.
+    pub fn project_rigid(
+        &self,
+        u: &mut [DVec2],
+        mass: &dyn Fn(usize) -> f64,
+        fixed: &dyn Fn(usize) -> bool,
+    ) -> (DVec2, f64, f64) {
+        let n = self.points.len();
+        let inv = |node: usize| if fixed(node) { 0.0 } else { 1.0 / mass(node) };
+        let apply = |lam: &[DVec2], out: &mut Vec<DVec2>| {
+            let mut spread: std::collections::BTreeMap<usize, DVec2> = Default::default();
+            for (s, l) in self.stencil.iter().zip(lam) {
+                for (node, w) in s {
+                    *spread.entry(*node).or_default() += *l * (*w * inv(*node));
+                }
+            }
+            out.clear();
+            out.extend(self.stencil.iter().map(|s| {
+                s.iter()
+                    .map(|(node, w)| spread.get(node).copied().unwrap_or_default() * *w)
+                    .sum::<DVec2>()
+            }));
+        };
+        let diag: Vec<f64> = self
+            .stencil
+            .iter()
+            .map(|s| s.iter().map(|(node, w)| w * w * inv(*node)).sum::<f64>())
+            .collect();
+        let dot = |a: &[DVec2], b: &[DVec2]| a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum::<f64>();
+        // x = G⁻¹ b by preconditioned CG
+        let solve = |b: &[DVec2]| -> Vec<DVec2> {
+            let precond = |r: &[DVec2]| -> Vec<DVec2> {
+                r.iter()
+                    .zip(&diag)
+                    .map(|(x, d)| if *d > 0.0 { *x / *d } else { DVec2::ZERO })
+                    .collect()
+            };
+            let norm0 = dot(b, b).sqrt();
+            let mut x = vec![DVec2::ZERO; n];
+            let mut r = b.to_vec();
+            let mut z = precond(&r);
+            let mut w = z.clone();
+            let mut rz = dot(&r, &z);
+            let mut q = Vec::new();
+            for _ in 0..(4 * n).max(50) {
+                if dot(&r, &r).sqrt() <= 1e-13 * norm0 {
+                    break;
+                }
+                apply(&w, &mut q);
+                let wq = dot(&w, &q);
+                if !(wq > 0.0) {
+                    break;
+                }
+                let a = rz / wq;
+                for k in 0..n {
+                    x[k] += w[k] * a;
+                    r[k] -= q[k] * a;
+                }
+                z = precond(&r);
+                let rz_new = dot(&r, &z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                for k in 0..n {
+                    w[k] = z[k] + w[k] * beta;
+                }
+            }
+            x
+        };
+        let mode = |i: usize, k: usize| match i {
+            0 => DVec2::X,
+            1 => DVec2::Y,
+            _ => self.arm(k),
+        };
+        let modes: Vec<Vec<DVec2>> = (0..3)
+            .map(|i| (0..n).map(|k| mode(i, k)).collect())
+            .collect();
+        let gm: Vec<Vec<DVec2>> = modes.iter().map(|m| solve(m)).collect();
+        let mut at = Vec::new();
+        self.collocate(u, &mut at);
+        let gu = solve(&at);
+        let mut a = [[0.0; 4]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] = dot(&modes[i], &gm[j]);
+            }
+            a[i][3] = dot(&modes[i], &gu);
+        }
+        // Gauss–Jordan on the symmetric positive 3 × 3 system
+        for c in 0..3 {
+            let piv = (c..3)
+                .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
+                .unwrap_or(c);
+            a.swap(c, piv);
+            for r in 0..3 {
+                if r != c && a[c][c] != 0.0 {
+                    let f = a[r][c] / a[c][c];
+                    for k in c..4 {
+                        a[r][k] -= f * a[c][k];
+                    }
+                }
+            }
+        }
+        let xi: [f64; 3] = std::array::from_fn(|i| {
+            if a[i][i] != 0.0 {
+                a[i][3] / a[i][i]
+            } else {
+                0.0
+            }
+        });
+        let lam: Vec<DVec2> = (0..n)
+            .map(|k| gm[0][k] * xi[0] + gm[1][k] * xi[1] + gm[2][k] * xi[2] - gu[k])
+            .collect();
+        for (s, l) in self.stencil.iter().zip(&lam) {
+            for (node, wgt) in s {
+                u[*node] += *l * (*wgt * inv(*node));
+            }
+        }
+        let (v, omega) = (DVec2::new(xi[0], xi[1]), xi[2]);
+        self.collocate(u, &mut at);
+        let scale = (0..n)
+            .map(|k| self.rigid_velocity(v, omega, k).length())
+            .fold(0.0_f64, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let defect = (at
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (*x - self.rigid_velocity(v, omega, k)).length_squared())
+            .sum::<f64>()
+            / n.max(1) as f64)
+            .sqrt()
+            / scale;
+        (v, omega, defect)
+    }
+}
+
 /// A body's multipliers kept from one step to the next.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LambdaGuess {
