@@ -37,6 +37,7 @@ pub mod components;
 pub mod error;
 pub mod fluid;
 pub mod ib;
+pub mod linalg;
 pub mod membrane;
 pub mod output;
 pub mod pipeline;

@@ -88,15 +88,21 @@ fn collocation_and_its_transpose_are_adjoint() {
 }
 
 fn circle(h: f64, tolerance: f64) -> Simulation {
+    circle_with(&[
+        &format!("domain.h={h}"),
+        &format!("systems=[StokesStep(tolerance: {tolerance}, max_iterations: 5000)]"),
+    ])
+}
+
+/// The seed's circle (`scenarios/jeffery_circle.ron`) without outputs, with `sets`.
+fn circle_with(sets: &[&str]) -> Simulation {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_circle.ron");
-    let sets: Vec<String> = [
-        format!("domain.h={h}"),
-        "outputs.csv=None".into(),
-        "outputs.png=None".into(),
-        format!("systems=[StokesStep(tolerance: {tolerance}, max_iterations: 5000)]"),
-    ]
-    .into();
+    let sets: Vec<String> = ["outputs.csv=None", "outputs.png=None"]
+        .iter()
+        .chain(sets)
+        .map(|s| s.to_string())
+        .collect();
     let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin())
         .unwrap_or_else(|e| panic!("{e}"));
     Simulation::new(loaded).unwrap()
@@ -208,17 +214,12 @@ fn compound_vesicle_keeps_its_particle_inside() {
 #[test]
 fn collocation_depth_agrees_with_the_seeds_choice() {
     let omega = |depth: f64| {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_circle.ron");
-        let sets: Vec<String> = [
-            "domain.h=0.03125".to_string(),
-            "outputs.csv=None".into(),
-            "outputs.png=None".into(),
-            format!("systems=[StokesStep(tolerance: 1e-6, max_iterations: 3000, collocation_depth: {depth})]"),
-        ]
-        .into();
-        let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin()).unwrap();
-        let mut sim = Simulation::new(loaded).unwrap();
+        let mut sim = circle_with(&[
+            "domain.h=0.03125",
+            &format!(
+                "systems=[StokesStep(tolerance: 1e-6, max_iterations: 3000, collocation_depth: {depth})]"
+            ),
+        ]);
         sim.proceed(30).unwrap();
         let mut w = 0.0;
         sim.for_each_particle(|_, p| w = p.angular_velocity);
@@ -246,21 +247,11 @@ fn collocation_depth_agrees_with_the_seeds_choice() {
 /// into the channel and the particle oscillated with a growing amplitude.
 #[test]
 fn navier_stokes_carries_a_rigid_particle_by_projection() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_circle.ron");
-    let sets: Vec<String> = [
+    let mut sim = circle_with(&[
         "domain.h=0.03125",
-        "outputs.csv=None",
-        "outputs.png=None",
         "fluid=NavierStokes(density: 1.0, viscosity: 1.0, flow: Shear(rate: 1.0))",
         "systems=[]",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let mut sim = Simulation::new(loaded).unwrap();
+    ]);
     let (mut sum, mut n) = (0.0, 0);
     for step in 1..=600 {
         sim.step().unwrap();

@@ -267,35 +267,14 @@ impl RigidBody {
         let mut at = Vec::new();
         self.collocate(u, &mut at);
         let gu = solve(&at);
-        let mut a = [[0.0; 4]; 3];
+        let mut a = [[0.0; 3]; 3];
         for i in 0..3 {
             for j in 0..3 {
                 a[i][j] = dot(&modes[i], &gm[j]);
             }
-            a[i][3] = dot(&modes[i], &gu);
         }
-        // Gauss–Jordan on the symmetric positive 3 × 3 system
-        for c in 0..3 {
-            let piv = (c..3)
-                .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
-                .unwrap_or(c);
-            a.swap(c, piv);
-            for r in 0..3 {
-                if r != c && a[c][c] != 0.0 {
-                    let f = a[r][c] / a[c][c];
-                    for k in c..4 {
-                        a[r][k] -= f * a[c][k];
-                    }
-                }
-            }
-        }
-        let xi: [f64; 3] = std::array::from_fn(|i| {
-            if a[i][i] != 0.0 {
-                a[i][3] / a[i][i]
-            } else {
-                0.0
-            }
-        });
+        let b: [f64; 3] = std::array::from_fn(|i| dot(&modes[i], &gu));
+        let xi = crate::linalg::solve_dense(a, b);
         let lam: Vec<DVec2> = (0..n)
             .map(|k| gm[0][k] * xi[0] + gm[1][k] * xi[1] + gm[2][k] * xi[2] - gu[k])
             .collect();

@@ -292,38 +292,17 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
 /// extremes of the raw samples are biased by that noise, those of the fit
 /// are not. Returns the coefficients and the rms residual.
 pub fn fit_omega(samples: &[(f64, f64)]) -> ([f64; 5], f64) {
-    let mut a = [[0.0; 6]; 5];
+    let (mut a, mut rhs) = ([[0.0; 5]; 5], [0.0; 5]);
     for (th, w) in samples {
         let b = fourier(*th);
         for i in 0..5 {
             for j in 0..5 {
                 a[i][j] += b[i] * b[j];
             }
-            a[i][5] += b[i] * w;
+            rhs[i] += b[i] * w;
         }
     }
-    // Gauss–Jordan elimination with partial pivoting on the normal equations
-    for col in 0..5 {
-        let piv = (col..5)
-            .max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()))
-            .unwrap_or(col);
-        a.swap(col, piv);
-        for row in 0..5 {
-            if row != col && a[col][col] != 0.0 {
-                let f = a[row][col] / a[col][col];
-                for k in col..6 {
-                    a[row][k] -= f * a[col][k];
-                }
-            }
-        }
-    }
-    let c: [f64; 5] = std::array::from_fn(|i| {
-        if a[i][i] != 0.0 {
-            a[i][5] / a[i][i]
-        } else {
-            0.0
-        }
-    });
+    let c = crate::linalg::solve_dense(a, rhs);
     let ss: f64 = samples
         .iter()
         .map(|(th, w)| (w - eval_fourier(&c, *th)).powi(2))
