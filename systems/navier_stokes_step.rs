@@ -69,9 +69,9 @@ impl NavierStokesStep {
     /// SPEC §7c steps 5–7 for every rigid particle, after the fluid step:
     /// half a step of the particle's predictor–corrector with its
     /// non-hydrodynamic force F (repulsion), the rigid-body projection of
-    /// the fluid at the predicted pose (V, ω the least-squares fit of the
-    /// velocity at its collocation points, then the velocity there made
-    /// rigid), and the second half step. F is the force the force systems
+    /// the fluid at the predicted pose ([`RigidBody::project_rigid`]: the
+    /// velocity at its collocation points made rigid, V and ω its momentum
+    /// fit), and the second half step. F is the force the force systems
     /// left on the particle at the start of the step (the seed re-evaluates
     /// it at each sub-step: the same when the particle's repulsion changes
     /// little over one Δt).
@@ -81,10 +81,6 @@ impl NavierStokesStep {
         };
         let dt = self.dt;
         let mesh = &solver.mesh;
-        let (m, st) = solver.elliptic_coefficients();
-        let nx = mesh.nodes[0];
-        let mass = |k: usize| mesh.mass(k % nx, k / nx);
-        let fixed = |k: usize| mesh.is_dirichlet(k % nx, k / nx);
         let mut worst: f64 = 0.0;
         let mut any = false;
         for (_, p) in super::particles_mut(world) {
@@ -95,8 +91,8 @@ impl NavierStokesStep {
             p.centre += (p.velocity + v5) * (0.25 * dt);
             p.angle += p.angular_velocity * (0.5 * dt);
             // step 6: the rigid-body projection at the predicted pose
-            let body = RigidBody::new(p, mesh, res.domain.origin, 1.0, m, st);
-            let (v6, w6, defect) = body.project_rigid(&mut res.fluid.velocity, &mass, &fixed);
+            let body = RigidBody::new(p, mesh, res.domain.origin, 1.0);
+            let (v6, w6, defect) = body.project_rigid(mesh, &mut res.fluid.velocity);
             worst = worst.max(defect);
             // step 7: to t + Δt
             let v7 = v6 + accel * (0.5 * dt);

@@ -92,8 +92,7 @@ impl System for StokesStep {
             .map(|(_, p)| {
                 p.centre += p.velocity * dt;
                 p.angle += p.angular_velocity * dt;
-                let (m, s) = solver.elliptic_coefficients();
-                RigidBody::new(p, &solver.mesh, res.domain.origin, depth, m, s)
+                RigidBody::new(p, &solver.mesh, res.domain.origin, depth)
             })
             .collect();
         self.lambda.resize(bodies.len(), LambdaGuess::default());

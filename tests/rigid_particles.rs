@@ -51,7 +51,7 @@ fn collocation_and_its_transpose_are_adjoint() {
                 assert!(d.abs() < 1e-12, "boundary point {x} off the surface by {d}");
             }
         }
-        let body = RigidBody::new(&p, &m, DVec2::ZERO, 0.5, 0.0, 1.0);
+        let body = RigidBody::new(&p, &m, DVec2::ZERO, 0.5);
         let u: Vec<DVec2> = (0..m.len())
             .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
             .collect();
@@ -120,7 +120,7 @@ fn fluid_moves_rigidly_at_the_collocation_points() {
     sim.for_each_particle(|_, p| particle = Some(p.clone()));
     let p = particle.unwrap();
     let mesh = sim.res.fluid.mesh(&sim.res.domain);
-    let body = RigidBody::new(&p, &mesh, sim.res.domain.origin, 1.0, 0.0, 1.0);
+    let body = RigidBody::new(&p, &mesh, sim.res.domain.origin, 1.0);
     let mut at = Vec::new();
     body.collocate(&sim.res.fluid.velocity, &mut at);
     let rms = (at

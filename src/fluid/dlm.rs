@@ -48,9 +48,6 @@ pub struct RigidBody {
     pub lambda: Vec<DVec2>,
     /// The P1 weights of each point: three (node, weight) pairs.
     pub(super) stencil: Vec<[(usize, f64); 3]>,
-    /// The rows of C H Cᵀ (point, entry), H = m I + s A the nodal elliptic
-    /// operator: the multiplier preconditioner.
-    pub(super) chc: Vec<Vec<(usize, f64)>>,
     /// The first `interior` points are grid nodes (in grid order); the rest
     /// are boundary points (body-fixed on an ellipse, lab-fixed on a disk).
     pub interior: usize,
@@ -58,23 +55,14 @@ pub struct RigidBody {
 
 impl RigidBody {
     /// A body for `particle` on `mesh` (whose node (0, 0) is at `origin`),
-    /// with collocation points as in SPEC §7a.
-    /// `mass` and `stiffness` are the elliptic operator's m = αh² and s = µ;
-    /// interior collocation nodes lie deeper than `depth`·h.
-    pub fn new(
-        particle: &RigidParticle,
-        mesh: &Mesh,
-        origin: DVec2,
-        depth: f64,
-        mass: f64,
-        stiffness: f64,
-    ) -> Self {
+    /// with collocation points as in SPEC §7a: interior collocation nodes
+    /// lie deeper than `depth`·h.
+    pub fn new(particle: &RigidParticle, mesh: &Mesh, origin: DVec2, depth: f64) -> Self {
         let (points, interior) = collocation_points(particle, mesh, origin, depth);
         let stencil: Vec<[(usize, f64); 3]> = points
             .iter()
             .map(|x| p1_stencil(mesh, origin, *x))
             .collect();
-        let chc = chc_rows(mesh, &stencil, mass, stiffness);
         let area = particle.shape.area();
         let mass = particle.density * area;
         let inertia = particle.density * second_moment(&particle.shape);
@@ -89,7 +77,6 @@ impl RigidBody {
             lambda: vec![DVec2::ZERO; points.len()],
             points,
             stencil,
-            chc,
             interior,
         }
     }
@@ -124,13 +111,13 @@ impl RigidBody {
         }
     }
 
-    /// z = C H Cᵀ r: the multiplier preconditioner. C H⁻¹ Cᵀ smooths like a
-    /// Green's function; C H Cᵀ is its approximate inverse (exact for points
-    /// on grid nodes away from the boundary points).
-    pub fn precondition(&self, r: &[DVec2], z: &mut [DVec2]) {
-        for (row, zk) in self.chc.iter().zip(z.iter_mut()) {
-            *zk = row.iter().map(|(l, v)| r[*l] * *v).sum();
-        }
+    /// The rows of C H Cᵀ with H = m I + s A the nodal elliptic operator
+    /// (m + 4s on the diagonal, −s to each axis neighbour; m = αh², s = µ):
+    /// the multiplier preconditioner of the one-shot solve. C H⁻¹ Cᵀ smooths
+    /// like a Green's function; C H Cᵀ is its approximate inverse (exact for
+    /// points on grid nodes away from the boundary points).
+    pub fn preconditioner(&self, mesh: &Mesh, m: f64, s: f64) -> Rows {
+        gram_rows(mesh, &self.stencil, &|_| m + 4.0 * s, -s)
     }
 
     /// C u: the P1 values of `u` at the collocation points.
@@ -185,35 +172,28 @@ impl RigidBody {
     /// modes at the points: λ = G⁻¹(R ξ − C u), Rᵀλ = 0, so
     /// (Rᵀ G⁻¹ R) ξ = Rᵀ G⁻¹ C u, a 3 × 3 system after four solves with G
     /// (Jacobi-preconditioned CG; G couples only points that share a node).
-    /// `mass[k]` is node k's lumped mass; Dirichlet nodes (`fixed`) are not
-    /// changed. Returns (V, ω) and the rms defect left, relative to the
-    /// largest rigid speed.
-    pub fn project_rigid(
-        &self,
-        u: &mut [DVec2],
-        mass: &dyn Fn(usize) -> f64,
-        fixed: &dyn Fn(usize) -> bool,
-    ) -> (DVec2, f64, f64) {
+    /// M is `mesh`'s lumped mass; Dirichlet nodes are not changed. Returns
+    /// (V, ω) and the rms defect left, relative to the largest rigid speed.
+    pub fn project_rigid(&self, mesh: &Mesh, u: &mut [DVec2]) -> (DVec2, f64, f64) {
         let n = self.points.len();
-        let inv = |node: usize| if fixed(node) { 0.0 } else { 1.0 / mass(node) };
-        let apply = |lam: &[DVec2], out: &mut Vec<DVec2>| {
-            let mut spread: std::collections::BTreeMap<usize, DVec2> = Default::default();
-            for (s, l) in self.stencil.iter().zip(lam) {
-                for (node, w) in s {
-                    *spread.entry(*node).or_default() += *l * (*w * inv(*node));
-                }
+        let nx = mesh.nodes[0];
+        let inv = |k: usize| {
+            let (i, j) = (k % nx, k / nx);
+            if mesh.is_dirichlet(i, j) {
+                0.0
+            } else {
+                1.0 / mesh.mass(i, j)
             }
-            out.clear();
-            out.extend(self.stencil.iter().map(|s| {
-                s.iter()
-                    .map(|(node, w)| spread.get(node).copied().unwrap_or_default() * *w)
-                    .sum::<DVec2>()
-            }));
         };
-        let diag: Vec<f64> = self
-            .stencil
+        let g = gram_rows(mesh, &self.stencil, &inv, 0.0);
+        let apply = |lam: &[DVec2], out: &mut Vec<DVec2>| {
+            out.resize(n, DVec2::ZERO);
+            apply_rows(&g, lam, out);
+        };
+        let diag: Vec<f64> = g
             .iter()
-            .map(|s| s.iter().map(|(node, w)| w * w * inv(*node)).sum::<f64>())
+            .enumerate()
+            .map(|(k, row)| row.iter().find(|(l, _)| *l == k).map_or(0.0, |(_, v)| *v))
             .collect();
         let dot = |a: &[DVec2], b: &[DVec2]| a.iter().zip(b).map(|(x, y)| x.dot(*y)).sum::<f64>();
         // x = G⁻¹ b by preconditioned CG
@@ -417,14 +397,26 @@ pub fn p1_stencil(mesh: &Mesh, origin: DVec2, x: DVec2) -> [(usize, f64); 3] {
     }
 }
 
-/// The rows of C H Cᵀ for the P1 stencils of the points, with H at a node
-/// (m + 4s) on the diagonal and −s to each axis neighbour.
-fn chc_rows(
+/// Sparse rows (point, entry) of a matrix on the collocation points.
+pub type Rows = Vec<Vec<(usize, f64)>>;
+
+/// z = R r for the sparse rows R.
+pub fn apply_rows(rows: &Rows, r: &[DVec2], z: &mut [DVec2]) {
+    for (row, zk) in rows.iter().zip(z.iter_mut()) {
+        *zk = row.iter().map(|(l, v)| r[*l] * *v).sum();
+    }
+}
+
+/// The rows of C N Cᵀ for the P1 stencils of the points, N a nodal operator
+/// with `diag(node)` on the diagonal and `off` to each axis neighbour (none
+/// when `off` is 0): points couple when their stencils share or neighbour a
+/// node.
+fn gram_rows(
     mesh: &Mesh,
     stencil: &[[(usize, f64); 3]],
-    mass: f64,
-    stiffness: f64,
-) -> Vec<Vec<(usize, f64)>> {
+    diag: &dyn Fn(usize) -> f64,
+    off: f64,
+) -> Rows {
     use std::collections::BTreeMap;
     let mut by_node: BTreeMap<usize, Vec<(usize, f64)>> = BTreeMap::new();
     for (k, s) in stencil.iter().enumerate() {
@@ -465,9 +457,11 @@ fn chc_rows(
                         }
                     }
                 };
-                couple(*n, mass + 4.0 * stiffness);
-                for m in neighbours(*n) {
-                    couple(m, -stiffness);
+                couple(*n, diag(*n));
+                if off != 0.0 {
+                    for m in neighbours(*n) {
+                        couple(m, off);
+                    }
                 }
             }
             row.into_iter().collect()

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 use super::mesh::{PAR_ELEMS, rows_per_task};
 
-use super::dlm::RigidBody;
+use super::dlm::{RigidBody, Rows, apply_rows};
 use super::elliptic::FastSolver;
 use super::mesh::Mesh;
 
@@ -130,11 +130,6 @@ impl StokesSolver {
         self.alpha
     }
 
-    /// (m, s) = (α h², µ): the coefficients of the nodal elliptic operator.
-    pub fn elliptic_coefficients(&self) -> (f64, f64) {
-        (self.alpha * self.mesh.h * self.mesh.h, self.nu)
-    }
-
     pub fn viscosity(&self) -> f64 {
         self.nu
     }
@@ -171,10 +166,9 @@ impl StokesSolver {
     /// Mp (V − Vⁿ)/Δt = F_r − Σ_k λ_k, Ip (ω − ωⁿ)/Δt = T_r − Σ_k λ_k·(x_k − G)^⊥,
     /// and the constraint u(x_k) = V + ω (x_k − G)^⊥ joins ∇·u = 0. The
     /// preconditioner is µ M_p⁻¹ (+ α A_p⁻¹) on the pressure and, on the
-    /// multipliers C H Cᵀ ([`RigidBody::precondition`]: C H⁻¹ Cᵀ smooths
-    /// like a Green's function, and the plain iteration of the SPEC crawls
-    /// below a 1e-3 defect). Bodies must be built with this solver's
-    /// [`StokesSolver::elliptic_coefficients`]. Converged when
+    /// multipliers C H Cᵀ ([`RigidBody::preconditioner`], with this solver's
+    /// H: C H⁻¹ Cᵀ smooths like a Green's function, and the plain iteration
+    /// of the SPEC crawls below a 1e-3 defect). Converged when
     /// both the relative divergence and the rms rigid-motion defect relative
     /// to the largest speed are below the tolerance. λ starts from the
     /// bodies' `lambda`.
@@ -241,13 +235,14 @@ impl StokesSolver {
             b.scatter(&b.lambda, &mut self.grad);
         }
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+        let (m, s) = (alpha * mesh.h * mesh.h, nu);
         let mut blocks: Vec<BodyBlock> = bodies
             .iter_mut()
             .map(|b| {
                 let (sl, tl) = b.load(&b.lambda);
                 b.velocity += (b.force - sl) * (dt / b.mass);
                 b.omega += (b.torque - tl) * (dt / b.inertia);
-                BodyBlock::new(b, u)
+                BodyBlock::new(b, u, b.preconditioner(mesh, m, s))
             })
             .collect();
 
@@ -288,8 +283,8 @@ impl StokesSolver {
         while residual > settings.tolerance && iterations < settings.max_iterations {
             self.precondition();
             self.w.copy_from_slice(&self.z);
-            for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
-                b.precondition(&blk.r, &mut blk.z);
+            for blk in &mut blocks {
+                blk.precondition();
                 blk.w.copy_from_slice(&blk.z);
             }
             let mut rz = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
@@ -350,8 +345,8 @@ impl StokesSolver {
                     break;
                 }
                 self.precondition();
-                for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
-                    b.precondition(&blk.r, &mut blk.z);
+                for blk in &mut blocks {
+                    blk.precondition();
                 }
                 let rz_new = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
                 let beta = rz_new / rz;
@@ -491,10 +486,12 @@ struct BodyBlock {
     obar: f64,
     /// The largest |x_k − G|.
     reach: f64,
+    /// The rows of the multiplier preconditioner C H Cᵀ.
+    chc: Rows,
 }
 
 impl BodyBlock {
-    fn new(b: &RigidBody, u: &[DVec2]) -> Self {
+    fn new(b: &RigidBody, u: &[DVec2], chc: Rows) -> Self {
         let n = b.points.len();
         let mut blk = BodyBlock {
             r: vec![DVec2::ZERO; n],
@@ -507,6 +504,7 @@ impl BodyBlock {
                 .points
                 .iter()
                 .fold(0.0_f64, |m, x| m.max((*x - b.centre).length())),
+            chc,
         };
         blk.defect(b, u);
         blk
@@ -519,6 +517,11 @@ impl BodyBlock {
         for (k, r) in self.r.iter_mut().enumerate() {
             *r = b.rigid_velocity(b.velocity, b.omega, k) - at[k];
         }
+    }
+
+    /// z = C H Cᵀ r.
+    fn precondition(&mut self) {
+        apply_rows(&self.chc, &self.r, &mut self.z);
     }
 
     fn rz(&self) -> f64 {
