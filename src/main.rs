@@ -119,8 +119,8 @@ fn main() -> ExitCode {
             quiet,
         } => {
             let from = match (scenario, resume) {
-                (_, Some(dir)) => From::Checkpoint(dir),
-                (Some(file), None) => From::Scenario { file, out, sets },
+                (_, Some(dir)) => Start::Checkpoint(dir),
+                (Some(file), None) => Start::Scenario { file, out, sets },
                 (None, None) => unreachable!("clap requires a scenario without --resume"),
             };
             run(from, steps, threads, quiet, &registry)
@@ -170,7 +170,7 @@ fn bad_input(e: &ScenarioError) -> ExitCode {
 }
 
 /// Where a run starts.
-enum From {
+enum Start {
     /// A scenario file with overrides, into a new (or overwritten) folder.
     Scenario {
         file: PathBuf,
@@ -182,7 +182,7 @@ enum From {
 }
 
 fn run(
-    from: From,
+    from: Start,
     steps: Option<u64>,
     threads: Option<usize>,
     quiet: bool,
@@ -201,7 +201,7 @@ fn run(
     }
     let threads = rayon::current_num_threads();
     let (mut sim, mut outputs, dir) = match from {
-        From::Scenario { file, out, sets } => {
+        Start::Scenario { file, out, sets } => {
             let loaded = match scenario::load(&file, &sets, registry) {
                 Ok(l) => l,
                 Err(e) => return bad_input(&e),
@@ -219,7 +219,7 @@ fn run(
                 Err(e) => return bad_input(&e),
             }
         }
-        From::Checkpoint(dir) => match cellflow::checkpoint::resume(&dir, threads, registry) {
+        Start::Checkpoint(dir) => match cellflow::checkpoint::resume(&dir, threads, registry) {
             Ok((sim, o)) => {
                 if !quiet {
                     eprintln!("resuming {} at step {}", dir.display(), sim.res.clock.step);
