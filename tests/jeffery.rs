@@ -54,7 +54,7 @@ fn circle_turns_at_the_confined_stokes_rate() {
 /// Half an orbit of the ellipse 0.1 × 0.05 from θ0 = π/4 at h = 1/64,
 /// Δt = 1e-2 and solver tolerance 1e-4 (ten times the seed's Δt and the
 /// scenario's tolerance, to keep the test at seconds): the extremes of the
-/// fitted ω(θ) (`validate::fit_omega`: the grid-locking jitter averaged
+/// fitted ω(θ) (`validate::fitted_extremes`: the grid-locking jitter averaged
 /// out) and twice the time to turn by π, against the confined reference
 /// |ω|max = 0.80139, |ω|min = 0.19617, period 15.8509.
 ///
@@ -91,19 +91,7 @@ fn ellipse_follows_the_confined_jeffery_orbit() {
         }
         last = (t, th);
     }
-    let (c, noise) = cellflow::validate::fit_omega(&samples);
-    let fitted = |th: f64| {
-        (c[0]
-            + c[1] * (2.0 * th).cos()
-            + c[2] * (2.0 * th).sin()
-            + c[3] * (4.0 * th).cos()
-            + c[4] * (4.0 * th).sin())
-        .abs()
-    };
-    let (hi, lo) = (0..3600).fold((0.0_f64, f64::INFINITY), |(hi, lo), k| {
-        let w = fitted(std::f64::consts::PI * k as f64 / 3600.0);
-        (hi.max(w), lo.min(w))
-    });
+    let (hi, lo, noise) = cellflow::validate::fitted_extremes(&samples);
     let period = 2.0 * half_period.expect("the ellipse turned by pi");
     let e = |x: f64, r: f64| x / r - 1.0;
     eprintln!(

@@ -324,6 +324,17 @@ fn eval_fourier(c: &[f64; 5], th: f64) -> f64 {
     fourier(th).iter().zip(c).map(|(b, c)| b * c).sum()
 }
 
+/// The largest and smallest |ω| of the fit of ω(θ) to `samples` ([`fit_omega`],
+/// over a period of θ sampled 3600 times) and the rms of the samples about it.
+pub fn fitted_extremes(samples: &[(f64, f64)]) -> (f64, f64, f64) {
+    let (c, noise) = fit_omega(samples);
+    let (hi, lo) = (0..3600).fold((0.0_f64, f64::INFINITY), |(hi, lo), k| {
+        let w = eval_fourier(&c, std::f64::consts::PI * k as f64 / 3600.0).abs();
+        (hi.max(w), lo.min(w))
+    });
+    (hi, lo, noise)
+}
+
 fn ellipse_row(
     h: f64,
     sim: &Simulation,
@@ -337,16 +348,13 @@ fn ellipse_row(
         .filter(|(t, _, _)| *t >= 0.05)
         .map(|(_, th, w)| (*th, *w))
         .collect();
-    let extremes = |it: &mut dyn Iterator<Item = f64>| {
-        it.fold((0.0_f64, f64::INFINITY), |(hi, lo), w| {
+    let (raw_max, raw_min) = settled
+        .iter()
+        .fold((0.0_f64, f64::INFINITY), |(hi, lo), (_, w)| {
             (hi.max(w.abs() / gs), lo.min(w.abs() / gs))
-        })
-    };
-    let (raw_max, raw_min) = extremes(&mut settled.iter().map(|s| s.1));
-    let (c, noise) = fit_omega(&settled);
-    let (max_omega, min_omega) = extremes(
-        &mut (0..3600).map(|k| eval_fourier(&c, std::f64::consts::PI * k as f64 / 3600.0)),
-    );
+        });
+    let (max_omega, min_omega, noise) = fitted_extremes(&settled);
+    let (max_omega, min_omega) = (max_omega / gs, min_omega / gs);
     let theta0 = history.first().map_or(ELLIPSE.2, |s| s.1);
     let target = theta0 - std::f64::consts::TAU;
     let period = history.windows(2).find_map(|w| {

@@ -35,7 +35,7 @@ use crate::output::{Outputs, scenario_hash};
 use crate::prelude::*;
 use crate::scenario::Loaded;
 
-pub use jeffery::{fit_omega, jeffery_theta};
+pub use jeffery::fitted_extremes;
 
 /// The cases `validate` knows.
 pub const CASES: &[&str] = &[
