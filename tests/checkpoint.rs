@@ -6,7 +6,6 @@ mod common;
 use common::*;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Two cells in a sheared Navier–Stokes channel, CSV every 7 steps (so a
@@ -52,14 +51,17 @@ fn write(dir: &Path, text: &str) -> PathBuf {
     f
 }
 
-fn ok(args: &[&str]) {
-    let r = cellflow(args);
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+/// `cellflow run SCENARIO --quiet --out OUT [extra]`, which must succeed.
+fn run_into(scenario: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        scenario.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    ok(&args);
 }
 
 /// The files of `a` and `b` that must agree byte for byte.
@@ -86,34 +88,17 @@ fn resume_after_stop(
     let full = dir.join("full");
     let part = dir.join("part");
     let f = write(&dir, &text(total));
-    ok(&[
-        "run",
-        f.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        full.to_str().unwrap(),
-    ]);
+    run_into(&f, &full, &[]);
     // the same scenario stopped early by --steps, then resumed to its end
-    ok(&[
-        "run",
-        f.to_str().unwrap(),
-        "--quiet",
-        "--steps",
-        &stop.to_string(),
-        "--out",
-        part.to_str().unwrap(),
-    ]);
+    run_into(&f, &part, &["--steps", &stop.to_string()]);
     ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
     assert_same_outputs(&full, &part, files);
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(part.join("summary.json")).unwrap()).unwrap();
+    let summary = read_json(&part.join("summary.json"));
     assert_eq!(summary["steps"].as_u64(), Some(total));
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(part.join("manifest.json")).unwrap()).unwrap();
+    let manifest = read_json(&part.join("manifest.json"));
     assert_eq!(manifest["resumed"].as_array().map(Vec::len), Some(1));
     // the counters (solver iterations, window means) continue exactly
-    let full_summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(full.join("summary.json")).unwrap()).unwrap();
+    let full_summary = read_json(&full.join("summary.json"));
     assert_eq!(summary["counters"], full_summary["counters"]);
 }
 
@@ -157,25 +142,9 @@ fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     let total = 400;
     let f = write(&dir, &cells_ns(total));
     let full = dir.join("full");
-    ok(&[
-        "run",
-        f.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        full.to_str().unwrap(),
-    ]);
+    run_into(&f, &full, &[]);
     let part = dir.join("part");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cellflow"))
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            part.to_str().unwrap(),
-        ])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_run(&f, &part);
     let ckpt = part.join("checkpoint.bin");
     let t0 = Instant::now();
     while !ckpt.exists() {
@@ -211,13 +180,7 @@ fn resume_refuses_a_folder_it_cannot_continue() {
     // a run whose scenario.ron was edited after the checkpoint
     let f = write(&dir, &ellipse_stokes(5));
     let out = dir.join("out");
-    ok(&[
-        "run",
-        f.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    run_into(&f, &out, &[]);
     let s = out.join("scenario.ron");
     let edited = std::fs::read_to_string(&s)
         .unwrap()

@@ -38,6 +38,44 @@ pub fn run_scenario(name: &str, text: &str, args: &[&str]) -> (Output, PathBuf) 
     (cellflow(&all), o)
 }
 
+/// Runs `cellflow` with `args` and asserts it exits 0.
+pub fn ok(args: &[&str]) {
+    let r = cellflow(args);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
+/// `cellflow run SCENARIO --quiet --out OUT` in the background.
+pub fn spawn_run(scenario: &Path, out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_cellflow"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// [`run_scenario`], asserting exit code 0; returns the run's summary.json.
+pub fn run_ok(name: &str, text: &str) -> serde_json::Value {
+    let (r, o) = run_scenario(name, text, &[]);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    read_json(&o.join("summary.json"))
+}
+
 /// The JSON file at `path`.
 pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
