@@ -75,9 +75,12 @@ enum Command {
     /// List every registered system with its parameters, units and defaults.
     Systems,
     /// Run a seed case at full resolution against its reference: a Markdown
-    /// and CSV table and a PNG plot in the output folder (cases: jeffery_circle).
+    /// and CSV table and a PNG plot in the output folder. Long runs are
+    /// checkpointed run folders inside it; running the case again continues
+    /// them.
     Validate {
-        /// The case.
+        /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
+        /// compound_vesicle_poiseuille.
         case: String,
         /// Output folder [default: out/validate/<case>/, or <case>-quick/ with --quick].
         #[arg(long)]

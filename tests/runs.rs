@@ -195,7 +195,8 @@ fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
     );
 }
 
-/// `validate` names its cases: an unknown one is bad input (exit 2, one line).
+/// `validate` names its cases: an unknown one is bad input (exit 2, one
+/// line), and its help lists every case it knows.
 #[test]
 fn validate_rejects_an_unknown_case() {
     let dir = temp_dir("validate_unknown");
@@ -206,6 +207,13 @@ fn validate_rejects_an_unknown_case() {
         err.contains("unknown case `nosuch`; known: jeffery_circle"),
         "stderr: {err}"
     );
+    let help = String::from_utf8_lossy(&cellflow(&["validate", "--help"]).stdout).to_string();
+    for case in cellflow::validate::CASES {
+        assert!(
+            help.contains(case),
+            "validate --help does not name {case}: {help}"
+        );
+    }
 }
 
 /// `SteadyState` ends a run once the window means of every cell's
