@@ -10,11 +10,9 @@
 //! Ω/Gs are means over the last three strain units, with the range of ψ over
 //! them (the seed's error bars).
 
-use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{Options, read_columns, run_folder};
-use crate::output::write_atomic;
+use super::{Options, Table, cell, read_columns, run_folder};
 use crate::prelude::*;
 
 /// (s*, φ, ψ [deg], v_tt, Ω/Gs) at Ca = 10 (B).
@@ -154,66 +152,60 @@ fn analyse(s: f64, phi: f64, dir: &Path, sim: &Simulation) -> Result<Row, String
 }
 
 fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
-    let mut md = String::from(
+    let mut t = Table::new(
         "# compound_vesicle_shear: vesicle with a rigid disk at its centre in shear (Stokes)\n\n\
          ψ: inclination of the long axis (second area moments), mean over the last 3 strain units, with its\n\
          range there; v_tt: mean tangential membrane velocity / (Gs R0/2); Ω: the disk's angular velocity.\n\
-         Reference: reference/validation.md §3 (boundary integral, inextensible, Ca = 10, unbounded shear).\n\n\
-         | s* | φ | Ca | strain units | ψ [deg] (range) | reference ψ | ψ − ref | v_tt | ref | Ω/Gs | ref | max spring strain | nodes in disk (max) | min gap [µm] | wall s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    let mut csv = String::from(
-        "s,phi,ca,strain_units,steady,psi_deg,psi_lo,psi_hi,ref_psi,vtt,ref_vtt,omega_over_gs,ref_omega,max_strain,nodes_in_particle,min_gap_m,seconds\n",
+         Reference: reference/validation.md §3 (boundary integral, inextensible, Ca = 10, unbounded shear).\n\n",
+        &[
+            ("s*", "s"),
+            ("φ", "phi"),
+            ("Ca", "ca"),
+            ("strain units", "strain_units"),
+            ("", "steady"),
+            ("ψ [deg] (range)", "psi_deg"),
+            ("", "psi_lo"),
+            ("", "psi_hi"),
+            ("reference ψ", "ref_psi"),
+            ("ψ − ref", ""),
+            ("v_tt", "vtt"),
+            ("ref", "ref_vtt"),
+            ("Ω/Gs", "omega_over_gs"),
+            ("ref", "ref_omega"),
+            ("max spring strain", "max_strain"),
+            ("nodes in disk (max)", "nodes_in_particle"),
+            ("min gap [µm]", "min_gap_m"),
+            ("wall s", "seconds"),
+        ],
     );
     for r in rows {
         let (rp, rv, ro) = reference(r.s, r.phi).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.1} | {:.1}{} | {:.2} ({:.2}–{:.2}) | {:.2} | {:+.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2e} | {} | {:.3} | {:.0} |",
-            r.s,
-            r.phi,
-            r.ca,
-            r.strain,
-            if r.steady { " (steady)" } else { "" },
-            r.psi,
-            r.psi_lo,
-            r.psi_hi,
-            rp,
-            r.psi - rp,
-            r.vtt,
-            rv,
-            r.omega,
-            ro,
-            r.max_strain,
-            r.nodes_in_particle,
-            r.min_gap * 1e6,
-            r.seconds
-        );
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.s,
-            r.phi,
-            r.ca,
-            r.strain,
-            r.steady,
-            r.psi,
-            r.psi_lo,
-            r.psi_hi,
-            rp,
-            r.vtt,
-            rv,
-            r.omega,
-            ro,
-            r.max_strain,
-            r.nodes_in_particle,
-            r.min_gap,
-            r.seconds
-        );
+        let steady = if r.steady { " (steady)" } else { "" };
+        t.row(&[
+            cell(r.s, r.s),
+            cell(r.phi, r.phi),
+            cell(format!("{:.1}", r.ca), r.ca),
+            cell(format!("{:.1}{steady}", r.strain), r.strain),
+            cell("", r.steady),
+            cell(
+                format!("{:.2} ({:.2}–{:.2})", r.psi, r.psi_lo, r.psi_hi),
+                r.psi,
+            ),
+            cell("", r.psi_lo),
+            cell("", r.psi_hi),
+            cell(format!("{rp:.2}"), rp),
+            cell(format!("{:+.2}", r.psi - rp), ""),
+            cell(format!("{:.3}", r.vtt), r.vtt),
+            cell(format!("{rv:.3}"), rv),
+            cell(format!("{:.3}", r.omega), r.omega),
+            cell(format!("{ro:.3}"), ro),
+            cell(format!("{:.2e}", r.max_strain), r.max_strain),
+            cell(r.nodes_in_particle, r.nodes_in_particle),
+            cell(format!("{:.3}", r.min_gap * 1e6), r.min_gap),
+            cell(format!("{:.0}", r.seconds), r.seconds),
+        ]);
     }
-    write_atomic(&dir.join("compound_vesicle_shear.md"), md.as_bytes())
-        .map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("compound_vesicle_shear.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+    t.write(dir, "compound_vesicle_shear")
 }
 
 /// ψ against φ (with the range bars) beside the reference, and ψ(strain) of each run.

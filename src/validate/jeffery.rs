@@ -2,12 +2,10 @@
 //! between walls in shear, Stokes, DLM/FD (seed §2.3.1, Figs. 2.3 and 2.4;
 //! reference/validation.md §1–§2).
 
-use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use super::{Options, read_columns, run_folder, scenario_text};
-use crate::output::write_atomic;
+use super::{Options, Table, cell, read_columns, run_folder, scenario_text};
 use crate::prelude::*;
 
 /// |ω|/(Gs/2) of a circle centred between walls, against κ = 2a/H (B, validation.md §1).
@@ -119,48 +117,41 @@ pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
 }
 
 fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<(), String> {
-    let mut md = format!(
-        "# jeffery_circle: circle centred between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
-         |ω|/(Gs/2) averaged over the last {window} steps, against the confined Stokes\n\
-         reference (reference/validation.md §1).\n\n\
-         | L | h | a | κ = 2a/H | steps | measured | reference | error | Uzawa its/step | wall s |\n|---|---|---|---|---|---|---|---|---|---|\n"
-    );
-    let mut csv = String::from(
-        "length,h,a,kappa,steps,omega_scaled,reference,rel_error,iterations,seconds\n",
+    let mut t = Table::new(
+        &format!(
+            "# jeffery_circle: circle centred between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
+             |ω|/(Gs/2) averaged over the last {window} steps, against the confined Stokes\n\
+             reference (reference/validation.md §1).\n\n"
+        ),
+        &[
+            ("L", "length"),
+            ("h", "h"),
+            ("a", "a"),
+            ("κ = 2a/H", "kappa"),
+            ("steps", "steps"),
+            ("measured", "omega_scaled"),
+            ("reference", "reference"),
+            ("error", "rel_error"),
+            ("Uzawa its/step", "iterations"),
+            ("wall s", "seconds"),
+        ],
     );
     for r in rows {
         let err = r.omega / r.reference - 1.0;
-        let _ = writeln!(
-            md,
-            "| {} | 1/{:.0} | {} | {} | {} | {:.5} | {:.5} | {:+.2} % | {:.1} | {:.0} |",
-            r.length,
-            1.0 / r.h,
-            r.radius,
-            r.radius,
-            r.steps,
-            r.omega,
-            r.reference,
-            100.0 * err,
-            r.iterations,
-            r.seconds
-        );
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{}",
-            r.length,
-            r.h,
-            r.radius,
-            r.radius,
-            r.steps,
-            r.omega,
-            r.reference,
-            err,
-            r.iterations,
-            r.seconds
-        );
+        t.row(&[
+            cell(r.length, r.length),
+            cell(format!("1/{:.0}", 1.0 / r.h), r.h),
+            cell(r.radius, r.radius),
+            cell(r.radius, r.radius),
+            cell(r.steps, r.steps),
+            cell(format!("{:.5}", r.omega), r.omega),
+            cell(format!("{:.5}", r.reference), r.reference),
+            cell(format!("{:+.2} %", 100.0 * err), err),
+            cell(format!("{:.1}", r.iterations), r.iterations),
+            cell(format!("{:.0}", r.seconds), r.seconds),
+        ]);
     }
-    write_atomic(&dir.join("jeffery_circle.md"), md.as_bytes()).map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("jeffery_circle.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+    t.write(dir, "jeffery_circle")
 }
 
 fn plot_circle(path: &Path, rows: &[CircleRow]) -> Result<(), String> {
@@ -383,60 +374,63 @@ fn ellipse_row(
 fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
     let (rmax, rmin, rper) = CONFINED_ELLIPSE;
     let pct = |x: f64, r: f64| format!("{:+.2} %", 100.0 * (x / r - 1.0));
-    let mut md = format!(
-        "# jeffery_ellipse: ellipse 0.1 × 0.05 from θ0 = π/4 between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
-         Against the confined Stokes reference (reference/validation.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
-         period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π.\n\
-         |ω|max and |ω|min are those of a least-squares fit of ω(θ) by 1, cos 2θ, sin 2θ, cos 4θ, sin 4θ: as the\n\
-         body turns over the fixed grid, ω jitters about the smooth orbit (rms about the fit: `noise`), and the\n\
-         raw extremes (in brackets) carry that noise.\n\n\
-         | h | steps | \\|ω\\|max (raw) | error | \\|ω\\|min (raw) | error | noise | period | error | Uzawa its/step | wall s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n"
-    );
-    let mut csv = String::from(
-        "h,steps,max_omega,max_error,min_omega,min_error,raw_max,raw_min,noise,period,period_error,iterations,seconds\n",
+    let mut t = Table::new(
+        &format!(
+            "# jeffery_ellipse: ellipse 0.1 × 0.05 from θ0 = π/4 between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
+             Against the confined Stokes reference (reference/validation.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
+             period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π.\n\
+             |ω|max and |ω|min are those of a least-squares fit of ω(θ) by 1, cos 2θ, sin 2θ, cos 4θ, sin 4θ: as the\n\
+             body turns over the fixed grid, ω jitters about the smooth orbit (rms about the fit: `noise`), and the\n\
+             raw extremes (in brackets) carry that noise.\n\n"
+        ),
+        &[
+            ("h", "h"),
+            ("steps", "steps"),
+            ("\\|ω\\|max (raw)", "max_omega"),
+            ("error", "max_error"),
+            ("\\|ω\\|min (raw)", "min_omega"),
+            ("error", "min_error"),
+            ("", "raw_max"),
+            ("", "raw_min"),
+            ("noise", "noise"),
+            ("period", "period"),
+            ("error", "period_error"),
+            ("Uzawa its/step", "iterations"),
+            ("wall s", "seconds"),
+        ],
     );
     for r in rows {
         let (per, per_err) = match r.period {
             Some(p) => (format!("{p:.4}"), pct(p, rper)),
             None => ("not reached".into(), "–".into()),
         };
-        let _ = writeln!(
-            md,
-            "| 1/{:.0} | {} | {:.5} ({:.5}) | {} | {:.5} ({:.5}) | {} | {:.4} | {per} | {per_err} | {:.0} | {:.0} |",
-            1.0 / r.h,
-            r.steps,
-            r.max_omega,
-            r.raw_max,
-            pct(r.max_omega, rmax),
-            r.min_omega,
-            r.raw_min,
-            pct(r.min_omega, rmin),
-            r.noise,
-            r.iterations,
-            r.seconds
-        );
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.h,
-            r.steps,
-            r.max_omega,
-            r.max_omega / rmax - 1.0,
-            r.min_omega,
-            r.min_omega / rmin - 1.0,
-            r.raw_max,
-            r.raw_min,
-            r.noise,
-            r.period.map_or(String::new(), |p| p.to_string()),
-            r.period
-                .map_or(String::new(), |p| (p / rper - 1.0).to_string()),
-            r.iterations,
-            r.seconds
-        );
+        t.row(&[
+            cell(format!("1/{:.0}", 1.0 / r.h), r.h),
+            cell(r.steps, r.steps),
+            cell(
+                format!("{:.5} ({:.5})", r.max_omega, r.raw_max),
+                r.max_omega,
+            ),
+            cell(pct(r.max_omega, rmax), r.max_omega / rmax - 1.0),
+            cell(
+                format!("{:.5} ({:.5})", r.min_omega, r.raw_min),
+                r.min_omega,
+            ),
+            cell(pct(r.min_omega, rmin), r.min_omega / rmin - 1.0),
+            cell("", r.raw_max),
+            cell("", r.raw_min),
+            cell(format!("{:.4}", r.noise), r.noise),
+            cell(per, r.period.map_or(String::new(), |p| p.to_string())),
+            cell(
+                per_err,
+                r.period
+                    .map_or(String::new(), |p| (p / rper - 1.0).to_string()),
+            ),
+            cell(format!("{:.0}", r.iterations), r.iterations),
+            cell(format!("{:.0}", r.seconds), r.seconds),
+        ]);
     }
-    write_atomic(&dir.join("jeffery_ellipse.md"), md.as_bytes()).map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("jeffery_ellipse.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+    t.write(dir, "jeffery_ellipse")
 }
 
 /// θ(t) and ω(t) of each run against Jeffery's unbounded orbit.

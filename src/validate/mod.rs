@@ -123,6 +123,71 @@ fn read_columns(
     Ok(out)
 }
 
+/// A Markdown and a CSV table built together, so their columns cannot
+/// drift apart: a column is (Markdown header, CSV header) and a cell
+/// (Markdown text, CSV text); an empty header leaves the column out of that
+/// format.
+struct Table {
+    md: String,
+    csv: String,
+    columns: Vec<(bool, bool)>,
+}
+
+/// A table cell: `md` shown in the Markdown table, `csv` written to the CSV.
+fn cell(md: impl std::fmt::Display, csv: impl std::fmt::Display) -> (String, String) {
+    (md.to_string(), csv.to_string())
+}
+
+impl Table {
+    /// A table under the Markdown `preamble` (title and notes).
+    fn new(preamble: &str, columns: &[(&str, &str)]) -> Self {
+        let md_cols: Vec<&str> = columns
+            .iter()
+            .map(|c| c.0)
+            .filter(|h| !h.is_empty())
+            .collect();
+        let csv_cols: Vec<&str> = columns
+            .iter()
+            .map(|c| c.1)
+            .filter(|h| !h.is_empty())
+            .collect();
+        Table {
+            md: format!(
+                "{preamble}| {} |\n|{}\n",
+                md_cols.join(" | "),
+                "---|".repeat(md_cols.len())
+            ),
+            csv: format!("{}\n", csv_cols.join(",")),
+            columns: columns
+                .iter()
+                .map(|c| (!c.0.is_empty(), !c.1.is_empty()))
+                .collect(),
+        }
+    }
+
+    fn row(&mut self, cells: &[(String, String)]) {
+        let pick = |md: bool| -> Vec<&str> {
+            cells
+                .iter()
+                .zip(&self.columns)
+                .filter(|(_, c)| if md { c.0 } else { c.1 })
+                .map(|(v, _)| if md { v.0.as_str() } else { v.1.as_str() })
+                .collect()
+        };
+        let (m, c) = (pick(true).join(" | "), pick(false).join(","));
+        self.md.push_str(&format!("| {m} |\n"));
+        self.csv.push_str(&format!("{c}\n"));
+    }
+
+    /// `dir/name.md` and `dir/name.csv`, atomically.
+    fn write(&self, dir: &Path, name: &str) -> Result<(), String> {
+        crate::output::write_atomic(&dir.join(format!("{name}.md")), self.md.as_bytes())
+            .map_err(|e| e.to_string())?;
+        crate::output::write_atomic(&dir.join(format!("{name}.csv")), self.csv.as_bytes())
+            .map_err(|e| e.to_string())
+    }
+}
+
 /// A white PNG canvas of `size` pixels at `path`, fonts registered.
 fn canvas(
     path: &Path,
@@ -257,4 +322,18 @@ fn run_folder(
     )
     .map_err(|e| e.to_string())?;
     Ok(sim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A column with one empty header appears in the other format only.
+    #[test]
+    fn table_keeps_markdown_and_csv_columns_apart() {
+        let mut t = Table::new("# t\n\n", &[("a", "a"), ("", "b_raw"), ("c", "")]);
+        t.row(&[cell("1.0", 1.0), cell("", 2.5), cell("+3 %", "")]);
+        assert_eq!(t.md, "# t\n\n| a | c |\n|---|---|\n| 1.0 | +3 % |\n");
+        assert_eq!(t.csv, "a,b_raw\n1,2.5\n");
+    }
 }

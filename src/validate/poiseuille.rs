@@ -10,11 +10,9 @@
 //! angle to the flow, and the overlap counters; the plot, the disk's height
 //! against time (Fig. 2.8).
 
-use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{Options, read_columns, run_folder};
-use crate::output::write_atomic;
+use super::{Options, Table, cell, read_columns, run_folder};
 use crate::prelude::*;
 
 struct Row {
@@ -110,53 +108,44 @@ fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row
 }
 
 fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
-    let mut md = String::from(
+    let mut t = Table::new(
         "# compound_vesicle_poiseuille: compound vesicle (s* = 0.9) from 3 µm above the wall, Poiseuille 1 cm/s, Stokes\n\n\
          Heights above the bottom wall (centre line at 5 µm). The seed (Fig. 2.8): the vesicle migrates to the centre\n\
-         line carrying the disk, which then moves horizontally.\n\n\
-         | φ | solver tolerance | t [ms] | disk height [µm] | membrane centroid [µm] | disk within 0.5 µm of the centre at | disk heading [deg] | nodes in disk (max) | min gap [µm] | Uzawa its/step | wall s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    let mut csv = String::from(
-        "phi,tolerance,t_end,particle_y_um,cell_y_um,t_centre,heading_deg,nodes_in_particle,min_gap_m,iterations,seconds\n",
+         line carrying the disk, which then moves horizontally.\n\n",
+        &[
+            ("φ", "phi"),
+            ("solver tolerance", "tolerance"),
+            ("t [ms]", "t_end"),
+            ("disk height [µm]", "particle_y_um"),
+            ("membrane centroid [µm]", "cell_y_um"),
+            ("disk within 0.5 µm of the centre at", "t_centre"),
+            ("disk heading [deg]", "heading_deg"),
+            ("nodes in disk (max)", "nodes_in_particle"),
+            ("min gap [µm]", "min_gap_m"),
+            ("Uzawa its/step", "iterations"),
+            ("wall s", "seconds"),
+        ],
     );
     for r in rows {
-        let _ = writeln!(
-            md,
-            "| {} | {:e} | {:.2} | {:.3} | {:.3} | {} | {:.2} | {} | {:.3} | {:.1} | {:.0} |",
-            r.phi,
-            r.tolerance,
-            r.t_end * 1e3,
-            r.particle_y,
-            r.cell_y,
-            r.t_centre
-                .map_or("–".into(), |t| format!("{:.2} ms", t * 1e3)),
-            r.heading,
-            r.nodes_in_particle,
-            r.min_gap * 1e6,
-            r.iterations,
-            r.seconds
-        );
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            r.phi,
-            r.tolerance,
-            r.t_end,
-            r.particle_y,
-            r.cell_y,
-            r.t_centre.map_or(String::new(), |t| t.to_string()),
-            r.heading,
-            r.nodes_in_particle,
-            r.min_gap,
-            r.iterations,
-            r.seconds
-        );
+        t.row(&[
+            cell(r.phi, r.phi),
+            cell(format!("{:e}", r.tolerance), r.tolerance),
+            cell(format!("{:.2}", r.t_end * 1e3), r.t_end),
+            cell(format!("{:.3}", r.particle_y), r.particle_y),
+            cell(format!("{:.3}", r.cell_y), r.cell_y),
+            cell(
+                r.t_centre
+                    .map_or("–".into(), |t| format!("{:.2} ms", t * 1e3)),
+                r.t_centre.map_or(String::new(), |t| t.to_string()),
+            ),
+            cell(format!("{:.2}", r.heading), r.heading),
+            cell(r.nodes_in_particle, r.nodes_in_particle),
+            cell(format!("{:.3}", r.min_gap * 1e6), r.min_gap),
+            cell(format!("{:.1}", r.iterations), r.iterations),
+            cell(format!("{:.0}", r.seconds), r.seconds),
+        ]);
     }
-    write_atomic(&dir.join("compound_vesicle_poiseuille.md"), md.as_bytes())
-        .map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("compound_vesicle_poiseuille.csv"), csv.as_bytes())
-        .map_err(|e| e.to_string())
+    t.write(dir, "compound_vesicle_poiseuille")
 }
 
 /// The disk's height against time for each run (Fig. 2.8).
