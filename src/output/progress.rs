@@ -14,6 +14,8 @@ pub struct Progress {
     last_line: Instant,
     every: Duration,
     quiet: bool,
+    /// The step this process started from (not 0 for a resumed run).
+    first_step: Option<u64>,
 }
 
 impl Progress {
@@ -34,29 +36,32 @@ impl Progress {
             last_line: Instant::now(),
             every,
             quiet,
+            first_step: None,
         }
     }
 
-    fn rate(&self, steps: u64) -> f64 {
-        steps as f64 / self.start.elapsed().as_secs_f64().max(1e-9)
+    /// Steps per second of this process (a resumed run's earlier steps
+    /// do not count).
+    fn rate(&mut self, step: u64) -> f64 {
+        let first = *self.first_step.get_or_insert(step.saturating_sub(1));
+        (step - first) as f64 / self.start.elapsed().as_secs_f64().max(1e-9)
     }
 }
 
 impl Observer for Progress {
     fn on_step(&mut self, sim: &Simulation, total: u64) {
         let c = &sim.res.clock;
+        let rate = self.rate(c.step);
         if let Some(b) = &self.bar {
             if c.step % 16 == 0 || c.step == total {
                 b.set_position(c.step);
                 b.set_message(format!(
                     "t = {:.4e} s  {:.0} steps/s",
-                    c.time,
-                    self.rate(c.step)
+                    c.time, rate
                 ));
             }
         } else if !self.quiet && self.last_line.elapsed() >= self.every {
             self.last_line = Instant::now();
-            let rate = self.rate(c.step);
             let eta = (total.saturating_sub(c.step)) as f64 / rate.max(1e-9);
             eprintln!(
                 "step {}/{}  t = {:.4e} s  {:.0} steps/s  ETA {:.0} s",
