@@ -18,7 +18,8 @@
 //! suffice once the flow is developed.
 //!
 //! Convergence: the L²(Ω) norm of the discrete divergence (the L² projection
-//! M_p⁻¹ B u on the pressure space) relative to ‖∇u‖, a dimensionless
+//! M_p⁻¹ B u on the pressure space) relative to ‖∇u‖ (or to the largest
+//! speed, when that is larger: in a plug flow ‖∇u‖ ≈ 0), a dimensionless
 //! measure of how far the field is from divergence-free.
 
 use glam::DVec2;
@@ -246,12 +247,14 @@ impl StokesSolver {
             })
             .collect();
 
-        let scale = mesh.gradient_norm_sq(u, &mut self.tri).sqrt();
-        let scale = if scale > 0.0 { scale } else { 1.0 };
         let speed = bodies.iter().zip(&blocks).fold(
             u.iter().fold(0.0_f64, |m, x| m.max(x.length())),
             |m, (b, blk)| m.max(b.velocity.length() + b.omega.abs() * blk.reach),
         );
+        // ‖∇u‖, but never below the largest speed (both m/s in 2D): a plug
+        // flow has ‖∇u‖ ≈ 0, and its divergence is small against its speed
+        let scale = mesh.gradient_norm_sq(u, &mut self.tri).sqrt().max(speed);
+        let scale = if scale > 0.0 { scale } else { 1.0 };
         let speed = if speed > 0.0 { speed } else { 1.0 };
         mesh.divergence(u, &mut self.r, &mut self.fine);
         self.r
