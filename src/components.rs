@@ -255,3 +255,24 @@ impl RigidParticle {
         (self.centre + rot.rotate(p), d)
     }
 }
+
+/// What a [`DomainShifter`] keeps in place in the window.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Follow {
+    /// The centroid of a cell (SPEC §9: a single cell in a long channel).
+    Cell(CellId),
+    /// A flat interface moving right at `speed` [m/s], at `start` [m] (lab
+    /// frame) at t = 0.
+    Interface { speed: f64, start: f64 },
+}
+
+/// Moves the computational window with what it follows (SPEC §9): the
+/// `AdvanceDomain` system shifts the grid whenever the followed x position
+/// is one stride (2h) further right, relative to the window, than it was
+/// at the start (`anchor`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DomainShifter {
+    pub follow: Follow,
+    /// x of the followed position minus the window's left edge at t = 0 [m].
+    pub anchor: f64,
+}

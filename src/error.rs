@@ -73,6 +73,12 @@ pub enum SimError {
     },
     #[error("{system}: {message}")]
     Setup { system: String, message: String },
+    #[error("{system} at step {step}: {message}")]
+    Step {
+        system: String,
+        step: u64,
+        message: String,
+    },
     #[error("writing outputs: {0}")]
     Output(String),
 }

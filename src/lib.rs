@@ -57,7 +57,7 @@ pub use sim::Simulation;
 pub mod prelude {
     pub use crate::checkpoint::State;
     pub use crate::components::{
-        CellId, Material, Membrane, ParticleId, ParticleShape, RigidParticle,
+        CellId, DomainShifter, Follow, Material, Membrane, ParticleId, ParticleShape, RigidParticle,
     };
     pub use crate::error::{ScenarioError, SimError};
     pub use crate::fluid::FluidGrid;

@@ -336,6 +336,15 @@ fn print_setup(loaded: &Loaded) {
         d.h, d.cells[0], d.cells[1], n[0], n[1]
     );
     println!("fluid      {}", describe_fluid(&s.fluid, &s.domain));
+    if let Some(w) = &s.window {
+        let what = match w {
+            cellflow::components::Follow::Cell(id) => format!("the centroid of cell {}", id.0),
+            cellflow::components::Follow::Interface { speed, start } => {
+                format!("an interface at x = {start:e} m + {speed:e} m/s t")
+            }
+        };
+        println!("window     moves right with {what}, 2h = {:e} m at a time (AdvanceDomain)", 2.0 * d.h);
+    }
     let t = &s.time;
     println!(
         "time       dt = {:e} s, stop = {}, max_steps = {}, {} steps",
@@ -398,6 +407,7 @@ fn describe_fluid(f: &FluidModel, d: &cellflow::resources::Domain) -> String {
             Flow::Poiseuille { centre_speed } => {
                 format!("Poiseuille, centre-line {centre_speed:e} m/s")
             }
+            Flow::Uniform { speed } => format!("uniform {speed:e} m/s (walls sliding)"),
         };
         let mut s = format!(
             "\n           x: {x}; y: {}; undisturbed flow: {flow}; initial field: {}",

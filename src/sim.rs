@@ -13,7 +13,7 @@ use hecs::World;
 use serde::Serialize;
 
 use crate::checkpoint::State;
-use crate::components::{CellId, Membrane, ParticleId, RigidParticle};
+use crate::components::{CellId, DomainShifter, Membrane, ParticleId, RigidParticle};
 use crate::error::{ScenarioError, SimError};
 use crate::fluid::FluidGrid;
 use crate::output::Outputs;
@@ -101,6 +101,17 @@ impl Simulation {
                     npart += 1;
                 }
             }
+        }
+        if let Some(follow) = setup.window {
+            let x = crate::systems::advance_domain::followed_x(&follow, &world, 0.0)
+                .ok_or_else(|| SimError::Setup {
+                    system: "AdvanceDomain".into(),
+                    message: format!("the window follows {follow:?}, which does not exist"),
+                })?;
+            world.spawn((DomainShifter {
+                follow,
+                anchor: x - setup.domain.origin.x,
+            },));
         }
         let (params, fluid) = match &setup.fluid {
             FluidModel::FreeDraining { drag } => (
@@ -241,6 +252,12 @@ impl Simulation {
         s.put_vec2("fluid.velocity", &r.fluid.velocity);
         s.put_vec2("fluid.force", &r.fluid.force);
         s.put("fluid.pressure", r.fluid.pressure.clone());
+        // the bodies still in the window (a moving window drops some)
+        let (mut cells, mut particles) = (Vec::new(), Vec::new());
+        self.for_each_cell(|id, _| cells.push(id.0 as f64));
+        self.for_each_particle(|id, _| particles.push(id.0 as f64));
+        s.put("cells", cells);
+        s.put("particles", particles);
         self.for_each_cell(|id, m| {
             let k = format!("cell.{}", id.0);
             s.put_vec2(format!("{k}.positions"), &m.positions);
@@ -289,6 +306,23 @@ impl Simulation {
         s.fill_vec2("fluid.force", &mut r.fluid.force)?;
         let p = s.get_len("fluid.pressure", Some(r.fluid.pressure.len()))?;
         r.fluid.pressure.copy_from_slice(p);
+        // despawn the bodies the window had dropped (absent lists: none dropped)
+        let kept = |name: &str| s.get(name).ok().map(|v| v.iter().map(|x| *x as u32).collect::<Vec<_>>());
+        let (cells, particles) = (kept("cells"), kept("particles"));
+        let mut gone: Vec<hecs::Entity> = Vec::new();
+        for (e, id) in self.world.query_mut::<(hecs::Entity, &CellId)>() {
+            if cells.as_ref().is_some_and(|c| !c.contains(&id.0)) {
+                gone.push(e);
+            }
+        }
+        for (e, id) in self.world.query_mut::<(hecs::Entity, &ParticleId)>() {
+            if particles.as_ref().is_some_and(|c| !c.contains(&id.0)) {
+                gone.push(e);
+            }
+        }
+        for e in gone {
+            let _ = self.world.despawn(e);
+        }
         for (id, m) in self.world.query_mut::<(&CellId, &mut Membrane)>() {
             let k = format!("cell.{}", id.0);
             s.fill_vec2(&format!("{k}.positions"), &mut m.positions)?;

@@ -4,6 +4,7 @@
 //! `crate::prelude::*` — the API a user's own systems get — and states what it
 //! reads and writes in its header.
 
+pub mod advance_domain;
 pub mod area_penalty;
 pub mod bending_force;
 pub mod clear_forces;
@@ -18,6 +19,7 @@ pub mod spring_force;
 pub mod steady_state;
 pub mod stokes_step;
 
+pub use advance_domain::AdvanceDomain;
 pub use area_penalty::AreaPenalty;
 pub use bending_force::BendingForce;
 pub use clear_forces::ClearForces;
@@ -47,6 +49,7 @@ pub fn register_builtin(r: &mut Registry) {
         .register::<InterpolateVelocity>("InterpolateVelocity", Stage::Interpolate)
         .register::<FreeDrainingVelocity>("FreeDrainingVelocity", Stage::Interpolate)
         .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate)
+        .register::<AdvanceDomain>("AdvanceDomain", Stage::Domain)
         .register::<SteadyState>("SteadyState", Stage::Diagnostics)
         .register::<OverlapCheck>("OverlapCheck", Stage::Diagnostics);
 }

@@ -79,6 +79,10 @@ impl System for StokesStep {
         };
         let res = &mut *ctx.res;
         let dt = res.clock.dt;
+        let moved = self.solve.follow_window(&res.domain);
+        for g in &mut self.lambda {
+            g.shift_columns(moved, res.fluid.nodes[0]);
+        }
         let solver = self.solve.solver().ok_or_else(|| SimError::Setup {
             system: "StokesStep".into(),
             message: "run before setup".into(),
@@ -95,7 +99,10 @@ impl System for StokesStep {
                 RigidBody::new(p, &solver.mesh, res.domain.origin, depth)
             })
             .collect();
-        self.lambda.resize(bodies.len(), LambdaGuess::default());
+        if self.lambda.len() != bodies.len() {
+            // first step, or a particle left the window: start afresh
+            self.lambda = vec![LambdaGuess::default(); bodies.len()];
+        }
         for (b, g) in bodies.iter_mut().zip(&self.lambda) {
             b.start_from(g);
         }

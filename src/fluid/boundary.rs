@@ -40,6 +40,11 @@ pub enum Flow {
         /// U [m/s], the centre-line speed.
         centre_speed: f64,
     },
+    /// Plug flow u = U e_x, the walls sliding at U.
+    Uniform {
+        /// U [m/s]
+        speed: f64,
+    },
 }
 
 impl Flow {
@@ -53,6 +58,7 @@ impl Flow {
                 4.0 * centre_speed * y * (height - y) / (height * height),
                 0.0,
             ),
+            Flow::Uniform { speed } => DVec2::new(speed, 0.0),
         }
     }
 

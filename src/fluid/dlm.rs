@@ -289,6 +289,21 @@ pub struct LambdaGuess {
 }
 
 impl LambdaGuess {
+    /// Follows a window that moved `columns` fine columns right on a grid
+    /// `nx` nodes wide: node (i, j) is now (i − columns, j); multipliers of
+    /// nodes that left the grid are dropped.
+    pub fn shift_columns(&mut self, columns: usize, nx: usize) {
+        if columns == 0 {
+            return;
+        }
+        let old = std::mem::take(&mut self.by_node);
+        self.by_node = old
+            .into_iter()
+            .filter(|(k, _)| k % nx >= columns)
+            .map(|(k, v)| (k - columns, v))
+            .collect();
+    }
+
     /// For checkpoints: the nodes, their multipliers, the boundary multipliers.
     pub fn save(&self) -> crate::checkpoint::State {
         let mut s = crate::checkpoint::State::new();

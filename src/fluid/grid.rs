@@ -80,8 +80,63 @@ impl FluidGrid {
         self.velocity.is_empty()
     }
 
+    /// Moves the window `strides` coarse columns (2·`strides` fine columns)
+    /// to the right (SPEC §9): every row drops its leftmost values and the
+    /// kept ones move left unchanged, bit for bit; the new right columns get
+    /// the undisturbed flow (velocity), zero (force) and the pressure
+    /// extrapolated linearly along the row (which continues the undisturbed
+    /// pressure gradient of a Poiseuille channel). A Dirichlet left end
+    /// takes the undisturbed flow again. `domain` is the window before the
+    /// shift; the caller moves its origin.
+    pub fn shift_columns(&mut self, strides: usize, domain: &Domain) {
+        let [nx, ny] = self.nodes;
+        let c = 2 * strides;
+        assert!(c < nx, "a shift of {c} columns on a grid {nx} wide");
+        let dirichlet_left = self.boundary.x == super::XBoundary::Dirichlet;
+        for j in 0..ny {
+            let row = j * nx..(j + 1) * nx;
+            let u0 = self.boundary.flow.velocity(j as f64 * domain.h, domain.size.y);
+            shift_row(&mut self.velocity[row.clone()], c, |_| u0);
+            shift_row(&mut self.force[row], c, |_| DVec2::ZERO);
+            if dirichlet_left {
+                // the new left end is a boundary again: the undisturbed flow
+                // (a kept interior value there would break the zero net
+                // flux that an all-Dirichlet Stokes problem needs)
+                self.velocity[j * nx] = u0;
+            }
+        }
+        shift_coarse_columns(&mut self.pressure, self.pressure_nodes, strides);
+    }
+
     /// The largest speed on the grid [m/s].
     pub fn max_speed(&self) -> f64 {
         self.velocity.iter().fold(0.0_f64, |m, v| m.max(v.length()))
+    }
+}
+
+/// Drops the first `c` values of `row`, moves the others left and fills the
+/// last `c` with `fill(k)`, k counted from the first new one.
+fn shift_row<T: Copy>(row: &mut [T], c: usize, fill: impl Fn(usize) -> T) {
+    let n = row.len();
+    row.copy_within(c.., 0);
+    for k in 0..c {
+        row[n - c + k] = fill(k);
+    }
+}
+
+/// The pressure part of [`FluidGrid::shift_columns`], for any coarse field
+/// (the solvers' pressure history too): each row of `p` (`nodes` coarse
+/// nodes per direction) drops `strides` values on the left and continues
+/// linearly on the right. An empty `p` stays empty.
+pub fn shift_coarse_columns(p: &mut [f64], nodes: [usize; 2], strides: usize) {
+    let [nx, ny] = nodes;
+    if p.is_empty() || strides == 0 {
+        return;
+    }
+    assert!(strides < nx && nx >= 2, "a shift of {strides} coarse columns on a grid {nx} wide");
+    for j in 0..ny {
+        let row = &mut p[j * nx..(j + 1) * nx];
+        let (a, b) = (row[nx - 2], row[nx - 1]);
+        shift_row(row, strides, |k| b + (b - a) * (k + 1) as f64);
     }
 }

@@ -25,7 +25,7 @@ pub mod mesh;
 pub mod uzawa;
 
 pub use boundary::{Boundary, Flow, XBoundary};
-pub use grid::FluidGrid;
+pub use grid::{FluidGrid, shift_coarse_columns};
 pub use mesh::Mesh;
 pub use uzawa::{SolveReport, SolverSettings, StokesSolver};
 
@@ -43,6 +43,8 @@ use crate::scenario::units::Dim;
 pub struct FluidSolve {
     solver: Option<StokesSolver>,
     force: Vec<DVec2>,
+    /// `Domain::shifts` when the solver's state last matched the window.
+    seen_shifts: u64,
 }
 
 impl FluidSolve {
@@ -75,13 +77,34 @@ impl FluidSolve {
         if let Some(solver) = &self.solver {
             s.put("pressure_history", solver.pressure_history().to_vec());
         }
+        s.put("seen_shifts", vec![self.seen_shifts as f64]);
         s
     }
 
     pub fn load_state(&mut self, s: &crate::checkpoint::State) -> Result<(), String> {
         let solver = self.solver.as_mut().ok_or("restored before setup")?;
         solver.set_pressure_history(s.get("pressure_history")?.to_vec());
+        // absent from checkpoints written before the moving window existed
+        self.seen_shifts = s.get_len("seen_shifts", Some(1)).map_or(0, |v| v[0] as u64);
         Ok(())
+    }
+
+    /// Brings what the solver carries between steps (the pressure history)
+    /// along with a window that moved since the last call, and returns the
+    /// fine columns it moved by (0 when it did not), for the caller's own
+    /// grid-indexed state.
+    pub fn follow_window(&mut self, domain: &crate::resources::Domain) -> usize {
+        let columns = (domain.shifts - self.seen_shifts) as usize;
+        self.seen_shifts = domain.shifts;
+        if columns > 0 {
+            if let Some(solver) = self.solver.as_mut() {
+                let coarse = solver.mesh.coarse;
+                let mut p = solver.pressure_history().to_vec();
+                shift_coarse_columns(&mut p, coarse, columns / 2);
+                solver.set_pressure_history(p);
+            }
+        }
+        columns
     }
 
     /// The solver, once set up.
@@ -100,6 +123,7 @@ impl FluidSolve {
         bodies: &mut [dlm::RigidBody],
         settings: &SolverSettings,
     ) -> Result<SolveReport, SimError> {
+        self.follow_window(&res.domain);
         let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
             system: system.to_string(),
             message: "run before setup".into(),

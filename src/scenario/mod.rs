@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec2;
 use serde::Serialize;
 
-use crate::components::{Material, ParticleShape};
+use crate::components::{CellId, Follow, Material, ParticleShape};
 use crate::error::{Location, ScenarioError};
 use crate::fluid::{Boundary, Flow, XBoundary};
 use crate::membrane::{RestShape, ShapeCache};
@@ -27,6 +27,7 @@ use doc::{Doc, FieldPath, Kind};
 use registry::Registry;
 use schema::{
     BodySpec, Every, FlowSpec, FluidSpec, InitialSpec, LeftSpec, ScenarioFile, ShapeSpec,
+    WindowSpec,
 };
 use units::{Dim, Units};
 
@@ -177,6 +178,8 @@ pub struct Setup {
     pub units: UnitsReport,
     pub domain: Domain,
     pub fluid: FluidModel,
+    /// What the window follows, when it moves.
+    pub window: Option<Follow>,
     pub bodies: Vec<Body>,
     pub time: TimeSetup,
     pub outputs: OutputsSetup,
@@ -660,7 +663,25 @@ fn resolve(
             .transpose()?,
     };
 
-    let pipeline = build_pipeline(&fluid, f.default_systems, f.nan_check, loc, registry, &u)?;
+    // moving window
+    let wp = p.clone().key("window");
+    let window = match f.window {
+        WindowSpec::Fixed => None,
+        WindowSpec::FollowCell { cell } => {
+            let cells = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
+            check(cell < cells, loc, wp.clone().key("cell"), || {
+                format!("expected a cell index below {cells} (the scenario's cells, from 0)")
+            })?;
+            check(!domain.periodic[0], loc, wp.clone(), || {
+                "a moving window needs a domain that is not periodic in x".into()
+            })?;
+            Some(Follow::Cell(CellId(cell as u32)))
+        }
+    };
+
+    // the systems the scenario's other fields imply, beside the defaults
+    let implied: &[&str] = if window.is_some() { &["AdvanceDomain"] } else { &[] };
+    let pipeline = build_pipeline(&fluid, f.default_systems, implied, f.nan_check, loc, registry, &u)?;
     let setup = Setup {
         name: f.name,
         description: f.description,
@@ -678,6 +699,7 @@ fn resolve(
         },
         domain,
         fluid,
+        window,
         bodies,
         time,
         outputs,
@@ -860,12 +882,23 @@ fn fluid_boundary(
                 centre_speed: u.si(Dim::Velocity, centre_speed),
             }
         }
+        FlowSpec::Uniform { speed } => {
+            check(
+                speed.is_finite(),
+                loc,
+                fp.clone().key("flow").key("speed"),
+                || format!("expected a finite speed, got {speed}"),
+            )?;
+            Flow::Uniform {
+                speed: u.si(Dim::Velocity, speed),
+            }
+        }
     };
     check(
         flow == Flow::Rest || !domain.periodic[1],
         loc,
         fp.clone().key("flow"),
-        || "a shear or Poiseuille flow needs walls in y (domain.periodic: (_, false))".into(),
+        || "a shear, Poiseuille or uniform flow needs walls in y (domain.periodic: (_, false))".into(),
     )?;
     let x = match (domain.periodic[0], left) {
         (true, LeftSpec::Dirichlet) => XBoundary::Periodic,
@@ -971,6 +1004,7 @@ pub fn default_systems(fluid: &FluidModel) -> &'static [&'static str] {
 fn build_pipeline(
     fluid: &FluidModel,
     use_defaults: bool,
+    implied: &[&str],
     nan_check: bool,
     loc: &Locator,
     registry: &Registry,
@@ -983,6 +1017,9 @@ fn build_pipeline(
         for name in default_systems(fluid) {
             entries.push((name.to_string(), "()".into(), None));
         }
+    }
+    for name in implied {
+        entries.push((name.to_string(), "()".into(), None));
     }
     if let Some(node) = loc.doc.find(&sp) {
         let Kind::Seq { items } = &node.kind else {

@@ -27,6 +27,9 @@ pub struct ScenarioFile {
     pub units: UnitsSpec,
     pub domain: DomainSpec,
     pub fluid: FluidSpec,
+    /// A window that moves with a cell (SPEC §9); fixed when absent.
+    #[serde(default)]
+    pub window: WindowSpec,
     /// Named membrane materials, used by cells.
     #[serde(default)]
     pub materials: BTreeMap<String, MaterialSpec>,
@@ -62,6 +65,18 @@ pub struct DomainSpec {
     /// Lower-left corner [length].
     #[serde(default)]
     pub origin: DVec2,
+}
+
+/// What the computational window follows (SPEC §9).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum WindowSpec {
+    /// The window stays where it is.
+    #[default]
+    Fixed,
+    /// The window moves right with the centroid of cell `cell` (the index
+    /// among the scenario's cells, compound vesicles included, from 0).
+    FollowCell { cell: usize },
 }
 
 /// The fluid model.
@@ -122,6 +137,12 @@ pub enum FlowSpec {
     Poiseuille {
         /// U [velocity], the centre-line speed.
         centre_speed: f64,
+    },
+    /// u = U everywhere, the walls sliding at U: a plug flow that carries
+    /// bodies without deforming them (tests of the moving window).
+    Uniform {
+        /// U [velocity]
+        speed: f64,
     },
 }
 
