@@ -80,7 +80,7 @@ enum Command {
     /// them.
     Validate {
         /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
-        /// compound_vesicle_poiseuille.
+        /// compound_vesicle_poiseuille, tank_treading.
         case: String,
         /// Output folder [default: out/validate/<case>/, or <case>-quick/ with --quick].
         #[arg(long)]
@@ -88,6 +88,11 @@ enum Command {
         /// The coarse version (minutes instead of hours).
         #[arg(long)]
         quick: bool,
+        /// Run only this run folder of the case (e.g. II_s0.70); the others
+        /// that have ended are still tabulated. Lets several processes share
+        /// a case's runs.
+        #[arg(long, value_name = "FOLDER")]
+        only: Option<String>,
         /// Worker threads [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
@@ -132,6 +137,7 @@ fn main() -> ExitCode {
             case,
             out,
             quick,
+            only,
             threads,
         } => {
             if let Some(n) = threads {
@@ -148,6 +154,7 @@ fn main() -> ExitCode {
                     })
                 }),
                 quick,
+                only,
             };
             match cellflow::validate::run(&case, &opts, &registry) {
                 Ok(()) => {
@@ -343,7 +350,10 @@ fn print_setup(loaded: &Loaded) {
                 format!("an interface at x = {start:e} m + {speed:e} m/s t")
             }
         };
-        println!("window     moves right with {what}, 2h = {:e} m at a time (AdvanceDomain)", 2.0 * d.h);
+        println!(
+            "window     moves right with {what}, 2h = {:e} m at a time (AdvanceDomain)",
+            2.0 * d.h
+        );
     }
     let t = &s.time;
     println!(

@@ -103,11 +103,12 @@ impl Simulation {
             }
         }
         if let Some(follow) = setup.window {
-            let x = crate::systems::advance_domain::followed_x(&follow, &world, 0.0)
-                .ok_or_else(|| SimError::Setup {
+            let x = crate::systems::advance_domain::followed_x(&follow, &world, 0.0).ok_or_else(
+                || SimError::Setup {
                     system: "AdvanceDomain".into(),
                     message: format!("the window follows {follow:?}, which does not exist"),
-                })?;
+                },
+            )?;
             world.spawn((DomainShifter {
                 follow,
                 anchor: x - setup.domain.origin.x,
@@ -307,7 +308,11 @@ impl Simulation {
         let p = s.get_len("fluid.pressure", Some(r.fluid.pressure.len()))?;
         r.fluid.pressure.copy_from_slice(p);
         // despawn the bodies the window had dropped (absent lists: none dropped)
-        let kept = |name: &str| s.get(name).ok().map(|v| v.iter().map(|x| *x as u32).collect::<Vec<_>>());
+        let kept = |name: &str| {
+            s.get(name)
+                .ok()
+                .map(|v| v.iter().map(|x| *x as u32).collect::<Vec<_>>())
+        };
         let (cells, particles) = (kept("cells"), kept("particles"));
         let mut gone: Vec<hecs::Entity> = Vec::new();
         for (e, id) in self.world.query_mut::<(hecs::Entity, &CellId)>() {

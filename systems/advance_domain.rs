@@ -83,7 +83,10 @@ impl System for AdvanceDomain {
             ));
         }
         if followed_x(&s.follow, world, 0.0).is_none() {
-            return Err(setup_error(&format!("follows {:?}, which does not exist", s.follow)));
+            return Err(setup_error(&format!(
+                "follows {:?}, which does not exist",
+                s.follow
+            )));
         }
         Ok(())
     }
@@ -125,7 +128,10 @@ fn drop_left_behind(world: &mut World, res: &mut Resources, t: f64) {
             gone.push((e, format!("cell{}", id.0)));
         }
     }
-    for (e, id, p) in world.query::<(Entity, &ParticleId, &RigidParticle)>().iter() {
+    for (e, id, p) in world
+        .query::<(Entity, &ParticleId, &RigidParticle)>()
+        .iter()
+    {
         if p.centre.x - p.shape.bounding_radius() < left {
             gone.push((e, format!("particle{}", id.0)));
         }
@@ -133,7 +139,8 @@ fn drop_left_behind(world: &mut World, res: &mut Resources, t: f64) {
     gone.sort_by(|a, b| a.1.cmp(&b.1));
     for (e, name) in gone {
         let _ = world.despawn(e);
-        res.counters.record(&format!("AdvanceDomain.dropped.{name}"), t);
+        res.counters
+            .record(&format!("AdvanceDomain.dropped.{name}"), t);
     }
 }
 

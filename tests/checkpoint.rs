@@ -51,19 +51,6 @@ fn write(dir: &Path, text: &str) -> PathBuf {
     f
 }
 
-/// `cellflow run SCENARIO --quiet --out OUT [extra]`, which must succeed.
-fn run_into(scenario: &Path, out: &Path, extra: &[&str]) {
-    let mut args = vec![
-        "run",
-        scenario.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    ok(&args);
-}
-
 /// The files of `a` and `b` that must agree byte for byte.
 fn assert_same_outputs(a: &Path, b: &Path, files: &[&str]) {
     for f in files {

@@ -54,14 +54,20 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
         ),
         case(
             "a moving window that follows a cell the scenario lacks",
-            ns.replace("    materials:", "    window: FollowCell(cell: 1),\n    materials:"),
+            ns.replace(
+                "    materials:",
+                "    window: FollowCell(cell: 1),\n    materials:",
+            ),
             &[],
             &[":7:", "window.cell", "below 1"],
         ),
         case(
             "a moving window on a periodic domain",
             ns.replace("h: 0.25)", "h: 0.25, periodic: (true, false))")
-                .replace("    materials:", "    window: FollowCell(cell: 0),\n    materials:"),
+                .replace(
+                    "    materials:",
+                    "    window: FollowCell(cell: 0),\n    materials:",
+                ),
             &[],
             &[":7:", "window", "not periodic in x"],
         ),

@@ -29,7 +29,11 @@ fn channel(length: f64, x: f64, flow: &str, window: bool, stop_ms: f64) -> Strin
     time: (dt: 5e-4, stop: {stop_ms:?}),
     outputs: (csv: (every: Steps(50))),
 )"#,
-        window = if window { "window: FollowCell(cell: 0)," } else { "" },
+        window = if window {
+            "window: FollowCell(cell: 0),"
+        } else {
+            ""
+        },
     )
 }
 
@@ -99,7 +103,11 @@ fn a_shift_keeps_the_kept_columns_bit_for_bit() {
             assert_eq!(&row[..cx - 1], &old[1..]);
             // the new coarse column continues the row linearly
             let expect = 2.0 * old[cx - 1] - old[cx - 2];
-            assert!((row[cx - 1] - expect).abs() <= 1e-15, "{} vs {expect}", row[cx - 1]);
+            assert!(
+                (row[cx - 1] - expect).abs() <= 1e-15,
+                "{} vs {expect}",
+                row[cx - 1]
+            );
         }
     }
 }
@@ -114,23 +122,40 @@ fn a_cell_in_plug_flow_keeps_its_place_in_the_window() {
         &channel(20.0, 6.0, "Uniform(speed: 1.0)", true, 1.0),
         &[],
     );
-    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
     let (cells, domain) = (rows(&o.join("cells.csv")), rows(&o.join("domain.csv")));
     let (h, u) = (0.25e-6, 1e-2);
     let anchor = cells[0]["cx"] - domain[0]["x_origin"];
     for (c, d) in cells.iter().zip(&domain) {
         let rel = c["cx"] - d["x_origin"] - anchor;
         // 1e-12 m: the round-off of positions ~1e-5 m
-        assert!((-1e-12..2.0 * h + 1e-12).contains(&rel), "t = {}: {rel:e} m from the anchor", c["t"]);
+        assert!(
+            (-1e-12..2.0 * h + 1e-12).contains(&rel),
+            "t = {}: {rel:e} m from the anchor",
+            c["t"]
+        );
         // the cell moves with the plug flow: 1e-6 of the distance allows for
         // the solver tolerance (1e-8) and round-off, not for a lag
         let moved = c["cx"] - cells[0]["cx"];
-        assert!((moved - u * c["t"]).abs() <= 1e-6 * u * c["t"] + 1e-15, "t = {}: moved {moved:e} m", c["t"]);
+        assert!(
+            (moved - u * c["t"]).abs() <= 1e-6 * u * c["t"] + 1e-15,
+            "t = {}: moved {moved:e} m",
+            c["t"]
+        );
         assert_eq!(d["shifts"], 2.0 * (d["x_origin"] / (2.0 * h)).round());
     }
     // 10 µm travelled: 19 shifts of 0.5 µm (the 20th is due at exactly 1 ms)
     let last = domain.last().unwrap();
-    assert!((38.0..=40.0).contains(&last["shifts"]), "{} columns", last["shifts"]);
+    assert!(
+        (38.0..=40.0).contains(&last["shifts"]),
+        "{} columns",
+        last["shifts"]
+    );
 }
 
 /// A cell in Poiseuille flow followed by a 40 µm window against the same
@@ -147,9 +172,19 @@ fn a_cell_in_plug_flow_keeps_its_place_in_the_window() {
 fn a_shift_does_not_perturb_the_solution() {
     let flow = "Poiseuille(centre_speed: 1.0)";
     let (r, w) = run_scenario("window_moving", &channel(40.0, 16.0, flow, true, 1.0), &[]);
-    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
     let (r, f) = run_scenario("window_fixed", &channel(100.0, 40.0, flow, false, 1.0), &[]);
-    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
     let (a, b) = (rows(&w.join("cells.csv")), rows(&f.join("cells.csv")));
     assert_eq!(a.len(), b.len());
     let shifts = rows(&w.join("domain.csv")).last().unwrap()["shifts"];
@@ -157,7 +192,11 @@ fn a_shift_does_not_perturb_the_solution() {
     for (p, q) in a.iter().zip(&b) {
         let dx = (p["cx"] + 24e-6 - q["cx"]).abs();
         let dy = (p["cy"] - q["cy"]).abs();
-        assert!(dx < 1e-10 && dy < 1e-10, "t = {}: differs by ({dx:e}, {dy:e}) m", p["t"]);
+        assert!(
+            dx < 1e-10 && dy < 1e-10,
+            "t = {}: differs by ({dx:e}, {dy:e}) m",
+            p["t"]
+        );
     }
 }
 
@@ -176,12 +215,7 @@ fn a_run_with_shifts_and_a_dropped_cell_resumes_to_the_same_bytes() {
     let f = dir.join("s.ron");
     std::fs::write(&f, text).unwrap();
     let (full, part) = (dir.join("full"), dir.join("part"));
-    let run = |out: &Path, extra: &[&str]| {
-        let mut args = vec!["run", f.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()];
-        args.extend_from_slice(extra);
-        ok(&args);
-    };
-    run(&full, &[]);
+    run_into(&f, &full, &[]);
     let summary = read_json(&full.join("summary.json"));
     let dropped = summary["counters"]["AdvanceDomain.dropped.cell1"]["last"]
         .as_f64()
@@ -189,12 +223,18 @@ fn a_run_with_shifts_and_a_dropped_cell_resumes_to_the_same_bytes() {
     let cells = rows(&full.join("cells.csv"));
     assert!(cells.iter().any(|r| r["cell"] == 1.0) && cells.last().unwrap()["cell"] == 0.0);
     assert!(
-        cells.iter().filter(|r| r["cell"] == 1.0).all(|r| r["t"] < dropped),
+        cells
+            .iter()
+            .filter(|r| r["cell"] == 1.0)
+            .all(|r| r["t"] < dropped),
         "no rows for cell 1 after it was dropped at {dropped:e} s"
     );
     // stop after the drop (at 0.11 ms, step 215) and resume to the end
-    assert!(dropped < 700.0 * 5e-7, "dropped before the stop, at {dropped:e} s");
-    run(&part, &["--steps", "700"]);
+    assert!(
+        dropped < 700.0 * 5e-7,
+        "dropped before the stop, at {dropped:e} s"
+    );
+    run_into(&f, &part, &["--steps", "700"]);
     ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
     for file in ["cells.csv", "domain.csv"] {
         assert!(

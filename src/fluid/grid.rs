@@ -95,7 +95,10 @@ impl FluidGrid {
         let dirichlet_left = self.boundary.x == super::XBoundary::Dirichlet;
         for j in 0..ny {
             let row = j * nx..(j + 1) * nx;
-            let u0 = self.boundary.flow.velocity(j as f64 * domain.h, domain.size.y);
+            let u0 = self
+                .boundary
+                .flow
+                .velocity(j as f64 * domain.h, domain.size.y);
             shift_row(&mut self.velocity[row.clone()], c, |_| u0);
             shift_row(&mut self.force[row], c, |_| DVec2::ZERO);
             if dirichlet_left {
@@ -133,7 +136,10 @@ pub fn shift_coarse_columns(p: &mut [f64], nodes: [usize; 2], strides: usize) {
     if p.is_empty() || strides == 0 {
         return;
     }
-    assert!(strides < nx && nx >= 2, "a shift of {strides} coarse columns on a grid {nx} wide");
+    assert!(
+        strides < nx && nx >= 2,
+        "a shift of {strides} coarse columns on a grid {nx} wide"
+    );
     for j in 0..ny {
         let row = &mut p[j * nx..(j + 1) * nx];
         let (a, b) = (row[nx - 2], row[nx - 1]);

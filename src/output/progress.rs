@@ -55,10 +55,7 @@ impl Observer for Progress {
         if let Some(b) = &self.bar {
             if c.step % 16 == 0 || c.step == total {
                 b.set_position(c.step);
-                b.set_message(format!(
-                    "t = {:.4e} s  {:.0} steps/s",
-                    c.time, rate
-                ));
+                b.set_message(format!("t = {:.4e} s  {:.0} steps/s", c.time, rate));
             }
         } else if !self.quiet && self.last_line.elapsed() >= self.every {
             self.last_line = Instant::now();

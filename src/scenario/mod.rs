@@ -680,8 +680,20 @@ fn resolve(
     };
 
     // the systems the scenario's other fields imply, beside the defaults
-    let implied: &[&str] = if window.is_some() { &["AdvanceDomain"] } else { &[] };
-    let pipeline = build_pipeline(&fluid, f.default_systems, implied, f.nan_check, loc, registry, &u)?;
+    let implied: &[&str] = if window.is_some() {
+        &["AdvanceDomain"]
+    } else {
+        &[]
+    };
+    let pipeline = build_pipeline(
+        &fluid,
+        f.default_systems,
+        implied,
+        f.nan_check,
+        loc,
+        registry,
+        &u,
+    )?;
     let setup = Setup {
         name: f.name,
         description: f.description,
@@ -898,7 +910,10 @@ fn fluid_boundary(
         flow == Flow::Rest || !domain.periodic[1],
         loc,
         fp.clone().key("flow"),
-        || "a shear, Poiseuille or uniform flow needs walls in y (domain.periodic: (_, false))".into(),
+        || {
+            "a shear, Poiseuille or uniform flow needs walls in y (domain.periodic: (_, false))"
+                .into()
+        },
     )?;
     let x = match (domain.periodic[0], left) {
         (true, LeftSpec::Dirichlet) => XBoundary::Periodic,

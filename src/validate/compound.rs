@@ -12,7 +12,10 @@
 
 use std::path::Path;
 
-use super::{Options, Table, cell, read_columns, run_folder};
+use super::{
+    Options, SETTLED_COLUMNS, Settled, Table, capillary_number, cell, read_columns, run_folder,
+    stats,
+};
 use crate::prelude::*;
 
 /// (s*, φ, ψ [deg], v_tt, Ω/Gs) at Ca = 10 (B).
@@ -41,20 +44,12 @@ struct Row {
     phi: f64,
     /// The bending capillary number µ Gs R0³ / κ_c, κ_c = kb l0 / 4.
     ca: f64,
-    /// Simulated time [strain units] and whether SteadyState ended the run.
-    strain: f64,
-    steady: bool,
-    psi: f64,
-    psi_lo: f64,
-    psi_hi: f64,
-    vtt: f64,
+    /// ψ, v_tt over the last three strain units.
+    settled: Settled,
     omega: f64,
-    max_strain: f64,
     nodes_in_particle: f64,
     min_gap: f64,
     seconds: f64,
-    /// (strain, ψ [deg]) history.
-    history: Vec<(f64, f64)>,
 }
 
 pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
@@ -76,20 +71,23 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
                     .to_string(),
             ];
             sets.extend(extra.iter().map(|x| x.to_string()));
-            let sim = run_folder(&dir, "compound_vesicle_shear", &sets, registry)?;
+            let Some(sim) = run_folder(opts, &dir, "compound_vesicle_shear", &sets, registry)?
+            else {
+                continue;
+            };
             let row = analyse(s, phi, &dir, &sim)?;
             let r = reference(s, phi);
             eprintln!(
                 "compound_vesicle_shear s* = {s}, phi = {phi}: psi = {:.2} deg [{:.2}, {:.2}] (reference {:.2} at Ca = 10), v_tt = {:.3}, Omega/Gs = {:.3}, Ca = {:.1}, {:.1} strain units{}",
-                row.psi,
-                row.psi_lo,
-                row.psi_hi,
+                row.settled.psi,
+                row.settled.psi_lo,
+                row.settled.psi_hi,
                 r.map_or(f64::NAN, |r| r.0),
-                row.vtt,
+                row.settled.vtt,
                 row.omega,
                 row.ca,
-                row.strain,
-                if row.steady { " (steady)" } else { "" }
+                row.settled.strain,
+                if row.settled.steady { " (steady)" } else { "" }
             );
             rows.push(row);
             write_tables(&opts.out, &rows)?;
@@ -100,46 +98,20 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
 
 fn analyse(s: f64, phi: f64, dir: &Path, sim: &Simulation) -> Result<Row, String> {
     let gs = sim.res.params.shear_rate.unwrap_or(1.0);
-    let mut ca = f64::NAN;
-    sim.for_each_cell(|_, m| {
-        let kappa = m.material.bending_stiffness * m.rest_length / 4.0;
-        ca = sim.res.params.viscosity * gs * m.radius.powi(3) / kappa;
-    });
-    let cells = read_columns(
-        &dir.join("cells.csv"),
-        ("cell", "0"),
-        &["t", "angle", "tt_velocity", "max_strain"],
-    )?;
+    let settled = Settled::of(dir, sim, 3.0)?;
     let parts = read_columns(
         &dir.join("particles.csv"),
         ("particle", "0"),
         &["t", "omega"],
     )?;
-    let t_end = cells.last().map_or(0.0, |r| r[0]);
-    let from = t_end - 3.0 / gs;
-    let tail: Vec<&Vec<f64>> = cells.iter().filter(|r| r[0] > from).collect();
-    let mean = |v: &mut dyn Iterator<Item = f64>| {
-        let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-        s / n.max(1) as f64
-    };
-    let deg = |r: &Vec<f64>| r[1].to_degrees();
+    let from = (settled.strain - 3.0) / gs;
     let c = &sim.res.counters;
     Ok(Row {
         s,
         phi,
-        ca,
-        strain: t_end * gs,
-        steady: matches!(c.get("SteadyState.time"), Some(x) if x.samples > 0),
-        psi: mean(&mut tail.iter().map(|r| deg(r))),
-        psi_lo: tail.iter().map(|r| deg(r)).fold(f64::INFINITY, f64::min),
-        psi_hi: tail
-            .iter()
-            .map(|r| deg(r))
-            .fold(f64::NEG_INFINITY, f64::max),
-        // clockwise tank-treading is negative in cells.csv; the reference gives magnitudes
-        vtt: mean(&mut tail.iter().map(|r| r[2])).abs(),
-        omega: mean(&mut parts.iter().filter(|r| r[0] > from).map(|r| r[1] / gs)),
-        max_strain: cells.iter().map(|r| r[3]).fold(0.0, f64::max),
+        ca: capillary_number(sim),
+        settled,
+        omega: stats(parts.iter().filter(|r| r[0] > from).map(|r| r[1] / gs)).0,
         nodes_in_particle: c
             .get("OverlapCheck.nodes_in_particles")
             .map_or(f64::NAN, |x| x.max),
@@ -147,7 +119,6 @@ fn analyse(s: f64, phi: f64, dir: &Path, sim: &Simulation) -> Result<Row, String
             .get("OverlapCheck.min_particle_gap")
             .map_or(f64::NAN, |x| x.last),
         seconds: sim.wall_seconds,
-        history: cells.iter().map(|r| (r[0] * gs, deg(r))).collect(),
     })
 }
 
@@ -158,52 +129,41 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
          range there; v_tt: mean tangential membrane velocity / (Gs R0/2); Ω: the disk's angular velocity.\n\
          Reference: reference/validation.md §3 (boundary integral, inextensible, Ca = 10, unbounded shear).\n\n",
         &[
-            ("s*", "s"),
-            ("φ", "phi"),
-            ("Ca", "ca"),
-            ("strain units", "strain_units"),
-            ("", "steady"),
-            ("ψ [deg] (range)", "psi_deg"),
-            ("", "psi_lo"),
-            ("", "psi_hi"),
-            ("reference ψ", "ref_psi"),
-            ("ψ − ref", ""),
-            ("v_tt", "vtt"),
-            ("ref", "ref_vtt"),
-            ("Ω/Gs", "omega_over_gs"),
-            ("ref", "ref_omega"),
-            ("max spring strain", "max_strain"),
-            ("nodes in disk (max)", "nodes_in_particle"),
-            ("min gap [µm]", "min_gap_m"),
-            ("wall s", "seconds"),
-        ],
+            &[("s*", "s"), ("φ", "phi"), ("Ca", "ca")][..],
+            &SETTLED_COLUMNS,
+            &[
+                ("v_tt", "vtt"),
+                ("ref", "ref_vtt"),
+                ("Ω/Gs", "omega_over_gs"),
+                ("ref", "ref_omega"),
+                ("max spring strain", "max_strain"),
+                ("nodes in disk (max)", "nodes_in_particle"),
+                ("min gap [µm]", "min_gap_m"),
+                ("wall s", "seconds"),
+            ],
+        ]
+        .concat(),
     );
     for r in rows {
         let (rp, rv, ro) = reference(r.s, r.phi).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-        let steady = if r.steady { " (steady)" } else { "" };
-        t.row(&[
+        let st = &r.settled;
+        let mut cells = vec![
             cell(r.s, r.s),
             cell(r.phi, r.phi),
             cell(format!("{:.1}", r.ca), r.ca),
-            cell(format!("{:.1}{steady}", r.strain), r.strain),
-            cell("", r.steady),
-            cell(
-                format!("{:.2} ({:.2}–{:.2})", r.psi, r.psi_lo, r.psi_hi),
-                r.psi,
-            ),
-            cell("", r.psi_lo),
-            cell("", r.psi_hi),
-            cell(format!("{rp:.2}"), rp),
-            cell(format!("{:+.2}", r.psi - rp), ""),
-            cell(format!("{:.3}", r.vtt), r.vtt),
+        ];
+        cells.extend(st.cells(rp));
+        cells.extend([
+            cell(format!("{:.3}", st.vtt), st.vtt),
             cell(format!("{rv:.3}"), rv),
             cell(format!("{:.3}", r.omega), r.omega),
             cell(format!("{ro:.3}"), ro),
-            cell(format!("{:.2e}", r.max_strain), r.max_strain),
+            cell(format!("{:.2e}", st.max_strain), st.max_strain),
             cell(r.nodes_in_particle, r.nodes_in_particle),
             cell(format!("{:.3}", r.min_gap * 1e6), r.min_gap),
             cell(format!("{:.0}", r.seconds), r.seconds),
         ]);
+        t.row(&cells);
     }
     t.write(dir, "compound_vesicle_shear")
 }
@@ -239,7 +199,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         chart
             .draw_series(mine.iter().map(|r| {
                 PathElement::new(
-                    vec![(r.phi, r.psi_lo), (r.phi, r.psi_hi)],
+                    vec![(r.phi, r.settled.psi_lo), (r.phi, r.settled.psi_hi)],
                     c.stroke_width(2),
                 )
             }))
@@ -249,40 +209,26 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         chart
             .draw_series(
                 mine.iter()
-                    .map(|r| Circle::new((r.phi, r.psi), 4, c.filled())),
+                    .map(|r| Circle::new((r.phi, r.settled.psi), 4, c.filled())),
             )
             .map_err(e)?;
     }
     super::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-    let strain_end = rows
+    let series: Vec<(String, Vec<(f64, f64)>)> = rows
         .iter()
-        .filter_map(|r| r.history.last().map(|h| h.0))
-        .fold(1.0_f64, f64::max);
-    let mut chart = super::chart(
+        .map(|r| {
+            (
+                format!("s* = {}, φ = {}", r.s, r.phi),
+                r.settled.history.clone(),
+            )
+        })
+        .collect();
+    super::histories(
         &bottom,
         "ψ over time",
-        0.0..strain_end,
         0.0..50.0,
         ("strain Gs t", "ψ [deg]"),
+        &series,
     )?;
-    let palette = [
-        RED,
-        BLUE,
-        GREEN,
-        MAGENTA,
-        CYAN,
-        BLACK,
-        RGBColor(255, 128, 0),
-        RGBColor(128, 0, 255),
-    ];
-    for (k, r) in rows.iter().enumerate() {
-        let c = palette[k % palette.len()];
-        chart
-            .draw_series(LineSeries::new(r.history.iter().copied(), c))
-            .map_err(e)?
-            .label(format!("s* = {}, φ = {}", r.s, r.phi))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-    }
-    super::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(|e| e.to_string())
 }

@@ -249,7 +249,9 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         // the h = 1/128 run of the validation was started by hand
         let sets = vec![format!("domain.h={h:?}"), format!("time.stop={stop:?}")];
         let t0 = Instant::now();
-        let sim = run_folder(&dir, "jeffery_ellipse", &sets, registry)?;
+        let Some(sim) = run_folder(opts, &dir, "jeffery_ellipse", &sets, registry)? else {
+            continue;
+        };
         let history = read_columns(
             &dir.join("particles.csv"),
             ("particle", "0"),

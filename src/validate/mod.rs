@@ -23,10 +23,17 @@
 //!   near the wall to the centre line, φ = 0.2, 0.3, 0.4 (seed Figs.
 //!   2.8–2.9), Stokes, to 10 ms. `--quick`: φ = 0.2 and 0.3 on a grid twice
 //!   as coarse, and φ = 0.2 again at solver tolerance 1e-3.
+//! - `tank_treading`: a red blood cell tank-treading in shear between walls,
+//!   2R0/H = 0.8, the steady inclination and tank-treading velocity against
+//!   s* = 0.6–0.9 (and 0.99 against the rigid cylinder) for the seed's
+//!   boundary cases I–III (seed Fig. 3.4; validation.md §4), each run
+//!   stopped by `SteadyState`. `--quick`: case II at s* = 0.7 on a grid
+//!   twice as coarse in a 20 µm window.
 
 mod compound;
 mod jeffery;
 mod poiseuille;
+mod tank_treading;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -42,6 +49,8 @@ pub const CASES: &[&str] = &[
     "jeffery_circle",
     "jeffery_ellipse",
     "compound_vesicle_shear",
+    "compound_vesicle_poiseuille",
+    "tank_treading",
 ];
 
 /// The shipped scenarios the cases start from, built into the binary.
@@ -62,6 +71,10 @@ const SCENARIOS: &[(&str, &str)] = &[
         "compound_vesicle_poiseuille",
         include_str!("../../scenarios/compound_vesicle_poiseuille.ron"),
     ),
+    (
+        "tank_treading",
+        include_str!("../../scenarios/tank_treading.ron"),
+    ),
 ];
 
 /// What a validation run is asked to do.
@@ -69,6 +82,10 @@ pub struct Options {
     pub out: PathBuf,
     /// The coarse version (minutes instead of hours).
     pub quick: bool,
+    /// Run only the run folder of this name (others that have ended are
+    /// still read back into the table): lets several processes share a
+    /// case's runs.
+    pub only: Option<String>,
 }
 
 /// Runs `case`, printing a line per run; the table and plot go to `opts.out`.
@@ -79,6 +96,7 @@ pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String
         "jeffery_ellipse" => jeffery::ellipse(opts, registry),
         "compound_vesicle_shear" => compound::shear(opts, registry),
         "compound_vesicle_poiseuille" => poiseuille::poiseuille(opts, registry),
+        "tank_treading" => tank_treading::tank_treading(opts, registry),
         _ => Err(format!(
             "unknown case `{case}`; known: {}",
             CASES.join(", ")
@@ -188,6 +206,150 @@ impl Table {
     }
 }
 
+/// The mean, smallest and largest of `values` (NaN for none).
+fn stats(values: impl Iterator<Item = f64>) -> (f64, f64, f64) {
+    let (sum, n, lo, hi) = values.fold(
+        (0.0, 0usize, f64::INFINITY, f64::NEG_INFINITY),
+        |(s, n, lo, hi), x| (s + x, n + 1, lo.min(x), hi.max(x)),
+    );
+    if n == 0 {
+        (f64::NAN, f64::NAN, f64::NAN)
+    } else {
+        (sum / n as f64, lo, hi)
+    }
+}
+
+/// How a tank-treading cell settled: the last `strain_units` of cell 0's
+/// rows in cells.csv, for the shear cases.
+struct Settled {
+    /// Simulated time [strain units] and whether SteadyState ended the run.
+    strain: f64,
+    steady: bool,
+    /// ψ [deg]: mean, smallest and largest over the tail.
+    psi: f64,
+    psi_lo: f64,
+    psi_hi: f64,
+    /// |v_tt| / (γ̇R0/2), mean over the tail (clockwise tank-treading is
+    /// negative in cells.csv; the references give magnitudes).
+    vtt: f64,
+    /// Largest spring strain over the whole run.
+    max_strain: f64,
+    /// (strain, ψ [deg]) history.
+    history: Vec<(f64, f64)>,
+}
+
+/// The columns of [`Settled::cells`].
+const SETTLED_COLUMNS: [(&str, &str); 7] = [
+    ("strain units", "strain_units"),
+    ("", "steady"),
+    ("ψ [deg] (range)", "psi_deg"),
+    ("", "psi_lo"),
+    ("", "psi_hi"),
+    ("reference ψ", "ref_psi"),
+    ("ψ − ref", ""),
+];
+
+impl Settled {
+    /// From run folder `dir` of `sim`, over the last `strain_units`.
+    fn of(dir: &Path, sim: &Simulation, strain_units: f64) -> Result<Self, String> {
+        let gs = sim.res.params.shear_rate.unwrap_or(1.0);
+        let cells = read_columns(
+            &dir.join("cells.csv"),
+            ("cell", "0"),
+            &["t", "angle", "tt_velocity", "max_strain"],
+        )?;
+        let t_end = cells.last().map_or(0.0, |r| r[0]);
+        let tail: Vec<&Vec<f64>> = cells
+            .iter()
+            .filter(|r| r[0] > t_end - strain_units / gs)
+            .collect();
+        let (psi, psi_lo, psi_hi) = stats(tail.iter().map(|r| r[1].to_degrees()));
+        Ok(Settled {
+            strain: t_end * gs,
+            steady: matches!(sim.res.counters.get("SteadyState.time"), Some(x) if x.samples > 0),
+            psi,
+            psi_lo,
+            psi_hi,
+            vtt: stats(tail.iter().map(|r| r[2])).0.abs(),
+            max_strain: cells.iter().map(|r| r[3]).fold(0.0, f64::max),
+            history: cells
+                .iter()
+                .map(|r| (r[0] * gs, r[1].to_degrees()))
+                .collect(),
+        })
+    }
+
+    /// The cells of [`SETTLED_COLUMNS`], against the reference ψ `ref_psi`.
+    fn cells(&self, ref_psi: f64) -> Vec<(String, String)> {
+        let steady = if self.steady { " (steady)" } else { "" };
+        vec![
+            cell(format!("{:.1}{steady}", self.strain), self.strain),
+            cell("", self.steady),
+            cell(
+                format!("{:.2} ({:.2}–{:.2})", self.psi, self.psi_lo, self.psi_hi),
+                self.psi,
+            ),
+            cell("", self.psi_lo),
+            cell("", self.psi_hi),
+            cell(format!("{ref_psi:.2}"), ref_psi),
+            cell(format!("{:+.2}", self.psi - ref_psi), ""),
+        ]
+    }
+}
+
+/// The bending capillary number µ γ̇ R0³ / κ_c of the first cell of a
+/// sheared run, κ_c = kb l0 / 4 the bending rigidity of the spring
+/// network's continuum limit (E_b = kb/2 Σ tan²(θ/2) ≈ κ_c/2 ∮ c² ds).
+fn capillary_number(sim: &Simulation) -> f64 {
+    let gs = sim.res.params.shear_rate.unwrap_or(f64::NAN);
+    let mut ca = f64::NAN;
+    sim.for_each_cell(|id, m| {
+        if id.0 == 0 {
+            let kappa = m.material.bending_stiffness * m.rest_length / 4.0;
+            ca = sim.res.params.viscosity * gs * m.radius.powi(3) / kappa;
+        }
+    });
+    ca
+}
+
+/// Line colours of the plots' history panels.
+const PALETTE: [plotters::style::RGBColor; 8] = [
+    plotters::style::RED,
+    plotters::style::BLUE,
+    plotters::style::GREEN,
+    plotters::style::MAGENTA,
+    plotters::style::CYAN,
+    plotters::style::BLACK,
+    plotters::style::RGBColor(255, 128, 0),
+    plotters::style::RGBColor(128, 0, 255),
+];
+
+/// A panel of time histories on `area`: one line per (label, points), from
+/// t = 0 to the longest, colours from [`PALETTE`], legend lower right.
+fn histories<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    y: std::ops::Range<f64>,
+    axes: (&str, &str),
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let end = series
+        .iter()
+        .filter_map(|s| s.1.last().map(|p| p.0))
+        .fold(1.0_f64, f64::max);
+    let mut chart = chart(area, caption, 0.0..end, y, axes)?;
+    for (k, (label, points)) in series.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(points.iter().copied(), c))
+            .map_err(|e| e.to_string())?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    legend(&mut chart, SeriesLabelPosition::LowerRight)
+}
+
 /// A white PNG canvas of `size` pixels at `path`, fonts registered.
 fn canvas(
     path: &Path,
@@ -275,12 +437,15 @@ fn scenario_text(name: &str, sets: &[String], registry: &Registry) -> Result<Loa
 /// `dir`, continuing from the folder's checkpoint when it holds the same
 /// scenario (a validation stopped earlier), and returns the final state. A
 /// run that already ended there is read back from its checkpoint, not run.
+/// With `opts.only` naming another folder, a run that has not ended is
+/// skipped (`None`).
 fn run_folder(
+    opts: &Options,
     dir: &Path,
     name: &str,
     sets: &[String],
     registry: &Registry,
-) -> Result<Simulation, String> {
+) -> Result<Option<Simulation>, String> {
     let loaded = scenario_text(name, sets, registry)?;
     let want = scenario_hash(&loaded.setup);
     let threads = rayon::current_num_threads();
@@ -296,7 +461,11 @@ fn run_folder(
             .is_some_and(|v| v["status"] == "done" || v["status"].get("stopped").is_some());
     if ended {
         let (sim, _) = crate::checkpoint::restore(dir, registry)?;
-        return Ok(sim);
+        return Ok(Some(sim));
+    }
+    let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
+    if opts.only.is_some() && opts.only != folder {
+        return Ok(None);
     }
     let (mut sim, mut outputs) = if resumable {
         let (sim, o) = crate::checkpoint::resume(dir, threads, registry)?;
@@ -321,7 +490,7 @@ fn run_folder(
         &mut progress,
     )
     .map_err(|e| e.to_string())?;
-    Ok(sim)
+    Ok(Some(sim))
 }
 
 #[cfg(test)]

@@ -53,7 +53,10 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
             ),
         ];
         sets.extend(extra.iter().map(|x| x.to_string()));
-        let sim = run_folder(&dir, "compound_vesicle_poiseuille", &sets, registry)?;
+        let Some(sim) = run_folder(opts, &dir, "compound_vesicle_poiseuille", &sets, registry)?
+        else {
+            continue;
+        };
         let row = analyse(phi, tol, &dir, &sim)?;
         eprintln!(
             "compound_vesicle_poiseuille phi = {phi}, tolerance {tol:e}: disk at {:.3} um, membrane centroid at {:.3} um after {:.2} ms (centre line 5 um; within 0.5 um at {}), heading {:.2} deg",

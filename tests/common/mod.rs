@@ -27,15 +27,26 @@ pub fn run_scenario(name: &str, text: &str, args: &[&str]) -> (Output, PathBuf) 
     let f = dir.join("s.ron");
     std::fs::write(&f, text).unwrap();
     let o = dir.join("out");
-    let mut all = vec![
+    let all = run_args(&f, &o, args);
+    (
+        cellflow(&all.iter().map(String::as_str).collect::<Vec<_>>()),
+        o,
+    )
+}
+
+/// `run SCENARIO --quiet --out OUT [extra]`.
+fn run_args(scenario: &Path, out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
         "run",
-        f.to_str().unwrap(),
+        scenario.to_str().unwrap(),
         "--quiet",
         "--out",
-        o.to_str().unwrap(),
-    ];
-    all.extend_from_slice(args);
-    (cellflow(&all), o)
+        out.to_str().unwrap(),
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
 }
 
 /// Runs `cellflow` with `args` and asserts it exits 0.
@@ -47,6 +58,12 @@ pub fn ok(args: &[&str]) {
         "{args:?}: {}",
         String::from_utf8_lossy(&r.stderr)
     );
+}
+
+/// `cellflow run SCENARIO --quiet --out OUT [extra]`, which must succeed.
+pub fn run_into(scenario: &Path, out: &Path, extra: &[&str]) {
+    let args = run_args(scenario, out, extra);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
 }
 
 /// `cellflow run SCENARIO --quiet --out OUT` in the background.

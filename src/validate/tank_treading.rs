@@ -1,0 +1,314 @@
+//! A red blood cell tank-treading in shear between walls (seed §3.3.1,
+//! Fig. 3.4; validation.md §4): the steady inclination ψ and tank-treading
+//! velocity against the swelling ratio s*, for the seed's three boundary
+//! cases of the window's ends.
+//!
+//! Each run is a run folder `<case>_s<s*>[_dt<Δt>]/` of
+//! `scenarios/tank_treading.ron` (checkpointed, continued when the
+//! validation is run again; `--only FOLDER` runs one of them, so two
+//! processes can share the list). `SteadyState` in the scenario ends each
+//! run once ψ and v_tt have settled; the reported values are the mean over
+//! the last strain unit, with the range of ψ there.
+//!
+//! The runs, in order: case II for s* = 0.7, 0.6, 0.8, 0.9 and the nearly
+//! circular 0.99 (which should turn like the rigid cylinder,
+//! v_tt/(γ̇R0/2) = 0.511), cases I and III at s* = 0.7, case II at s* = 0.7
+//! with twice the seed's Δt (the check that the larger step changes
+//! nothing), then cases I and III at the other s*. `--quick` is the coarse
+//! tier of `tests/tank_treading.rs`: h = 0.25 µm, a 20 µm window, Δt =
+//! 4e-5 ms, 4 strain units, case II at s* = 0.7.
+
+use std::path::Path;
+
+use super::{
+    Options, SETTLED_COLUMNS, Settled, Table, capillary_number, cell, read_columns, run_folder,
+};
+use crate::prelude::*;
+
+/// (s*, ψ [deg], v_tt/(γ̇R0/2)) at 2R0/H = 0.8, Ca = 10 (validation.md §4).
+const REFERENCE: [(f64, f64, f64); 4] = [
+    (0.6, 15.15, 0.482),
+    (0.7, 18.31, 0.532),
+    (0.8, 22.00, 0.568),
+    (0.9, 27.13, 0.577),
+];
+
+/// v_tt/(γ̇R0/2) of a rigid cylinder at 2R0/H = 0.8 (validation.md §1, §4).
+const RIGID_CYLINDER: f64 = 0.511;
+
+fn reference(s: f64) -> (f64, f64) {
+    if (s - 0.99).abs() < 1e-9 {
+        return (f64::NAN, RIGID_CYLINDER);
+    }
+    REFERENCE
+        .iter()
+        .find(|r| (r.0 - s).abs() < 1e-9)
+        .map_or((f64::NAN, f64::NAN), |r| (r.1, r.2))
+}
+
+/// A boundary case's overrides of the scenario (case II is the file).
+fn case_sets(case: &str, quick: bool) -> Vec<String> {
+    match (case, quick) {
+        ("I", false) => vec![
+            "domain.size=(112.0, 7.0)".into(),
+            "bodies[0].centre=(56.0, 3.5)".into(),
+        ],
+        ("III", _) => vec!["fluid.left=DoNothing".into()],
+        _ => vec![],
+    }
+}
+
+/// (case, s*, Δt [ms]) of every run, in the order they are run.
+fn runs(quick: bool) -> Vec<(&'static str, f64, f64)> {
+    if quick {
+        return vec![("II", 0.7, 4e-5)];
+    }
+    let mut v = vec![
+        ("II", 0.7, 1e-5),
+        ("II", 0.6, 1e-5),
+        ("II", 0.8, 1e-5),
+        ("II", 0.9, 1e-5),
+        ("II", 0.99, 1e-5),
+        ("I", 0.7, 1e-5),
+        ("III", 0.7, 1e-5),
+        ("II", 0.7, 2e-5),
+    ];
+    for case in ["I", "III"] {
+        for s in [0.6, 0.8, 0.9] {
+            v.push((case, s, 1e-5));
+        }
+    }
+    v
+}
+
+struct Row {
+    case: &'static str,
+    s: f64,
+    dt: f64,
+    ca: f64,
+    /// ψ, v_tt over the last strain unit.
+    settled: Settled,
+    area_error: f64,
+    min_wall_gap: f64,
+    steps_per_second: f64,
+    seconds: f64,
+}
+
+pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> {
+    let mut rows = Vec::new();
+    for (case, s, dt) in runs(opts.quick) {
+        let seed_dt = if opts.quick { 4e-5 } else { 1e-5 };
+        let name = if dt == seed_dt {
+            format!("{case}_s{s:.2}")
+        } else {
+            format!("{case}_s{s:.2}_dt{dt:.0e}")
+        };
+        let dir = opts.out.join(&name);
+        let mut sets = vec![format!("bodies[0].swelling_ratio={s}")];
+        sets.extend(case_sets(case, opts.quick));
+        if dt != 1e-5 {
+            sets.push(format!("time.dt={dt:e}"));
+        }
+        if opts.quick {
+            sets.extend([
+                "domain.h=0.25".to_string(),
+                "domain.size=(20.0, 7.0)".into(),
+                "bodies[0].centre=(10.0, 3.5)".into(),
+                "time.stop=14.6".into(),
+                "outputs.png=None".into(),
+            ]);
+        }
+        let Some(sim) = run_folder(opts, &dir, "tank_treading", &sets, registry)? else {
+            continue;
+        };
+        let row = analyse(case, s, dt, &dir, &sim)?;
+        let (rp, rv) = reference(s);
+        eprintln!(
+            "tank_treading case {case}, s* = {s}, dt = {dt:e} ms: psi = {:.2} deg [{:.2}, {:.2}] (reference {rp:.2}), v_tt = {:.3} (reference {rv:.3}), Ca = {:.2}, {:.1} strain units{}, max strain {:.2e}, {:.0} steps/s",
+            row.settled.psi,
+            row.settled.psi_lo,
+            row.settled.psi_hi,
+            row.settled.vtt,
+            row.ca,
+            row.settled.strain,
+            if row.settled.steady { " (steady)" } else { "" },
+            row.settled.max_strain,
+            row.steps_per_second,
+        );
+        rows.push(row);
+        write_table(&opts.out, &rows)?;
+    }
+    plot(&opts.out.join("tank_treading.png"), &rows)
+}
+
+fn analyse(
+    case: &'static str,
+    s: f64,
+    dt: f64,
+    dir: &Path,
+    sim: &Simulation,
+) -> Result<Row, String> {
+    let area = read_columns(&dir.join("cells.csv"), ("cell", "0"), &["area_rel_err"])?;
+    Ok(Row {
+        case,
+        s,
+        dt,
+        ca: capillary_number(sim),
+        settled: Settled::of(dir, sim, 1.0)?,
+        area_error: area.iter().map(|r| r[0].abs()).fold(0.0, f64::max),
+        min_wall_gap: sim
+            .res
+            .counters
+            .get("OverlapCheck.min_wall_gap")
+            .map_or(f64::NAN, |x| x.last),
+        steps_per_second: sim.res.clock.step as f64 / sim.wall_seconds.max(1e-9),
+        seconds: sim.wall_seconds,
+    })
+}
+
+fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
+    let mut t = Table::new(
+        "# tank_treading: one RBC tank-treading in shear between walls, 2R0/H = 0.8 (Navier–Stokes)\n\n\
+         ψ: inclination of the long axis (second area moments), mean over the last strain unit, with its range there;\n\
+         v_tt: mean tangential membrane velocity relative to the cell's rotation / (γ̇R0/2). Cases: I 112 × 7 µm, II 80 × 7 µm\n\
+         Dirichlet ends, III 80 × 7 µm do-nothing left end. Reference: reference/validation.md §4 (Ca = 10; s* = 0.99\n\
+         against the rigid cylinder's 0.511). Tolerances: ±3° on ψ, ±10 % on v_tt.\n\n",
+        &[
+            &[
+                ("case", "case"),
+                ("s*", "s"),
+                ("Δt [ms]", "dt_ms"),
+                ("Ca", "ca"),
+            ][..],
+            &SETTLED_COLUMNS,
+            &[
+                ("v_tt", "vtt"),
+                ("ref", "ref_vtt"),
+                ("v_tt/ref − 1", ""),
+                ("max spring strain", "max_strain"),
+                ("max area error", "area_error"),
+                ("min wall gap [µm]", "min_wall_gap_m"),
+                ("steps/s", "steps_per_second"),
+                ("wall s", "seconds"),
+            ],
+        ]
+        .concat(),
+    );
+    for r in rows {
+        let (rp, rv) = reference(r.s);
+        let st = &r.settled;
+        let mut cells = vec![
+            cell(r.case, r.case),
+            cell(r.s, r.s),
+            cell(format!("{:e}", r.dt), r.dt),
+            cell(format!("{:.2}", r.ca), r.ca),
+        ];
+        cells.extend(st.cells(rp));
+        cells.extend([
+            cell(format!("{:.3}", st.vtt), st.vtt),
+            cell(format!("{rv:.3}"), rv),
+            cell(format!("{:+.1} %", 100.0 * (st.vtt / rv - 1.0)), ""),
+            cell(format!("{:.2e}", st.max_strain), st.max_strain),
+            cell(format!("{:.1e}", r.area_error), r.area_error),
+            cell(format!("{:.3}", r.min_wall_gap * 1e6), r.min_wall_gap),
+            cell(format!("{:.0}", r.steps_per_second), r.steps_per_second),
+            cell(format!("{:.0}", r.seconds), r.seconds),
+        ]);
+        t.row(&cells);
+    }
+    t.write(dir, "tank_treading")
+}
+
+/// ψ and v_tt against s* (Fig. 3.4) for each case beside the reference, and
+/// ψ(strain) of each run.
+fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
+    use plotters::prelude::*;
+    let root = super::canvas(path, (1400, 900))?;
+    let (top, bottom) = root.split_vertically(450);
+    let (left, right) = top.split_horizontally(700);
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    let cases = [("I", RED), ("II", BLUE), ("III", GREEN)];
+    let panels: [(&_, &str, std::ops::Range<f64>, &str, usize); 2] = [
+        (
+            &left,
+            "inclination vs swelling ratio",
+            0.0..40.0,
+            "ψ [deg]",
+            1,
+        ),
+        (
+            &right,
+            "tank-treading velocity vs swelling ratio",
+            0.3..0.8,
+            "v_tt / (γ̇R0/2)",
+            2,
+        ),
+    ];
+    for (area, caption, y, label, k) in panels {
+        let mut chart = super::chart(area, caption, 0.55..1.02, y, ("s*", label))?;
+        let refs: Vec<(f64, f64)> = REFERENCE
+            .iter()
+            .map(|r| (r.0, if k == 1 { r.1 } else { r.2 }))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(refs.iter().copied(), BLACK.stroke_width(1)))
+            .map_err(e)?
+            .label("reference (Ca = 10)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+        if k == 2 {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (0.99, RIGID_CYLINDER),
+                    6,
+                    BLACK,
+                )))
+                .map_err(e)?
+                .label("rigid cylinder")
+                .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
+        }
+        for (case, c) in cases {
+            let mine: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.case == case && r.dt == rows[0].dt)
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
+            if k == 1 {
+                chart
+                    .draw_series(mine.iter().map(|r| {
+                        PathElement::new(
+                            vec![(r.s, r.settled.psi_lo), (r.s, r.settled.psi_hi)],
+                            c.stroke_width(2),
+                        )
+                    }))
+                    .map_err(e)?;
+            }
+            chart
+                .draw_series(
+                    mine.iter()
+                        .map(|r| Circle::new((r.s, value(r)), 4, c.filled())),
+                )
+                .map_err(e)?
+                .label(format!("cellflow case {case}"))
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+        }
+        super::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+    }
+    let series: Vec<(String, Vec<(f64, f64)>)> = rows
+        .iter()
+        .map(|r| {
+            let label = format!("case {}, s* = {}, Δt = {:e} ms", r.case, r.s, r.dt);
+            (label, r.settled.history.clone())
+        })
+        .collect();
+    super::histories(
+        &bottom,
+        "ψ over time",
+        0.0..40.0,
+        ("strain γ̇t", "ψ [deg]"),
+        &series,
+    )?;
+    root.present().map_err(|e| e.to_string())
+}
