@@ -61,9 +61,11 @@ pub mod prelude {
     };
     pub use crate::error::{ScenarioError, SimError};
     pub use crate::fluid::FluidGrid;
-    pub use crate::membrane::{CellDiagnostics, aspect_ratio, centroid, perimeter, polygon_area};
+    pub use crate::membrane::{
+        CellDiagnostics, area_in_strip, aspect_ratio, centroid, perimeter, polygon_area,
+    };
     pub use crate::pipeline::{Pipeline, Stage, StepCtx, System, Writes};
-    pub use crate::resources::{Clock, Domain, Params, Resources};
+    pub use crate::resources::{Clock, Domain, Params, Resources, Series};
     pub use crate::scenario::registry::{Configurable, ParamDoc, Registry};
     pub use crate::scenario::units::Dim;
     pub use crate::sim::Simulation;

@@ -418,6 +418,9 @@ fn describe_fluid(f: &FluidModel, d: &cellflow::resources::Domain) -> String {
                 format!("Poiseuille, centre-line {centre_speed:e} m/s")
             }
             Flow::Uniform { speed } => format!("uniform {speed:e} m/s (walls sliding)"),
+            Flow::Interface { speed } => {
+                format!("an interface advancing at {speed:e} m/s on the right end, walls at rest")
+            }
         };
         let mut s = format!(
             "\n           x: {x}; y: {}; undisturbed flow: {flow}; initial field: {}",

@@ -23,6 +23,35 @@ pub fn polygon_area(p: &[DVec2]) -> f64 {
     0.5 * s
 }
 
+/// The area of the part of the closed polygon `p` with x0 ≤ x ≤ x1: the
+/// polygon is clipped by the two lines (Sutherland–Hodgman; exact for any
+/// simple polygon, convex or not, as the clip region is convex), then the
+/// shoelace formula. Counter-clockwise polygons give a positive area.
+pub fn area_in_strip(p: &[DVec2], x0: f64, x1: f64) -> f64 {
+    /// Keeps the part of `poly` where `side(x) >= 0`, side linear in x.
+    fn clip(poly: &[DVec2], side: impl Fn(f64) -> f64) -> Vec<DVec2> {
+        let mut out = Vec::with_capacity(poly.len() + 4);
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let (sa, sb) = (side(a.x), side(b.x));
+            if sa >= 0.0 {
+                out.push(a);
+            }
+            if (sa >= 0.0) != (sb >= 0.0) {
+                out.push(a + (b - a) * (sa / (sa - sb)));
+            }
+        }
+        out
+    }
+    let left = clip(p, |x| x - x0);
+    let both = clip(&left, |x| x1 - x);
+    if both.len() < 3 {
+        0.0
+    } else {
+        polygon_area(&both)
+    }
+}
+
 /// Sum of the spring lengths.
 pub fn perimeter(p: &[DVec2]) -> f64 {
     let n = p.len();

@@ -161,6 +161,16 @@ impl TypeMap {
     }
 }
 
+/// One row of a time series a system publishes (a diagnostics system's
+/// result): the writers append it to `<name>.csv`, after `t,step`, at every
+/// CSV sample. The system keeps it current (from `setup` on, so the first
+/// sample has it too).
+#[derive(Clone, Debug, Default)]
+pub struct Series {
+    pub columns: Vec<String>,
+    pub values: Vec<f64>,
+}
+
 /// Everything beside the world that systems read and write.
 pub struct Resources {
     pub clock: Clock,
@@ -171,6 +181,9 @@ pub struct Resources {
     /// Set by a system (e.g. `SteadyState`) to end the run after this step,
     /// with the reason.
     pub stop: Option<String>,
+    /// Time series published by systems, by file stem (`interface` →
+    /// interface.csv).
+    pub series: BTreeMap<String, Series>,
     /// User resources, by type.
     pub user: TypeMap,
 }

@@ -160,6 +160,7 @@ impl Simulation {
             params,
             counters: Counters::default(),
             stop: None,
+            series: Default::default(),
             user: TypeMap::default(),
         };
         pipeline.setup(&mut world, &mut res)?;

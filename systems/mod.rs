@@ -9,6 +9,7 @@ pub mod area_penalty;
 pub mod bending_force;
 pub mod clear_forces;
 pub mod free_draining_velocity;
+pub mod hematocrit;
 pub mod integrate_membranes;
 pub mod interpolate_velocity;
 pub mod morse_repulsion;
@@ -24,6 +25,7 @@ pub use area_penalty::AreaPenalty;
 pub use bending_force::BendingForce;
 pub use clear_forces::ClearForces;
 pub use free_draining_velocity::FreeDrainingVelocity;
+pub use hematocrit::Hematocrit;
 pub use integrate_membranes::IntegrateMembranes;
 pub use interpolate_velocity::InterpolateVelocity;
 pub use morse_repulsion::MorseRepulsion;
@@ -51,6 +53,7 @@ pub fn register_builtin(r: &mut Registry) {
         .register::<IntegrateMembranes>("IntegrateMembranes", Stage::Integrate)
         .register::<AdvanceDomain>("AdvanceDomain", Stage::Domain)
         .register::<SteadyState>("SteadyState", Stage::Diagnostics)
+        .register::<Hematocrit>("Hematocrit", Stage::Diagnostics)
         .register::<OverlapCheck>("OverlapCheck", Stage::Diagnostics);
 }
 

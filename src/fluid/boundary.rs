@@ -45,6 +45,13 @@ pub enum Flow {
         /// U [m/s]
         speed: f64,
     },
+    /// A flat interface (a meniscus) advancing at U (seed §3.3.2): u = U e_x
+    /// between the walls, which are at rest. On the right end of a window
+    /// that follows the interface, it is the interface's velocity.
+    Interface {
+        /// U [m/s]
+        speed: f64,
+    },
 }
 
 impl Flow {
@@ -59,6 +66,15 @@ impl Flow {
                 0.0,
             ),
             Flow::Uniform { speed } => DVec2::new(speed, 0.0),
+            Flow::Interface { speed } => {
+                // the wall nodes (y = 0, H up to round-off) are at rest
+                let eps = 1e-9 * height;
+                if y > eps && y < height - eps {
+                    DVec2::new(speed, 0.0)
+                } else {
+                    DVec2::ZERO
+                }
+            }
         }
     }
 

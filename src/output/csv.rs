@@ -18,6 +18,8 @@ pub struct CsvFiles {
     cells: Option<BufWriter<File>>,
     particles: Option<BufWriter<File>>,
     domain: BufWriter<File>,
+    /// The systems' series (`Resources::series`), by file name.
+    series: Vec<(String, BufWriter<File>)>,
     row: String,
 }
 
@@ -64,9 +66,19 @@ impl CsvFiles {
         dir: &Path,
         cells: bool,
         particles: bool,
+        series: &std::collections::BTreeMap<String, crate::resources::Series>,
         at: Option<&serde_json::Value>,
     ) -> io::Result<Self> {
+        let series = series
+            .iter()
+            .map(|(stem, s)| {
+                let name = format!("{stem}.csv");
+                let header = format!("t,step,{}", s.columns.join(","));
+                open(dir, &name, &header, at).map(|w| (name, w))
+            })
+            .collect::<io::Result<_>>()?;
         Ok(CsvFiles {
+            series,
             cells: cells
                 .then(|| open(dir, "cells.csv", CELLS_HEADER, at))
                 .transpose()?,
@@ -143,7 +155,19 @@ impl CsvFiles {
             last("iterations"),
             last("residual")
         )?;
-        self.domain.flush()
+        self.domain.flush()?;
+        for ((_, w), s) in self.series.iter_mut().zip(sim.res.series.values()) {
+            let row = &mut self.row;
+            row.clear();
+            let _ = write!(row, "{t},{step}");
+            for v in &s.values {
+                let _ = write!(row, ",{v}");
+            }
+            row.push('\n');
+            w.write_all(row.as_bytes())?;
+            w.flush()?;
+        }
+        Ok(())
     }
 }
 
@@ -165,6 +189,10 @@ impl Writer for CsvFiles {
                 w.flush()?;
                 m.insert(name.into(), w.get_ref().metadata()?.len().into());
             }
+        }
+        for (name, w) in &mut self.series {
+            w.flush()?;
+            m.insert(name.clone(), w.get_ref().metadata()?.len().into());
         }
         Ok(m.into())
     }

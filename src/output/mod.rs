@@ -162,16 +162,16 @@ impl Outputs {
             let at = resume.map(|r| &r["writers"][0]["at"]);
             add(
                 s,
-                Box::new(csv::CsvFiles::create(dir, has_cells, has_particles, at).map_err(err)?),
+                Box::new(csv::CsvFiles::create(dir, has_cells, has_particles, &sim.res.series, at).map_err(err)?),
             );
         }
         if let Some(s) = setup.outputs.vtk {
             add(s, Box::new(vtk::VtkWriter::create(dir).map_err(err)?));
         }
-        if let Some((s, width)) = setup.outputs.png {
+        if let Some((s, width, highlight)) = setup.outputs.png {
             add(
                 s,
-                Box::new(png::PngWriter::create(dir, width).map_err(err)?),
+                Box::new(png::PngWriter::create(dir, width, highlight).map_err(err)?),
             );
         }
         if setup.outputs.rest_shapes && resume.is_none() {

@@ -29,17 +29,20 @@ pub fn register_font() {
 pub struct PngWriter {
     dir: PathBuf,
     width: u32,
+    /// The cell drawn in red (the others in grey).
+    highlight: Option<u32>,
     frame: usize,
 }
 
 impl PngWriter {
-    pub fn create(run_dir: &Path, width: u32) -> std::io::Result<Self> {
+    pub fn create(run_dir: &Path, width: u32, highlight: Option<u32>) -> std::io::Result<Self> {
         let dir = run_dir.join("png");
         std::fs::create_dir_all(&dir)?;
         register_font();
         Ok(PngWriter {
             dir,
             width,
+            highlight,
             frame: 0,
         })
     }
@@ -49,7 +52,7 @@ impl Writer for PngWriter {
     fn write(&mut self, sim: &Simulation) -> Result<(), SimError> {
         let path = self.dir.join(format!("frame_{:06}.png", self.frame));
         let tmp = self.dir.join(format!(".frame_{:06}.tmp.png", self.frame));
-        draw_frame(sim, &tmp, self.width).map_err(SimError::Output)?;
+        draw_frame(sim, &tmp, self.width, self.highlight).map_err(SimError::Output)?;
         std::fs::rename(&tmp, &path)?;
         self.frame += 1;
         Ok(())
@@ -107,8 +110,14 @@ pub fn format_length(x: f64) -> String {
     }
 }
 
-/// Draws one frame of `sim` to `path`.
-pub fn draw_frame(sim: &Simulation, path: &Path, width: u32) -> Result<(), String> {
+/// Draws one frame of `sim` to `path`: membranes in red, or, with a
+/// `highlight`ed cell, that one in red and the others in grey.
+pub fn draw_frame(
+    sim: &Simulation,
+    path: &Path,
+    width: u32,
+    highlight: Option<u32>,
+) -> Result<(), String> {
     let d = &sim.res.domain;
     let f = &sim.res.fluid;
     let margin = 20i32;
@@ -173,20 +182,21 @@ pub fn draw_frame(sim: &Simulation, path: &Path, width: u32) -> Result<(), Strin
                 .map_err(e);
         }
     });
-    sim.for_each_cell(|_, m| {
+    sim.for_each_cell(|id, m| {
+        let red = highlight.is_none_or(|k| k == id.0);
+        let (fill, line) = if red {
+            (RGBColor(220, 60, 60).mix(0.35), RGBColor(170, 0, 0))
+        } else {
+            (RGBColor(235, 235, 235).mix(0.6), RGBColor(60, 60, 60))
+        };
         let mut pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
         if err.is_ok() {
-            err = root
-                .draw(&Polygon::new(
-                    pts.clone(),
-                    RGBColor(220, 60, 60).mix(0.35).filled(),
-                ))
-                .map_err(e);
+            err = root.draw(&Polygon::new(pts.clone(), fill.filled())).map_err(e);
         }
         pts.push(pts[0]);
         if err.is_ok() {
             err = root
-                .draw(&PathElement::new(pts, RGBColor(170, 0, 0).stroke_width(2)))
+                .draw(&PathElement::new(pts, line.stroke_width(2)))
                 .map_err(e);
         }
     });

@@ -134,7 +134,8 @@ pub struct OutputsSetup {
     pub rest_shapes: bool,
     pub csv: Option<Schedule>,
     pub vtk: Option<Schedule>,
-    pub png: Option<(Schedule, u32)>,
+    /// (schedule, width, the cell drawn in red).
+    pub png: Option<(Schedule, u32, Option<u32>)>,
     /// When `checkpoint.bin` is written (None: by wall time).
     pub checkpoint: Option<Schedule>,
 }
@@ -512,6 +513,53 @@ fn resolve(
                 )?;
                 bodies.push(Body::Cell(cell));
             }
+            BodySpec::CellArray {
+                material,
+                radius,
+                nodes,
+                swelling_ratio,
+                region,
+                rows,
+                columns,
+                count,
+                jitter,
+                angle_jitter,
+                seed,
+            } => {
+                let slots = rows * columns;
+                let count = count.unwrap_or(slots);
+                check(*rows >= 1 && *columns >= 1 && count >= 1 && count <= slots, loc, bp.clone().key("count"), || {
+                    format!("expected 1 to rows x columns = {slots} cells, got {count}")
+                })?;
+                check((0.0..=1.0).contains(jitter), loc, bp.clone().key("jitter"), || {
+                    format!("expected a jitter in [0, 1], got {jitter}")
+                })?;
+                check(angle_jitter.is_finite() && *angle_jitter >= 0.0, loc, bp.clone().key("angle_jitter"), || {
+                    format!("expected a non-negative angle, got {angle_jitter}")
+                })?;
+                let (lo, hi) = *region;
+                check(hi.x > lo.x && hi.y > lo.y, loc, bp.clone().key("region"), || {
+                    "expected ((x0, y0), (x1, y1)) with x1 > x0 and y1 > y0".into()
+                })?;
+                // the rest shape's extent (file units), turned by up to angle_jitter
+                let probe = ctx.cell(material, *radius, *nodes, *swelling_ratio, (lo + hi) * 0.5, 0.0, (1.0, 1.0))?;
+                let extent = probe.rest_shape.nodes.iter().fold(DVec2::ZERO, |m, q| m.max(q.abs())) * 2.0 / u.length;
+                let (c, sn) = (angle_jitter.min(std::f64::consts::FRAC_PI_2).cos(), angle_jitter.min(std::f64::consts::FRAC_PI_2).sin());
+                let turned = DVec2::new(extent.x * c + extent.y * sn, extent.x * sn + extent.y * c);
+                let slot = (hi - lo) / DVec2::new(*columns as f64, *rows as f64);
+                let margin = (slot - turned) * 0.5;
+                check(margin.x >= 0.0 && margin.y >= 0.0, loc, bp.clone().key("region"), || {
+                    format!(
+                        "the slots are {:.3} x {:.3} but a cell (turned by up to angle_jitter) needs {:.3} x {:.3}: use fewer rows or columns, a larger region or a smaller angle_jitter",
+                        slot.x, slot.y, turned.x, turned.y
+                    )
+                })?;
+                for (k, centre, angle) in cell_array_placement(*rows, *columns, count, lo, slot, margin * *jitter, *angle_jitter, *seed) {
+                    ctx.path = bp.clone().key("cells").index(k);
+                    let cell = ctx.cell(material, *radius, *nodes, *swelling_ratio, centre, angle, (1.0, 1.0))?;
+                    bodies.push(Body::Cell(cell));
+                }
+            }
             BodySpec::Particle {
                 shape,
                 centre,
@@ -652,7 +700,17 @@ fn resolve(
                     op.clone().key("png").key("width"),
                     || format!("expected a width of 64 to 8192 pixels, got {}", c.width),
                 )?;
-                Some((sched(c.every, op.clone().key("png").key("every"))?, c.width))
+                if let Some(k) = c.highlight {
+                    let cells = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
+                    check(k < cells, loc, op.clone().key("png").key("highlight"), || {
+                        format!("expected a cell index below {cells} (the scenario's cells, from 0)")
+                    })?;
+                }
+                Some((
+                    sched(c.every, op.clone().key("png").key("every"))?,
+                    c.width,
+                    c.highlight.map(|k| k as u32),
+                ))
             }
             None => None,
         },
@@ -676,6 +734,21 @@ fn resolve(
                 "a moving window needs a domain that is not periodic in x".into()
             })?;
             Some(Follow::Cell(CellId(cell as u32)))
+        }
+        WindowSpec::FollowInterface => {
+            let speed = match fluid.boundary().map(|b| b.flow) {
+                Some(Flow::Interface { speed }) => speed,
+                _ => {
+                    return Err(loc.at(
+                        &wp,
+                        "following an interface needs the fluid's `flow: Interface(speed: U)`",
+                    ));
+                }
+            };
+            Some(Follow::Interface {
+                speed,
+                start: domain.origin.x + domain.size.x,
+            })
         }
     };
 
@@ -719,6 +792,59 @@ fn resolve(
         stability,
     };
     Ok(Loaded { setup, pipeline })
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014): the seeded draws of generated placements.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [−1, 1).
+    fn symmetric(&mut self) -> f64 {
+        2.0 * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 1.0
+    }
+}
+
+/// The cells of a `CellArray`: (slot index, centre, angle), in slot order
+/// (row by row from the lower left). The slots that get a cell are the first
+/// `count` of a Fisher–Yates shuffle; then each cell draws its angle in
+/// ±`angle_jitter` and its offset in ±`offset` from its slot's centre.
+#[allow(clippy::too_many_arguments)]
+fn cell_array_placement(
+    rows: usize,
+    columns: usize,
+    count: usize,
+    lo: DVec2,
+    slot: DVec2,
+    offset: DVec2,
+    angle_jitter: f64,
+    seed: u64,
+) -> Vec<(usize, DVec2, f64)> {
+    let mut rng = SplitMix(seed);
+    let mut order: Vec<usize> = (0..rows * columns).collect();
+    for i in (1..order.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        order.swap(i, j);
+    }
+    let mut chosen = order[..count].to_vec();
+    chosen.sort_unstable();
+    chosen
+        .into_iter()
+        .map(|k| {
+            let (i, j) = (k % columns, k / columns);
+            let angle = angle_jitter * rng.symmetric();
+            let d = DVec2::new(offset.x * rng.symmetric(), offset.y * rng.symmetric());
+            let centre = lo + slot * DVec2::new(i as f64 + 0.5, j as f64 + 0.5) + d;
+            (k, centre, angle)
+        })
+        .collect()
 }
 
 /// What resolving a body needs.
@@ -902,6 +1028,20 @@ fn fluid_boundary(
                 || format!("expected a finite speed, got {speed}"),
             )?;
             Flow::Uniform {
+                speed: u.si(Dim::Velocity, speed),
+            }
+        }
+        FlowSpec::Interface { speed } => {
+            check(
+                speed.is_finite() && speed > 0.0,
+                loc,
+                fp.clone().key("flow").key("speed"),
+                || format!("expected a positive speed (the interface advances to the right), got {speed}"),
+            )?;
+            check(!domain.periodic[0], loc, fp.clone().key("flow"), || {
+                "an interface bounds the window on the right: x must not be periodic".into()
+            })?;
+            Flow::Interface {
                 speed: u.si(Dim::Velocity, speed),
             }
         }

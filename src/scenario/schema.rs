@@ -77,6 +77,10 @@ pub enum WindowSpec {
     /// The window moves right with the centroid of cell `cell` (the index
     /// among the scenario's cells, compound vesicles included, from 0).
     FollowCell { cell: usize },
+    /// The window moves right with the interface of `flow: Interface(speed:
+    /// U)`, which starts at its right end: its right end is the interface
+    /// (within 2h).
+    FollowInterface,
 }
 
 /// The fluid model.
@@ -144,6 +148,13 @@ pub enum FlowSpec {
         /// U [velocity]
         speed: f64,
     },
+    /// A flat interface advancing at U: the right end moves the fluid at U,
+    /// the walls are at rest (seed §3.3.2, with `left: DoNothing` and
+    /// `window: FollowInterface`).
+    Interface {
+        /// U [velocity]
+        speed: f64,
+    },
 }
 
 /// The left end of a domain that is not periodic in x.
@@ -203,6 +214,18 @@ fn no_stretch() -> (f64, f64) {
     (1.0, 1.0)
 }
 
+fn half() -> f64 {
+    0.5
+}
+
+fn angle_jitter() -> f64 {
+    0.2
+}
+
+fn one_u64() -> u64 {
+    1
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -257,6 +280,37 @@ pub enum BodySpec {
         /// ρs [density] of the particle; 1000 kg/m³ when absent.
         #[serde(default)]
         particle_density: Option<f64>,
+    },
+    /// `count` cells generated as `Cell` (no stretch), placed in a grid of
+    /// `rows` × `columns` slots tiling `region`: the slots that get a cell
+    /// are drawn by `seed`, and each cell is turned by up to `angle_jitter`
+    /// and moved within its slot by up to `jitter` of its free margin, so
+    /// no two cells overlap. Deterministic: the same fields give the same
+    /// placement on every machine.
+    CellArray {
+        material: String,
+        /// R0 [length]
+        radius: f64,
+        #[serde(default = "default_nodes")]
+        nodes: usize,
+        #[serde(alias = "s_star", default = "one")]
+        swelling_ratio: f64,
+        /// Lower-left and upper-right corners [length].
+        region: (DVec2, DVec2),
+        rows: usize,
+        columns: usize,
+        /// Cells placed (default: one per slot).
+        #[serde(default)]
+        count: Option<usize>,
+        /// Fraction of each slot's free margin a centre may move by, in [0, 1] (default 0.5).
+        #[serde(default = "half")]
+        jitter: f64,
+        /// Largest rotation of a cell [rad] (default 0.2).
+        #[serde(default = "angle_jitter")]
+        angle_jitter: f64,
+        /// Seed of the draws (SplitMix64).
+        #[serde(default = "one_u64")]
+        seed: u64,
     },
     /// A rigid particle.
     Particle {
@@ -362,4 +416,8 @@ pub struct PngSpec {
     /// Image width in pixels; the height follows the domain's aspect ratio.
     #[serde(default = "default_width")]
     pub width: u32,
+    /// Draw this cell (index among the cells, from 0) in red and the
+    /// others in grey, to follow it (the seed's "red" cell); all red when absent.
+    #[serde(default)]
+    pub highlight: Option<usize>,
 }
