@@ -57,7 +57,12 @@ impl Default for Hematocrit {
 }
 
 /// φ of the strip [x1 − w, x1] × [0, H] from the cell polygons `cells`.
-pub fn strip_hematocrit<'a>(cells: impl Iterator<Item = &'a [DVec2]>, x1: f64, w: f64, height: f64) -> f64 {
+pub fn strip_hematocrit<'a>(
+    cells: impl Iterator<Item = &'a [DVec2]>,
+    x1: f64,
+    w: f64,
+    height: f64,
+) -> f64 {
     cells.map(|p| area_in_strip(p, x1 - w, x1)).sum::<f64>() / (w * height)
 }
 
@@ -80,7 +85,11 @@ impl Hematocrit {
             let phi = strip_hematocrit(polygons.iter().map(|(_, p)| p.as_slice()), x1, w, d.size.y);
             let k_ratio = 1.0 - phi / self.max_hematocrit;
             let nu_eff = nu / (k_ratio * k_ratio);
-            let u = if t > 0.0 { a * (1.0 / nu_eff).sqrt() / t.sqrt() } else { f64::NAN };
+            let u = if t > 0.0 {
+                a * (1.0 / nu_eff).sqrt() / t.sqrt()
+            } else {
+                f64::NAN
+            };
             values.extend([phi, 1.0 / (k_ratio * k_ratio), k_ratio, u]);
         }
         res.series.insert(
@@ -119,11 +128,19 @@ impl System for Hematocrit {
         if res.domain.periodic[1] {
             return bad("needs walls in y (the strip's height is the channel's)".into());
         }
-        if self.widths.is_empty() || self.widths.iter().any(|w| !(*w > 0.0 && *w <= res.domain.size.x)) {
+        if self.widths.is_empty()
+            || self
+                .widths
+                .iter()
+                .any(|w| !(*w > 0.0 && *w <= res.domain.size.x))
+        {
             return bad(format!("needs widths in (0, L]; got {:?} m", self.widths));
         }
         if !(self.max_hematocrit > 0.0 && self.max_hematocrit <= 1.0) {
-            return bad(format!("needs max_hematocrit in (0, 1], got {}", self.max_hematocrit));
+            return bad(format!(
+                "needs max_hematocrit in (0, 1], got {}",
+                self.max_hematocrit
+            ));
         }
         if res.params.density <= 0.0 {
             return bad("needs a fluid density (the NavierStokes model)".into());

@@ -18,16 +18,27 @@ fn strip_areas_are_exact() {
     assert!((area_in_strip(&square, 0.25, 0.6) - 0.35).abs() < 1e-15);
     assert!((area_in_strip(&square, -1.0, 2.0) - 1.0).abs() < 1e-15);
     assert_eq!(area_in_strip(&square, 1.5, 2.0), 0.0);
-    let loaded = cellflow::scenario::load_str("c.ron".as_ref(), CAPILLARY, &[], &Registry::builtin()).unwrap();
+    let loaded =
+        cellflow::scenario::load_str("c.ron".as_ref(), CAPILLARY, &[], &Registry::builtin())
+            .unwrap();
     let sim = Simulation::new(loaded).unwrap();
     sim.for_each_cell(|_, m| {
         let p = &m.positions;
         let whole = polygon_area(p);
-        let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.x), b.max(q.x)));
-        let cuts: Vec<f64> = (0..=7).map(|k| lo - 1e-7 + (hi - lo + 2e-7) * k as f64 / 7.0).collect();
+        let (lo, hi) = p
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                (a.min(q.x), b.max(q.x))
+            });
+        let cuts: Vec<f64> = (0..=7)
+            .map(|k| lo - 1e-7 + (hi - lo + 2e-7) * k as f64 / 7.0)
+            .collect();
         let parts: f64 = cuts.windows(2).map(|w| area_in_strip(p, w[0], w[1])).sum();
         // round-off of ~20 clipped shoelace sums of terms ~1e-10 m²
-        assert!((parts - whole).abs() < 1e-12 * whole, "{parts:e} vs {whole:e}");
+        assert!(
+            (parts - whole).abs() < 1e-12 * whole,
+            "{parts:e} vs {whole:e}"
+        );
     });
 }
 
@@ -58,7 +69,9 @@ fn central_cells_overtake_the_wall_cells_without_overlap() {
     ]
     .map(String::from)
     .to_vec();
-    let loaded = cellflow::scenario::load_str("c.ron".as_ref(), CAPILLARY, &sets, &Registry::builtin()).unwrap();
+    let loaded =
+        cellflow::scenario::load_str("c.ron".as_ref(), CAPILLARY, &sets, &Registry::builtin())
+            .unwrap();
     let mut sim = Simulation::new(loaded).unwrap();
     let start = centroids(&sim);
     assert_eq!(start.len(), 6);
@@ -67,10 +80,18 @@ fn central_cells_overtake_the_wall_cells_without_overlap() {
     let end = centroids(&sim);
     assert_eq!(end.len(), 6, "no cell left the window");
     // rows: cells 0, 1 (bottom), 2, 3 (middle), 4, 5 (top), in slot order
-    let advance = |ids: &[usize]| ids.iter().map(|&k| end[k].x - start[k].x).sum::<f64>() / ids.len() as f64;
+    let advance =
+        |ids: &[usize]| ids.iter().map(|&k| end[k].x - start[k].x).sum::<f64>() / ids.len() as f64;
     let (middle, walls) = (advance(&[2, 3]), advance(&[0, 1, 4, 5]));
-    eprintln!("advance over 1 ms: middle row {:.2} um, wall rows {:.2} um", middle * 1e6, walls * 1e6);
-    assert!(middle - walls > 4.5e-6, "middle {middle:e} m, walls {walls:e} m");
+    eprintln!(
+        "advance over 1 ms: middle row {:.2} um, wall rows {:.2} um",
+        middle * 1e6,
+        walls * 1e6
+    );
+    assert!(
+        middle - walls > 4.5e-6,
+        "middle {middle:e} m, walls {walls:e} m"
+    );
     let c = &sim.res.counters;
     for k in ["nodes_in_cells", "nodes_beyond_walls"] {
         let n = c.get(&format!("OverlapCheck.{k}")).unwrap();

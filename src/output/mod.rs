@@ -162,7 +162,10 @@ impl Outputs {
             let at = resume.map(|r| &r["writers"][0]["at"]);
             add(
                 s,
-                Box::new(csv::CsvFiles::create(dir, has_cells, has_particles, &sim.res.series, at).map_err(err)?),
+                Box::new(
+                    csv::CsvFiles::create(dir, has_cells, has_particles, &sim.res.series, at)
+                        .map_err(err)?,
+                ),
             );
         }
         if let Some(s) = setup.outputs.vtk {

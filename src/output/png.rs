@@ -191,7 +191,9 @@ pub fn draw_frame(
         };
         let mut pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
         if err.is_ok() {
-            err = root.draw(&Polygon::new(pts.clone(), fill.filled())).map_err(e);
+            err = root
+                .draw(&Polygon::new(pts.clone(), fill.filled()))
+                .map_err(e);
         }
         pts.push(pts[0]);
         if err.is_ok() {

@@ -528,35 +528,86 @@ fn resolve(
             } => {
                 let slots = rows * columns;
                 let count = count.unwrap_or(slots);
-                check(*rows >= 1 && *columns >= 1 && count >= 1 && count <= slots, loc, bp.clone().key("count"), || {
-                    format!("expected 1 to rows x columns = {slots} cells, got {count}")
-                })?;
-                check((0.0..=1.0).contains(jitter), loc, bp.clone().key("jitter"), || {
-                    format!("expected a jitter in [0, 1], got {jitter}")
-                })?;
-                check(angle_jitter.is_finite() && *angle_jitter >= 0.0, loc, bp.clone().key("angle_jitter"), || {
-                    format!("expected a non-negative angle, got {angle_jitter}")
-                })?;
+                check(
+                    *rows >= 1 && *columns >= 1 && count >= 1 && count <= slots,
+                    loc,
+                    bp.clone().key("count"),
+                    || format!("expected 1 to rows x columns = {slots} cells, got {count}"),
+                )?;
+                check(
+                    (0.0..=1.0).contains(jitter),
+                    loc,
+                    bp.clone().key("jitter"),
+                    || format!("expected a jitter in [0, 1], got {jitter}"),
+                )?;
+                check(
+                    angle_jitter.is_finite() && *angle_jitter >= 0.0,
+                    loc,
+                    bp.clone().key("angle_jitter"),
+                    || format!("expected a non-negative angle, got {angle_jitter}"),
+                )?;
                 let (lo, hi) = *region;
-                check(hi.x > lo.x && hi.y > lo.y, loc, bp.clone().key("region"), || {
-                    "expected ((x0, y0), (x1, y1)) with x1 > x0 and y1 > y0".into()
-                })?;
+                check(
+                    hi.x > lo.x && hi.y > lo.y,
+                    loc,
+                    bp.clone().key("region"),
+                    || "expected ((x0, y0), (x1, y1)) with x1 > x0 and y1 > y0".into(),
+                )?;
                 // the rest shape's extent (file units), turned by up to angle_jitter
-                let probe = ctx.cell(material, *radius, *nodes, *swelling_ratio, (lo + hi) * 0.5, 0.0, (1.0, 1.0))?;
-                let extent = probe.rest_shape.nodes.iter().fold(DVec2::ZERO, |m, q| m.max(q.abs())) * 2.0 / u.length;
-                let (c, sn) = (angle_jitter.min(std::f64::consts::FRAC_PI_2).cos(), angle_jitter.min(std::f64::consts::FRAC_PI_2).sin());
+                let probe = ctx.cell(
+                    material,
+                    *radius,
+                    *nodes,
+                    *swelling_ratio,
+                    (lo + hi) * 0.5,
+                    0.0,
+                    (1.0, 1.0),
+                )?;
+                let extent = probe
+                    .rest_shape
+                    .nodes
+                    .iter()
+                    .fold(DVec2::ZERO, |m, q| m.max(q.abs()))
+                    * 2.0
+                    / u.length;
+                let (c, sn) = (
+                    angle_jitter.min(std::f64::consts::FRAC_PI_2).cos(),
+                    angle_jitter.min(std::f64::consts::FRAC_PI_2).sin(),
+                );
                 let turned = DVec2::new(extent.x * c + extent.y * sn, extent.x * sn + extent.y * c);
                 let slot = (hi - lo) / DVec2::new(*columns as f64, *rows as f64);
                 let margin = (slot - turned) * 0.5;
-                check(margin.x >= 0.0 && margin.y >= 0.0, loc, bp.clone().key("region"), || {
-                    format!(
-                        "the slots are {:.3} x {:.3} but a cell (turned by up to angle_jitter) needs {:.3} x {:.3}: use fewer rows or columns, a larger region or a smaller angle_jitter",
-                        slot.x, slot.y, turned.x, turned.y
-                    )
-                })?;
-                for (k, centre, angle) in cell_array_placement(*rows, *columns, count, lo, slot, margin * *jitter, *angle_jitter, *seed) {
+                check(
+                    margin.x >= 0.0 && margin.y >= 0.0,
+                    loc,
+                    bp.clone().key("region"),
+                    || {
+                        format!(
+                            "the slots are {:.3} x {:.3} but a cell (turned by up to angle_jitter) needs {:.3} x {:.3}: use fewer rows or columns, a larger region or a smaller angle_jitter",
+                            slot.x, slot.y, turned.x, turned.y
+                        )
+                    },
+                )?;
+                for (k, centre, angle) in cell_array_placement(
+                    *rows,
+                    *columns,
+                    count,
+                    lo,
+                    slot,
+                    margin * *jitter,
+                    *angle_jitter,
+                    *seed,
+                ) {
                     ctx.path = bp.clone().key("cells").index(k);
-                    let cell = ctx.cell(material, *radius, *nodes, *swelling_ratio, centre, angle, (1.0, 1.0))?;
+                    let cell = ctx.cell(
+                        material,
+                        *radius,
+                        *nodes,
+                        *swelling_ratio,
+                        centre,
+                        angle,
+                        (1.0, 1.0),
+                    )?;
                     bodies.push(Body::Cell(cell));
                 }
             }
@@ -702,9 +753,16 @@ fn resolve(
                 )?;
                 if let Some(k) = c.highlight {
                     let cells = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
-                    check(k < cells, loc, op.clone().key("png").key("highlight"), || {
-                        format!("expected a cell index below {cells} (the scenario's cells, from 0)")
-                    })?;
+                    check(
+                        k < cells,
+                        loc,
+                        op.clone().key("png").key("highlight"),
+                        || {
+                            format!(
+                                "expected a cell index below {cells} (the scenario's cells, from 0)"
+                            )
+                        },
+                    )?;
                 }
                 Some((
                     sched(c.every, op.clone().key("png").key("every"))?,
@@ -1036,7 +1094,11 @@ fn fluid_boundary(
                 speed.is_finite() && speed > 0.0,
                 loc,
                 fp.clone().key("flow").key("speed"),
-                || format!("expected a positive speed (the interface advances to the right), got {speed}"),
+                || {
+                    format!(
+                        "expected a positive speed (the interface advances to the right), got {speed}"
+                    )
+                },
             )?;
             check(!domain.periodic[0], loc, fp.clone().key("flow"), || {
                 "an interface bounds the window on the right: x must not be periodic".into()
