@@ -162,8 +162,11 @@ pub fn draw_frame(
             .map_err(e)?;
     }
     if !d.periodic[0] {
-        root.draw(&PathElement::new(vec![(x0, y0), (x0, y1)], wall))
-            .map_err(e)?;
+        // a do-nothing left end is open: no line there
+        if f.boundary.x != crate::fluid::XBoundary::DoNothingLeft {
+            root.draw(&PathElement::new(vec![(x0, y0), (x0, y1)], wall))
+                .map_err(e)?;
+        }
         root.draw(&PathElement::new(vec![(x1, y0), (x1, y1)], wall))
             .map_err(e)?;
     }

@@ -104,7 +104,7 @@ fn analyse(s: f64, phi: f64, dir: &Path, sim: &Simulation) -> Result<Row, String
         ("particle", "0"),
         &["t", "omega"],
     )?;
-    let from = (settled.strain - 3.0) / gs;
+    let from = settled.from;
     let c = &sim.res.counters;
     Ok(Row {
         s,

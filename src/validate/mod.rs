@@ -225,6 +225,8 @@ struct Settled {
     /// Simulated time [strain units] and whether SteadyState ended the run.
     strain: f64,
     steady: bool,
+    /// The tail: the rows after this time [s].
+    from: f64,
     /// ψ [deg]: mean, smallest and largest over the tail.
     psi: f64,
     psi_lo: f64,
@@ -259,13 +261,12 @@ impl Settled {
             &["t", "angle", "tt_velocity", "max_strain"],
         )?;
         let t_end = cells.last().map_or(0.0, |r| r[0]);
-        let tail: Vec<&Vec<f64>> = cells
-            .iter()
-            .filter(|r| r[0] > t_end - strain_units / gs)
-            .collect();
+        let from = t_end - strain_units / gs;
+        let tail: Vec<&Vec<f64>> = cells.iter().filter(|r| r[0] > from).collect();
         let (psi, psi_lo, psi_hi) = stats(tail.iter().map(|r| r[1].to_degrees()));
         Ok(Settled {
             strain: t_end * gs,
+            from,
             steady: matches!(sim.res.counters.get("SteadyState.time"), Some(x) if x.samples > 0),
             psi,
             psi_lo,
