@@ -108,8 +108,9 @@ impl System for AdvanceDomain {
             res.fluid.shift_columns(strides, &res.domain);
             res.domain.shifts += (strides * STRIDE) as u64;
             res.domain.origin.x += (strides * STRIDE) as f64 * res.domain.h;
-            drop_left_behind(ctx.world, res, t);
         }
+        // also a body that drifted left out of a window that did not move
+        drop_left_behind(ctx.world, res, t);
         ctx.processed(strides);
         Ok(())
     }
