@@ -5,6 +5,8 @@
 //! - `OverlapCheck.nodes_in_particles`, `.nodes_in_cells`,
 //!   `.nodes_beyond_walls`: the counts at each check (their `max` is the
 //!   worst over the run, 0 when nothing ever overlapped);
+//! - `OverlapCheck.nodes_beyond_ends`, when x is not periodic: the nodes
+//!   outside the window's ends (past an interface that bounds it, say);
 //! - `OverlapCheck.min_particle_gap`, `.min_wall_gap` [m]: the smallest
 //!   signed distance of any node from a particle's surface and from a wall
 //!   so far (`last`; negative inside), absent without particles or walls.
@@ -61,6 +63,7 @@ struct Check {
     in_particles: usize,
     in_cells: usize,
     beyond_walls: usize,
+    beyond_ends: usize,
     particle_gap: Option<f64>,
     wall_gap: Option<f64>,
 }
@@ -84,6 +87,10 @@ fn check(cells: &[&[DVec2]], particles: &[RigidParticle], domain: &Domain) -> Ch
                 let d = p.surface_point(q).1;
                 c.particle_gap = Some(c.particle_gap.map_or(d, |g: f64| g.min(d)));
                 c.in_particles += usize::from(d < 0.0);
+            }
+            if !domain.periodic[0] {
+                let q = x.x - domain.origin.x;
+                c.beyond_ends += usize::from(q < 0.0 || q > domain.size.x);
             }
             if walls {
                 let y = x.y - domain.origin.y;
@@ -137,6 +144,9 @@ impl System for OverlapCheck {
         counters.record("OverlapCheck.nodes_in_particles", c.in_particles as f64);
         counters.record("OverlapCheck.nodes_in_cells", c.in_cells as f64);
         counters.record("OverlapCheck.nodes_beyond_walls", c.beyond_walls as f64);
+        if !ctx.res.domain.periodic[0] {
+            counters.record("OverlapCheck.nodes_beyond_ends", c.beyond_ends as f64);
+        }
         if let Some(g) = c.particle_gap {
             self.min_particle_gap = self.min_particle_gap.min(g);
             counters.record("OverlapCheck.min_particle_gap", self.min_particle_gap);

@@ -52,8 +52,8 @@ fn strip_areas_are_exact() {
 /// 9 µm; within about a channel height of the interface the flow is
 /// plug-like, so half of it, 4.5 µm, is asserted. Measured: the middle row
 /// advances 35.6 µm, the wall rows 26.9 µm (the interface 26.7 µm), a lead
-/// of 8.8 µm. No node may enter another cell or pass a wall at any check
-/// (every 10 steps).
+/// of 8.8 µm. No node may enter another cell, pass a wall or the
+/// interface at any check (every 10 steps).
 #[test]
 fn central_cells_overtake_the_wall_cells_without_overlap() {
     let sets: Vec<String> = [
@@ -93,7 +93,7 @@ fn central_cells_overtake_the_wall_cells_without_overlap() {
         "middle {middle:e} m, walls {walls:e} m"
     );
     let c = &sim.res.counters;
-    for k in ["nodes_in_cells", "nodes_beyond_walls"] {
+    for k in ["nodes_in_cells", "nodes_beyond_walls", "nodes_beyond_ends"] {
         let n = c.get(&format!("OverlapCheck.{k}")).unwrap();
         assert!(n.samples >= 100 && n.max == 0.0, "{k}: {n:?}");
     }
