@@ -72,6 +72,21 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
             &[":7:", "window", "not periodic in x"],
         ),
         case(
+            "a cell array whose slots are too small for a cell",
+            ns.replace(
+                ONE_CELL,
+                r#"CellArray(material: "rbc", radius: 2.8, swelling_ratio: 0.481, region: ((1.0, 1.0), (19.0, 9.0)), rows: 4, columns: 2)"#,
+            ),
+            &[],
+            &[":8:85", "bodies[0].region", "the slots are 9.000 x 2.000", "fewer rows"],
+        ),
+        case(
+            "following an interface without an interface flow",
+            ns.replace("    materials:", "    window: FollowInterface,\n    materials:"),
+            &[],
+            &[":7:", "window", "Interface(speed: U)"],
+        ),
+        case(
             "shear without walls",
             ns.replace("h: 0.25)", "h: 0.25, periodic: (true, true))")
                 .replace(
