@@ -63,7 +63,10 @@ fn identical_for_threads(name: &str, text: &str) {
         );
         outs.push(o);
     }
-    for file in ["cells.csv", "domain.csv"] {
+    let series = ["interface.csv"]
+        .into_iter()
+        .filter(|f| outs[0].join(f).exists());
+    for file in ["cells.csv", "domain.csv"].into_iter().chain(series) {
         let a = std::fs::read(outs[0].join(file)).unwrap();
         let b = std::fs::read(outs[1].join(file)).unwrap();
         assert!(a.len() > 1000, "{name}: {file} has rows");
@@ -93,6 +96,28 @@ fn csv_outputs_are_identical_for_one_and_two_threads() {
         "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
     );
     identical_for_threads("threads_ns", &ns);
+    // twelve cells behind an advancing interface on a coarse grid: the
+    // window shifts, repulsion between cells, the hematocrit series
+    let capillary = include_str!("../scenarios/capillary_12.ron")
+        .replace("h: 0.15625", "h: 0.3125")
+        .replace("dt: 1e-5, stop: 6.25", "dt: 5e-5, stop: 0.03")
+        .replace("csv: (every: Steps(1000))", "csv: (every: Steps(20))")
+        .replace("png: (every: Time(0.25), width: 1600, highlight: 1),", "");
+    identical_for_threads("threads_capillary", &capillary);
+    let domain = std::fs::read_to_string(
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join("threads_capillary/out1/domain.csv"),
+    )
+    .unwrap();
+    let shifts: f64 = domain
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(shifts > 0.0, "the window shifted during the run");
 }
 
 #[test]
