@@ -68,6 +68,9 @@ impl SteadyState {
             return false;
         }
         let recent = &self.means[self.means.len() - k..];
+        if recent.iter().any(|m| m.len() != recent[0].len()) {
+            return false;
+        }
         (0..recent[0].len()).all(|cell| {
             let spread = |q: usize| {
                 let v = recent.iter().map(|m| m[cell][q]);
@@ -125,7 +128,12 @@ impl System for SteadyState {
         let shear = ctx.res.params.shear_rate;
         let mut n = 0;
         let cells = super::cells_mut(ctx.world);
-        self.sums.resize(cells.len(), [0.0; 2]);
+        if cells.len() != self.sums.len() {
+            // first step, or a cell left the window: this window starts
+            // afresh, and windows of other cell counts are not compared
+            self.sums = vec![[0.0; 2]; cells.len()];
+            self.samples = 0;
+        }
         for ((_, m), sum) in cells.iter().zip(&mut self.sums) {
             let d = CellDiagnostics::of(m, shear);
             sum[0] += d.angle;
