@@ -100,6 +100,17 @@ enum Command {
 }
 
 static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// First Ctrl-C: stop after the current step with every output intact (and
+/// a checkpoint). A second one exits at once.
+fn handle_ctrl_c() {
+    let _ = ctrlc::set_handler(|| {
+        INTERRUPT.store(true, Ordering::SeqCst);
+        if SIGNALS.fetch_add(1, Ordering::SeqCst) >= 1 {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+    });
+}
 static SIGNALS: AtomicUsize = AtomicUsize::new(0);
 
 fn main() -> ExitCode {
@@ -155,7 +166,9 @@ fn main() -> ExitCode {
                 }),
                 quick,
                 only,
+                interrupt: &INTERRUPT,
             };
+            handle_ctrl_c();
             match cellflow::validate::run(&case, &opts, &registry) {
                 Ok(()) => {
                     eprintln!("tables and plot in {}", opts.out.display());
@@ -163,7 +176,9 @@ fn main() -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("error: validate {case}: {e}");
-                    ExitCode::from(if cellflow::validate::CASES.contains(&case.as_str()) {
+                    ExitCode::from(if INTERRUPT.load(Ordering::SeqCst) {
+                        EXIT_INTERRUPTED
+                    } else if cellflow::validate::CASES.contains(&case.as_str()) {
                         EXIT_FAILED
                     } else {
                         EXIT_BAD_INPUT
@@ -243,14 +258,7 @@ fn run(
         },
     };
     let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
-    // First Ctrl-C: stop after the current step with every output intact.
-    // A second one exits at once.
-    let _ = ctrlc::set_handler(|| {
-        INTERRUPT.store(true, Ordering::SeqCst);
-        if SIGNALS.fetch_add(1, Ordering::SeqCst) >= 1 {
-            std::process::exit(i32::from(EXIT_INTERRUPTED));
-        }
-    });
+    handle_ctrl_c();
     let mut progress = Progress::new(total, quiet, Duration::from_secs(10));
     let result = sim.run(total, Some(&mut outputs), &INTERRUPT, &mut progress);
     if !quiet {

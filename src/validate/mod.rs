@@ -86,6 +86,9 @@ pub struct Options {
     /// still read back into the table): lets several processes share a
     /// case's runs.
     pub only: Option<String>,
+    /// Set (by Ctrl-C) to stop the running run after its current step, with
+    /// a checkpoint; the validation then ends with an error saying so.
+    pub interrupt: &'static AtomicBool,
 }
 
 /// Runs `case`, printing a line per run; the table and plot go to `opts.out`.
@@ -484,13 +487,16 @@ fn run_folder(
     let total = sim.setup.time.total_steps();
     let mut progress =
         crate::output::progress::Progress::new(total, false, std::time::Duration::from_secs(30));
-    sim.run(
-        total,
-        Some(&mut outputs),
-        &AtomicBool::new(false),
-        &mut progress,
-    )
-    .map_err(|e| e.to_string())?;
+    let status = sim
+        .run(total, Some(&mut outputs), opts.interrupt, &mut progress)
+        .map_err(|e| e.to_string())?;
+    if status == crate::sim::Status::Interrupted {
+        return Err(format!(
+            "interrupted at step {} of {}; run the validation again to continue",
+            sim.res.clock.step,
+            dir.display()
+        ));
+    }
     Ok(Some(sim))
 }
 
