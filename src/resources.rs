@@ -163,8 +163,9 @@ impl TypeMap {
 
 /// One row of a time series a system publishes (a diagnostics system's
 /// result): the writers append it to `<name>.csv`, after `t,step`, at every
-/// CSV sample. The system keeps it current (from `setup` on, so the first
-/// sample has it too).
+/// CSV sample. The system keeps it current from `setup` on: the files are
+/// created when the outputs are (after setup), so a series first published
+/// later gets no file, and a sample where a series is absent writes no row.
 #[derive(Clone, Debug, Default)]
 pub struct Series {
     pub columns: Vec<String>,

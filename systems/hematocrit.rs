@@ -67,22 +67,23 @@ pub fn strip_hematocrit<'a>(
 }
 
 impl Hematocrit {
-    fn publish(&self, world: &World, res: &mut Resources, t: f64) {
+    fn publish(&self, world: &mut World, res: &mut Resources, t: f64) {
         let d = &res.domain;
         let x1 = d.origin.x + d.size.x;
-        let mut polygons: Vec<(CellId, Vec<DVec2>)> = world
-            .query::<(&CellId, &Membrane)>()
-            .iter()
-            .map(|(id, m)| (*id, m.positions.clone()))
-            .collect();
-        polygons.sort_by_key(|(id, _)| *id);
+        // in cell-id order, so the sums do not depend on storage order
+        let cells = super::cells_mut(world);
         let nu = res.params.viscosity / res.params.density.max(f64::MIN_POSITIVE);
         let a = (self.surface_tension * d.size.y * self.contact_angle.cos()
             / (12.0 * res.params.density.max(f64::MIN_POSITIVE)))
         .sqrt();
         let mut values = vec![x1];
         for &w in &self.widths {
-            let phi = strip_hematocrit(polygons.iter().map(|(_, p)| p.as_slice()), x1, w, d.size.y);
+            let phi = strip_hematocrit(
+                cells.iter().map(|(_, m)| m.positions.as_slice()),
+                x1,
+                w,
+                d.size.y,
+            );
             let k_ratio = 1.0 - phi / self.max_hematocrit;
             let nu_eff = nu / (k_ratio * k_ratio);
             let u = if t > 0.0 {

@@ -18,8 +18,8 @@ pub struct CsvFiles {
     cells: Option<BufWriter<File>>,
     particles: Option<BufWriter<File>>,
     domain: BufWriter<File>,
-    /// The systems' series (`Resources::series`), by file name.
-    series: Vec<(String, BufWriter<File>)>,
+    /// The systems' series (`Resources::series`): (stem, file name, writer).
+    series: Vec<(String, String, BufWriter<File>)>,
     row: String,
 }
 
@@ -74,7 +74,7 @@ impl CsvFiles {
             .map(|(stem, s)| {
                 let name = format!("{stem}.csv");
                 let header = format!("t,step,{}", s.columns.join(","));
-                open(dir, &name, &header, at).map(|w| (name, w))
+                open(dir, &name, &header, at).map(|w| (stem.clone(), name, w))
             })
             .collect::<io::Result<_>>()?;
         Ok(CsvFiles {
@@ -156,7 +156,11 @@ impl CsvFiles {
             last("residual")
         )?;
         self.domain.flush()?;
-        for ((_, w), s) in self.series.iter_mut().zip(sim.res.series.values()) {
+        for (stem, _, w) in &mut self.series {
+            // a series the system stopped publishing leaves no row
+            let Some(s) = sim.res.series.get(stem.as_str()) else {
+                continue;
+            };
             let row = &mut self.row;
             row.clear();
             let _ = write!(row, "{t},{step}");
@@ -190,7 +194,7 @@ impl Writer for CsvFiles {
                 m.insert(name.into(), w.get_ref().metadata()?.len().into());
             }
         }
-        for (name, w) in &mut self.series {
+        for (_, name, w) in &mut self.series {
             w.flush()?;
             m.insert(name.clone(), w.get_ref().metadata()?.len().into());
         }
