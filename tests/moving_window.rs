@@ -117,16 +117,9 @@ fn a_shift_keeps_the_kept_columns_bit_for_bit() {
 /// [anchor, anchor + 2h) of the window's left edge.
 #[test]
 fn a_cell_in_plug_flow_keeps_its_place_in_the_window() {
-    let (r, o) = run_scenario(
+    let o = run_dir_ok(
         "window_plug",
         &channel(20.0, 6.0, "Uniform(speed: 1.0)", true, 1.0),
-        &[],
-    );
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
     );
     let (cells, domain) = (rows(&o.join("cells.csv")), rows(&o.join("domain.csv")));
     let (h, u) = (0.25e-6, 1e-2);
@@ -171,20 +164,8 @@ fn a_cell_in_plug_flow_keeps_its_place_in_the_window() {
 #[test]
 fn a_shift_does_not_perturb_the_solution() {
     let flow = "Poiseuille(centre_speed: 1.0)";
-    let (r, w) = run_scenario("window_moving", &channel(40.0, 16.0, flow, true, 1.0), &[]);
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
-    let (r, f) = run_scenario("window_fixed", &channel(100.0, 40.0, flow, false, 1.0), &[]);
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    let w = run_dir_ok("window_moving", &channel(40.0, 16.0, flow, true, 1.0));
+    let f = run_dir_ok("window_fixed", &channel(100.0, 40.0, flow, false, 1.0));
     let (a, b) = (rows(&w.join("cells.csv")), rows(&f.join("cells.csv")));
     assert_eq!(a.len(), b.len());
     let shifts = rows(&w.join("domain.csv")).last().unwrap()["shifts"];

@@ -260,14 +260,7 @@ fn steady_state_ends_a_run_whose_cells_have_settled() {
             "fluid: FreeDraining(drag: 1.0),",
             "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
         );
-        let (r, o) = run_scenario(name, &text, &[]);
-        assert_eq!(
-            r.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&r.stderr)
-        );
-        read_json(&o.join("summary.json"))
+        run_ok(name, &text)
     };
     let steady = run("steady_stop", 5f64.to_radians());
     assert_eq!(steady["steps"], 30);
@@ -299,14 +292,7 @@ fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
     let run = |name: &str, bodies: &str| -> serde_json::Value {
         let text = scenario(bodies, "OverlapCheck", "dt: 1e-7, max_steps: 2")
             .replace("h: 0.25),", "h: 0.25, periodic: (true, false)),");
-        let (r, o) = run_scenario(name, &text, &[]);
-        assert_eq!(
-            r.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&r.stderr)
-        );
-        read_json(&o.join("summary.json"))["counters"].clone()
+        run_ok(name, &text)["counters"].clone()
     };
     let cell = |x: f64, y: f64| {
         format!(r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: ({x}, {y}))"#)

@@ -716,6 +716,8 @@ fn resolve(
     }
 
     // outputs
+    // cells are numbered over `Cell` bodies in order (window, png highlight)
+    let cell_count = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
     let op = p.clone().key("outputs");
     let sched = |e: Every, path: FieldPath| -> Result<Schedule, ScenarioError> {
         match e {
@@ -752,14 +754,13 @@ fn resolve(
                     || format!("expected a width of 64 to 8192 pixels, got {}", c.width),
                 )?;
                 if let Some(k) = c.highlight {
-                    let cells = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
                     check(
-                        k < cells,
+                        k < cell_count,
                         loc,
                         op.clone().key("png").key("highlight"),
                         || {
                             format!(
-                                "expected a cell index below {cells} (the scenario's cells, from 0)"
+                                "expected a cell index below {cell_count} (the scenario's cells, from 0)"
                             )
                         },
                     )?;
@@ -784,9 +785,8 @@ fn resolve(
     let window = match f.window {
         WindowSpec::Fixed => None,
         WindowSpec::FollowCell { cell } => {
-            let cells = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
-            check(cell < cells, loc, wp.clone().key("cell"), || {
-                format!("expected a cell index below {cells} (the scenario's cells, from 0)")
+            check(cell < cell_count, loc, wp.clone().key("cell"), || {
+                format!("expected a cell index below {cell_count} (the scenario's cells, from 0)")
             })?;
             check(!domain.periodic[0], loc, wp.clone(), || {
                 "a moving window needs a domain that is not periodic in x".into()
@@ -852,11 +852,13 @@ fn resolve(
     Ok(Loaded { setup, pipeline })
 }
 
-/// SplitMix64 (Steele, Lea & Flood 2014): the seeded draws of generated placements.
-struct SplitMix(u64);
+/// SplitMix64 (Steele, Lea & Flood 2014): the seeded draws of generated
+/// placements (and of the tests' random inputs). The same seed gives the
+/// same draws on every machine.
+pub struct SplitMix(pub u64);
 
 impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -864,9 +866,9 @@ impl SplitMix {
         z ^ (z >> 31)
     }
 
-    /// Uniform in [−1, 1).
-    fn symmetric(&mut self) -> f64 {
-        2.0 * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 1.0
+    /// Uniform in [a, b).
+    pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
@@ -897,8 +899,11 @@ fn cell_array_placement(
         .into_iter()
         .map(|k| {
             let (i, j) = (k % columns, k / columns);
-            let angle = angle_jitter * rng.symmetric();
-            let d = DVec2::new(offset.x * rng.symmetric(), offset.y * rng.symmetric());
+            let angle = angle_jitter * rng.uniform(-1.0, 1.0);
+            let d = DVec2::new(
+                offset.x * rng.uniform(-1.0, 1.0),
+                offset.y * rng.uniform(-1.0, 1.0),
+            );
             let centre = lo + slot * DVec2::new(i as f64 + 0.5, j as f64 + 0.5) + d;
             (k, centre, angle)
         })

@@ -81,8 +81,8 @@ pub fn spawn_run(scenario: &Path, out: &Path) -> std::process::Child {
         .unwrap()
 }
 
-/// [`run_scenario`], asserting exit code 0; returns the run's summary.json.
-pub fn run_ok(name: &str, text: &str) -> serde_json::Value {
+/// [`run_scenario`], asserting exit code 0; returns the run folder.
+pub fn run_dir_ok(name: &str, text: &str) -> PathBuf {
     let (r, o) = run_scenario(name, text, &[]);
     assert_eq!(
         r.status.code(),
@@ -90,7 +90,12 @@ pub fn run_ok(name: &str, text: &str) -> serde_json::Value {
         "{}",
         String::from_utf8_lossy(&r.stderr)
     );
-    read_json(&o.join("summary.json"))
+    o
+}
+
+/// [`run_scenario`], asserting exit code 0; returns the run's summary.json.
+pub fn run_ok(name: &str, text: &str) -> serde_json::Value {
+    read_json(&run_dir_ok(name, text).join("summary.json"))
 }
 
 /// The JSON file at `path`.
@@ -122,19 +127,5 @@ pub fn scenario(bodies: &str, systems: &str, time: &str) -> String {
 pub const ONE_CELL: &str = r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (10.0, 5.0))"#;
 
 /// SplitMix64: a small seeded generator for reproducible random inputs.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [a, b).
-    pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+#[allow(unused_imports)]
+pub use cellflow::scenario::SplitMix as Rng;
