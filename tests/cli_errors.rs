@@ -190,6 +190,12 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
             &["--set time.dt=abc", "time.dt", "bad value"],
         ),
         case(
+            "frame times out of order",
+            good.clone(),
+            &["--set", "outputs.png=(every: Times([2e-3, 1e-3]))"],
+            &["outputs.png.every", "ascending"],
+        ),
+        case(
             "--set without =",
             good.clone(),
             &["--set", "time.dt"],

@@ -157,7 +157,7 @@ impl Outputs {
                 writer,
             })
         };
-        if let Some(s) = setup.outputs.csv {
+        if let Some(s) = setup.outputs.csv.clone() {
             // the CSV writer, when there is one, is the first
             let at = resume.map(|r| &r["writers"][0]["at"]);
             add(
@@ -168,10 +168,10 @@ impl Outputs {
                 ),
             );
         }
-        if let Some(s) = setup.outputs.vtk {
+        if let Some(s) = setup.outputs.vtk.clone() {
             add(s, Box::new(vtk::VtkWriter::create(dir).map_err(err)?));
         }
-        if let Some((s, width, highlight)) = setup.outputs.png {
+        if let Some((s, width, highlight)) = setup.outputs.png.clone() {
             add(
                 s,
                 Box::new(png::PngWriter::create(dir, width, highlight).map_err(err)?),
@@ -194,7 +194,7 @@ impl Outputs {
             writers,
             manifest,
             last_summary: Instant::now(),
-            checkpoint: setup.outputs.checkpoint,
+            checkpoint: setup.outputs.checkpoint.clone(),
             last_checkpoint: Instant::now(),
             resumed: resume.is_some(),
         };
@@ -242,7 +242,7 @@ impl Outputs {
             self.write_summary(sim, &Status::Running)?;
             self.last_summary = Instant::now();
         }
-        let due = match self.checkpoint {
+        let due = match &self.checkpoint {
             Some(s) => !all && s.due(c.step, c.time, c.dt),
             None => self.last_checkpoint.elapsed().as_secs_f64() > CHECKPOINT_WALL_SECONDS,
         };

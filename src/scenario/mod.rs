@@ -107,11 +107,14 @@ pub enum Body {
 }
 
 /// When an output is written.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum Schedule {
     Steps(u64),
     /// Simulated time [s].
     Time(f64),
+    /// At these simulated times [s], ascending: the step ending at or
+    /// first after each.
+    Times(Vec<f64>),
 }
 
 impl Schedule {
@@ -125,6 +128,10 @@ impl Schedule {
                 let k = (time / every + 1e-9).floor();
                 k * every > time - dt + 1e-12 * every
             }
+            // due when a listed time lies in (t − dt, t]
+            Schedule::Times(ref at) => at
+                .iter()
+                .any(|&a| a <= time + 1e-9 * dt && a > time - dt + 1e-9 * dt),
         }
     }
 }
@@ -730,6 +737,17 @@ fn resolve(
             Every::Time(t) => {
                 positive(t, loc, path.clone())?;
                 Ok(Schedule::Time(u.si(Dim::Time, t)))
+            }
+            Every::Times(at) => {
+                check(
+                    !at.is_empty()
+                        && at.iter().all(|t| t.is_finite() && *t >= 0.0)
+                        && at.windows(2).all(|w| w[0] < w[1]),
+                    loc,
+                    path.clone(),
+                    || "expected Times([t1, t2, ...]): at least one time, none negative, ascending".into(),
+                )?;
+                Ok(Schedule::Times(at.iter().map(|t| u.si(Dim::Time, *t)).collect()))
             }
         }
     };
@@ -1338,4 +1356,32 @@ fn build_pipeline(
         }
     }
     Ok(pipeline)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Schedule;
+
+    /// The steps (of Δt = 1e-5 s from t = 0) at which `s` is due, to step `n`.
+    fn due_steps(s: &Schedule, n: u64) -> Vec<u64> {
+        let dt = 1e-5;
+        (1..=n).filter(|&k| s.due(k, k as f64 * dt, dt)).collect()
+    }
+
+    /// Each listed time is met exactly once, by the step ending at it or
+    /// first after it; a time on a step boundary (within round-off of
+    /// k Δt) belongs to that step, not the next.
+    #[test]
+    fn times_are_each_due_once_at_the_first_step_reaching_them() {
+        let s = Schedule::Times(vec![1e-5, 1.8e-4, 1.85e-4, 3.0e-4, 5.37e-4]);
+        assert_eq!(due_steps(&s, 100), vec![1, 18, 19, 30, 54]);
+    }
+
+    /// `Time(every)` and the equivalent list agree.
+    #[test]
+    fn a_regular_list_matches_time_every() {
+        let list = Schedule::Times((1..=12).map(|k| k as f64 * 2.5e-5).collect());
+        let every = Schedule::Time(2.5e-5);
+        assert_eq!(due_steps(&list, 30), due_steps(&every, 30));
+    }
 }

@@ -349,11 +349,14 @@ pub struct TimeSpec {
 }
 
 /// How often an output is written.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 pub enum Every {
     Steps(u64),
     /// Simulated time [time].
     Time(f64),
+    /// At these simulated times [time], ascending (a frame at each of a
+    /// paper's figure times, say).
+    Times(Vec<f64>),
 }
 
 /// `outputs: (csv: (every: Steps(100)), vtk: ..., png: ...)`
