@@ -80,7 +80,7 @@ enum Command {
     /// them.
     Validate {
         /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
-        /// compound_vesicle_poiseuille, tank_treading.
+        /// compound_vesicle_poiseuille, tank_treading, capillary.
         case: String,
         /// Output folder [default: out/validate/<case>/, or <case>-quick/ with --quick].
         #[arg(long)]

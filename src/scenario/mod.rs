@@ -745,9 +745,14 @@ fn resolve(
                         && at.windows(2).all(|w| w[0] < w[1]),
                     loc,
                     path.clone(),
-                    || "expected Times([t1, t2, ...]): at least one time, none negative, ascending".into(),
+                    || {
+                        "expected Times([t1, t2, ...]): at least one time, none negative, ascending"
+                            .into()
+                    },
                 )?;
-                Ok(Schedule::Times(at.iter().map(|t| u.si(Dim::Time, *t)).collect()))
+                Ok(Schedule::Times(
+                    at.iter().map(|t| u.si(Dim::Time, *t)).collect(),
+                ))
             }
         }
     };

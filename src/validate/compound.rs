@@ -101,7 +101,7 @@ fn analyse(s: f64, phi: f64, dir: &Path, sim: &Simulation) -> Result<Row, String
     let settled = Settled::of(dir, sim, 3.0)?;
     let parts = read_columns(
         &dir.join("particles.csv"),
-        ("particle", "0"),
+        Some(("particle", "0")),
         &["t", "omega"],
     )?;
     let from = settled.from;

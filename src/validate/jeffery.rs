@@ -254,7 +254,7 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         };
         let history = read_columns(
             &dir.join("particles.csv"),
-            ("particle", "0"),
+            Some(("particle", "0")),
             &["t", "theta", "omega"],
         )?
         .into_iter()

@@ -29,7 +29,13 @@
 //!   boundary cases I–III (seed Fig. 3.4; validation.md §4), each run
 //!   stopped by `SteadyState`. `--quick`: case II at s* = 0.7 on a grid
 //!   twice as coarse in a 20 µm window.
+//! - `capillary`: red blood cells behind an interface advancing in a
+//!   capillary (seed Figs. 3.5–3.9; SPEC §11 rows 7–9): 12 cells at 64 and
+//!   80 points per 10 µm and with doubled repulsion, 68 cells in a 20 µm
+//!   channel; hematocrit, ν_eff/ν and the advancing velocity against time.
+//!   `--quick`: 12 cells at 32 and 40 points per 10 µm to 1.5 ms.
 
+mod capillary;
 mod compound;
 mod jeffery;
 mod poiseuille;
@@ -51,6 +57,7 @@ pub const CASES: &[&str] = &[
     "compound_vesicle_shear",
     "compound_vesicle_poiseuille",
     "tank_treading",
+    "capillary",
 ];
 
 /// The shipped scenarios the cases start from, built into the binary.
@@ -74,6 +81,14 @@ const SCENARIOS: &[(&str, &str)] = &[
     (
         "tank_treading",
         include_str!("../../scenarios/tank_treading.ron"),
+    ),
+    (
+        "capillary_12",
+        include_str!("../../scenarios/capillary_12.ron"),
+    ),
+    (
+        "capillary_68",
+        include_str!("../../scenarios/capillary_68.ron"),
     ),
 ];
 
@@ -100,6 +115,7 @@ pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String
         "compound_vesicle_shear" => compound::shear(opts, registry),
         "compound_vesicle_poiseuille" => poiseuille::poiseuille(opts, registry),
         "tank_treading" => tank_treading::tank_treading(opts, registry),
+        "capillary" => capillary::capillary(opts, registry),
         _ => Err(format!(
             "unknown case `{case}`; known: {}",
             CASES.join(", ")
@@ -107,11 +123,12 @@ pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String
     }
 }
 
-/// The columns `cols` (by header name) of the rows of CSV file `path` whose
-/// column `key` reads `value` (e.g. the rows of cell 0), as numbers.
+/// The columns `cols` (by header name) of the rows of CSV file `path`, as
+/// numbers: every row, or with `filter = Some((key, value))` those whose
+/// column `key` reads `value` (e.g. the rows of cell 0).
 fn read_columns(
     path: &Path,
-    (key, value): (&str, &str),
+    filter: Option<(&str, &str)>,
     cols: &[&str],
 ) -> Result<Vec<Vec<f64>>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -123,12 +140,12 @@ fn read_columns(
             .position(|h| *h == name)
             .ok_or_else(|| format!("{}: no column `{name}`", path.display()))
     };
-    let k = index(key)?;
+    let key = filter.map(|(k, v)| index(k).map(|i| (i, v))).transpose()?;
     let idx: Vec<usize> = cols.iter().map(|c| index(c)).collect::<Result<_, _>>()?;
     let mut out = Vec::new();
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != header.len() || f[k] != value {
+        if f.len() != header.len() || key.is_some_and(|(k, v)| f[k] != v) {
             continue;
         }
         let row = idx
@@ -260,7 +277,7 @@ impl Settled {
         let gs = sim.res.params.shear_rate.unwrap_or(1.0);
         let cells = read_columns(
             &dir.join("cells.csv"),
-            ("cell", "0"),
+            Some(("cell", "0")),
             &["t", "angle", "tt_velocity", "max_strain"],
         )?;
         let t_end = cells.last().map_or(0.0, |r| r[0]);

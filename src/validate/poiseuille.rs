@@ -78,10 +78,10 @@ fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row
     let y0 = sim.res.domain.origin.y;
     let parts = read_columns(
         &dir.join("particles.csv"),
-        ("particle", "0"),
+        Some(("particle", "0")),
         &["t", "gy", "vx", "vy"],
     )?;
-    let cells = read_columns(&dir.join("cells.csv"), ("cell", "0"), &["t", "cy"])?;
+    let cells = read_columns(&dir.join("cells.csv"), Some(("cell", "0")), &["t", "cy"])?;
     let last = parts.last().ok_or("no particle rows")?;
     let c = &sim.res.counters;
     Ok(Row {

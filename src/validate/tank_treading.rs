@@ -148,7 +148,11 @@ fn analyse(
     dir: &Path,
     sim: &Simulation,
 ) -> Result<Row, String> {
-    let area = read_columns(&dir.join("cells.csv"), ("cell", "0"), &["area_rel_err"])?;
+    let area = read_columns(
+        &dir.join("cells.csv"),
+        Some(("cell", "0")),
+        &["area_rel_err"],
+    )?;
     Ok(Row {
         case,
         s,
