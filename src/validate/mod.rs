@@ -27,7 +27,8 @@
 //!   2R0/H = 0.8, the steady inclination and tank-treading velocity against
 //!   s* = 0.6–0.9 (and 0.99 against the rigid cylinder) for the seed's
 //!   boundary cases I–III (seed Fig. 3.4; validation.md §4), each run
-//!   stopped by `SteadyState`. `--quick`: case II at s* = 0.7 on a grid
+//!   stopped by `SteadyState`, at twice the seed's Δt (case II, s* = 0.7
+//!   also at the seed's: the check). `--quick`: case II at s* = 0.7 on a grid
 //!   twice as coarse in a 20 µm window.
 //! - `capillary`: red blood cells behind an interface advancing in a
 //!   capillary (seed Figs. 3.5–3.9; SPEC §11 rows 7–9): 12 cells at 64 and

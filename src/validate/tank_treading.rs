@@ -10,11 +10,13 @@
 //! run once ψ and v_tt have settled; the reported values are the mean over
 //! the last strain unit, with the range of ψ there.
 //!
-//! The runs, in order: case II for s* = 0.7, 0.6, 0.8, 0.9 and the nearly
-//! circular 0.99 (which should turn like the rigid cylinder,
-//! v_tt/(γ̇R0/2) = 0.511), cases I and III at s* = 0.7, case II at s* = 0.7
-//! with twice the seed's Δt (the check that the larger step changes
-//! nothing), then cases I and III at the other s*. `--quick` is the coarse
+//! The full runs use Δt = 2e-5 ms, twice the seed's ([`FULL_DT`]; folders
+//! `..._dt2e-5`). In order: case II at s* = 0.7, the same at the seed's
+//! Δt = 1e-5 ms (the check that the larger step changes nothing; folder
+//! `II_s0.70`), case II for s* = 0.6, 0.8, 0.9 and the nearly circular 0.99
+//! (which should turn like the rigid cylinder, v_tt/(γ̇R0/2) = 0.511),
+//! cases I and III at s* = 0.7, then cases I and III at the other s*. The
+//! plot shows the runs at Δt = 2e-5 ms, the seed-Δt run as a cross. `--quick` is the coarse
 //! tier of `tests/tank_treading.rs`: h = 0.25 µm, a 20 µm window, Δt =
 //! 4e-5 ms, 4 strain units, case II at s* = 0.7.
 
@@ -58,24 +60,34 @@ fn case_sets(case: &str, quick: bool) -> Vec<String> {
     }
 }
 
+/// The Δt [ms] of the full runs: twice the seed's 1e-5 ms, which halves
+/// their cost (a run is 1–2 million steps). Case II at s* = 0.7 is also
+/// run at the seed's Δt, the check that the larger step changes nothing
+/// beyond the stated tolerances. Δt = 3e-5 ms is at the stability edge and
+/// 4e-5 ms blows up at h = 0.125 µm (explicit membrane forces).
+const FULL_DT: f64 = 2e-5;
+
+/// The seed's Δt [ms].
+const SEED_DT: f64 = 1e-5;
+
 /// (case, s*, Δt [ms]) of every run, in the order they are run.
 fn runs(quick: bool) -> Vec<(&'static str, f64, f64)> {
     if quick {
         return vec![("II", 0.7, 4e-5)];
     }
     let mut v = vec![
-        ("II", 0.7, 1e-5),
-        ("II", 0.6, 1e-5),
-        ("II", 0.8, 1e-5),
-        ("II", 0.9, 1e-5),
-        ("II", 0.99, 1e-5),
-        ("I", 0.7, 1e-5),
-        ("III", 0.7, 1e-5),
-        ("II", 0.7, 2e-5),
+        ("II", 0.7, FULL_DT),
+        ("II", 0.7, SEED_DT),
+        ("II", 0.6, FULL_DT),
+        ("II", 0.8, FULL_DT),
+        ("II", 0.9, FULL_DT),
+        ("II", 0.99, FULL_DT),
+        ("I", 0.7, FULL_DT),
+        ("III", 0.7, FULL_DT),
     ];
     for case in ["I", "III"] {
         for s in [0.6, 0.8, 0.9] {
-            v.push((case, s, 1e-5));
+            v.push((case, s, FULL_DT));
         }
     }
     v
@@ -97,8 +109,9 @@ struct Row {
 pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> {
     let mut rows = Vec::new();
     for (case, s, dt) in runs(opts.quick) {
-        let seed_dt = if opts.quick { 4e-5 } else { 1e-5 };
-        let name = if dt == seed_dt {
+        // the folder names the Δt when it is not the seed's (or the quick tier's)
+        let plain_dt = if opts.quick { 4e-5 } else { SEED_DT };
+        let name = if dt == plain_dt {
             format!("{case}_s{s:.2}")
         } else {
             format!("{case}_s{s:.2}_dt{dt:.0e}")
@@ -106,7 +119,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         let dir = opts.out.join(&name);
         let mut sets = vec![format!("bodies[0].swelling_ratio={s}")];
         sets.extend(case_sets(case, opts.quick));
-        if dt != 1e-5 {
+        if dt != SEED_DT {
             sets.push(format!("time.dt={dt:e}"));
         }
         if opts.quick {
@@ -297,6 +310,20 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                 .map_err(e)?
                 .label(format!("cellflow case {case}"))
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+        }
+        // the runs at another Δt (the seed's): crosses
+        let other: Vec<&Row> = rows.iter().filter(|r| r.dt != rows[0].dt).collect();
+        if !other.is_empty() {
+            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
+            chart
+                .draw_series(
+                    other
+                        .iter()
+                        .map(|r| Cross::new((r.s, value(r)), 7, MAGENTA.stroke_width(2))),
+                )
+                .map_err(e)?
+                .label(format!("Δt = {:e} ms", other[0].dt))
+                .legend(|(x, y)| Cross::new((x + 10, y), 5, MAGENTA.stroke_width(2)));
         }
         super::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     }
