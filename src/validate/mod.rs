@@ -21,8 +21,9 @@
 //!   s* = 0.84, φ = 0.05 and 0.2 on a grid twice as coarse, 5 strain units.
 //! - `compound_vesicle_poiseuille`: the migration of a compound vesicle from
 //!   near the wall to the centre line, φ = 0.2, 0.3, 0.4 (seed Figs.
-//!   2.8–2.9), Stokes, to 10 ms. `--quick`: φ = 0.2 and 0.3 on a grid twice
-//!   as coarse, and φ = 0.2 again at solver tolerance 1e-3.
+//!   2.8–2.10), Stokes and Navier–Stokes, to 10 ms. `--quick`: φ = 0.2 and
+//!   0.3 on a grid twice as coarse, φ = 0.2 again at solver tolerance 1e-3
+//!   and with Navier–Stokes.
 //! - `tank_treading`: a red blood cell tank-treading in shear between walls,
 //!   2R0/H = 0.8, the steady inclination and tank-treading velocity against
 //!   s* = 0.6–0.9 (and 0.99 against the rigid cylinder) for the seed's

@@ -1,25 +1,50 @@
-//! The compound vesicle in Poiseuille flow, Stokes (seed §2.3.2, Figs.
-//! 2.8–2.9): from 3 µm above the bottom wall the vesicle migrates toward the
-//! centre line, pushing its disk (which alone could not cross streamlines in
-//! creeping flow); once there the disk moves horizontally.
+//! The compound vesicle in Poiseuille flow (seed §2.3.2, §2.4, Figs.
+//! 2.8–2.10). With Stokes, from 3 µm above the bottom wall the vesicle
+//! migrates toward the centre line, pushing its disk (which alone could not
+//! cross streamlines in creeping flow); once there the disk moves
+//! horizontally. With Navier–Stokes (ρ = 1 g/cm³) the seed reports the
+//! membrane pulled to the centre and a large disk to its own off-centre
+//! equilibrium, oscillating between the two symmetric positions.
 //!
-//! One run folder per φ = 0.2, 0.3, 0.4 (`phi0.20/`, checkpointed) of
+//! One run folder per φ = 0.2, 0.3, 0.4 and model (`phi0.20_tol1e-4/` for
+//! Stokes, `ns_phi0.20/` for Navier–Stokes; checkpointed) of
 //! `scenarios/compound_vesicle_poiseuille.ron`. The table gives the heights
-//! of the disk and of the membrane's centroid at the end, the time the disk
-//! takes to come within 0.5 µm of the centre line, its final velocity's
-//! angle to the flow, and the overlap counters; the plot, the disk's height
-//! against time (Fig. 2.8).
+//! of the disk and of the membrane's centroid at the end, the disk's range
+//! of heights over the last 2 ms (an oscillation shows there), the time the
+//! disk takes to come within 0.5 µm of the centre line, its final
+//! velocity's angle to the flow, and the overlap counters; the plot, the
+//! disk's height against time (Figs. 2.8, 2.10).
 
 use std::path::Path;
 
 use super::{Options, Table, cell, read_columns, run_folder};
 use crate::prelude::*;
 
+/// The fluid model of a run: Stokes (`StokesStep`, one-shot Uzawa at this
+/// tolerance) or Navier–Stokes (`NavierStokesStep` with its defaults, the
+/// particle by the rigid-body projection; ρ = 1 g/cm³).
+#[derive(Clone, Copy, PartialEq)]
+enum Model {
+    Stokes(f64),
+    NavierStokes,
+}
+
+impl Model {
+    fn label(self) -> String {
+        match self {
+            Model::Stokes(tol) => format!("Stokes, tolerance {tol:e}"),
+            Model::NavierStokes => "Navier–Stokes".into(),
+        }
+    }
+}
+
 struct Row {
     phi: f64,
-    tolerance: f64,
+    model: Model,
     t_end: f64,
     particle_y: f64,
+    /// The disk's lowest and highest height over the last 2 ms [µm].
+    late: (f64, f64),
     cell_y: f64,
     /// When the disk first came within 0.5 µm of the centre line [s].
     t_centre: Option<f64>,
@@ -37,30 +62,59 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
     // the quick tier also repeats φ = 0.2 at a looser tolerance: the
     // solver tolerance's effect on the migration (φ = 0.4 does not fit its
     // coarse grid: the disk would come within 2h of the membrane)
-    let runs: &[(f64, f64)] = if opts.quick {
-        &[(0.2, 1e-4), (0.2, 1e-3), (0.3, 1e-4)]
+    use Model::*;
+    let runs: &[(f64, Model)] = if opts.quick {
+        &[
+            (0.2, Stokes(1e-4)),
+            (0.2, Stokes(1e-3)),
+            (0.3, Stokes(1e-4)),
+            (0.2, NavierStokes),
+        ]
     } else {
-        &[(0.2, 1e-4), (0.3, 1e-4), (0.4, 1e-4)]
+        &[
+            (0.2, Stokes(1e-4)),
+            (0.3, Stokes(1e-4)),
+            (0.4, Stokes(1e-4)),
+            (0.2, NavierStokes),
+            (0.3, NavierStokes),
+            (0.4, NavierStokes),
+        ]
     };
     let extra: &[&str] = if opts.quick { &["domain.h=0.25"] } else { &[] };
     let mut rows = Vec::new();
-    for &(phi, tol) in runs {
-        let dir = opts.out.join(format!("phi{phi:.2}_tol{tol:.0e}"));
-        let mut sets = vec![
-            format!("bodies[0].filling_fraction={phi}"),
-            format!(
-                "systems=[StokesStep(tolerance: {tol:e}, max_iterations: 3000), OverlapCheck(every: 200)]"
+    for &(phi, model) in runs {
+        let (folder, systems) = match model {
+            Stokes(tol) => (
+                format!("phi{phi:.2}_tol{tol:.0e}"),
+                format!(
+                    "systems=[StokesStep(tolerance: {tol:e}, max_iterations: 3000), OverlapCheck(every: 200)]"
+                ),
             ),
-        ];
+            NavierStokes => (
+                format!("ns_phi{phi:.2}"),
+                "systems=[OverlapCheck(every: 200)]".to_string(),
+            ),
+        };
+        let dir = opts.out.join(folder);
+        let mut sets = vec![format!("bodies[0].filling_fraction={phi}"), systems];
+        if model == NavierStokes {
+            sets.push(
+                "fluid=NavierStokes(density: 1.0, viscosity: 1.0, flow: Poiseuille(centre_speed: 1.0))"
+                    .into(),
+            );
+        }
         sets.extend(extra.iter().map(|x| x.to_string()));
         let Some(sim) = run_folder(opts, &dir, "compound_vesicle_poiseuille", &sets, registry)?
         else {
             continue;
         };
-        let row = analyse(phi, tol, &dir, &sim)?;
+        let row = analyse(phi, model, &dir, &sim)?;
         eprintln!(
-            "compound_vesicle_poiseuille phi = {phi}, tolerance {tol:e}: disk at {:.3} um, membrane centroid at {:.3} um after {:.2} ms (centre line 5 um; within 0.5 um at {}), heading {:.2} deg",
+            "compound_vesicle_poiseuille phi = {phi}, {}: disk at {:.3} um ({:.3}-{:.3} over the last 2 ms), membrane centroid at {:.3} um after {:.2} ms (centre line 5 um; within 0.5 um at {}), heading {:.2} deg",
+            model.label(),
             row.particle_y,
+            row.late.0,
+            row.late.1,
             row.cell_y,
             row.t_end * 1e3,
             row.t_centre
@@ -73,7 +127,7 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
     plot(&opts.out.join("compound_vesicle_poiseuille.png"), &rows)
 }
 
-fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row, String> {
+fn analyse(phi: f64, model: Model, dir: &Path, sim: &Simulation) -> Result<Row, String> {
     let h = sim.res.domain.size.y;
     let y0 = sim.res.domain.origin.y;
     let parts = read_columns(
@@ -86,7 +140,7 @@ fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row
     let c = &sim.res.counters;
     Ok(Row {
         phi,
-        tolerance,
+        model,
         t_end: last[0],
         particle_y: (last[1] - y0) * 1e6,
         cell_y: cells.last().map_or(f64::NAN, |r| (r[1] - y0) * 1e6),
@@ -101,7 +155,17 @@ fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row
         min_gap: c
             .get("OverlapCheck.min_particle_gap")
             .map_or(f64::NAN, |x| x.last),
-        iterations: c.get("StokesStep.iterations").map_or(0.0, |x| x.mean()),
+        late: parts.iter().filter(|r| r[0] >= last[0] - 2e-3).fold(
+            (f64::INFINITY, f64::NEG_INFINITY),
+            |(lo, hi), r| {
+                let y = (r[1] - y0) * 1e6;
+                (lo.min(y), hi.max(y))
+            },
+        ),
+        iterations: c
+            .get("StokesStep.iterations")
+            .or(c.get("NavierStokesStep.iterations"))
+            .map_or(0.0, |x| x.mean()),
         seconds: sim.wall_seconds,
         history: parts
             .iter()
@@ -112,29 +176,36 @@ fn analyse(phi: f64, tolerance: f64, dir: &Path, sim: &Simulation) -> Result<Row
 
 fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
     let mut t = Table::new(
-        "# compound_vesicle_poiseuille: compound vesicle (s* = 0.9) from 3 µm above the wall, Poiseuille 1 cm/s, Stokes\n\n\
-         Heights above the bottom wall (centre line at 5 µm). The seed (Fig. 2.8): the vesicle migrates to the centre\n\
-         line carrying the disk, which then moves horizontally.\n\n",
+        "# compound_vesicle_poiseuille: compound vesicle (s* = 0.9) from 3 µm above the wall, Poiseuille 1 cm/s\n\n\
+         Heights above the bottom wall (centre line at 5 µm). The seed: with Stokes (Fig. 2.8) the vesicle migrates to the\n\
+         centre line carrying the disk, which then moves horizontally; with Navier–Stokes (§2.4, Fig. 2.10) the membrane\n\
+         is pulled to the centre and a large disk to an off-centre equilibrium, oscillating between the two symmetric ones.\n\n",
         &[
             ("φ", "phi"),
-            ("solver tolerance", "tolerance"),
+            ("model", "model"),
             ("t [ms]", "t_end"),
             ("disk height [µm]", "particle_y_um"),
+            ("over the last 2 ms", ""),
+            ("", "late_lo_um"),
+            ("", "late_hi_um"),
             ("membrane centroid [µm]", "cell_y_um"),
             ("disk within 0.5 µm of the centre at", "t_centre"),
             ("disk heading [deg]", "heading_deg"),
             ("nodes in disk (max)", "nodes_in_particle"),
             ("min gap [µm]", "min_gap_m"),
-            ("Uzawa its/step", "iterations"),
+            ("solver its/step", "iterations"),
             ("wall s", "seconds"),
         ],
     );
     for r in rows {
         t.row(&[
             cell(r.phi, r.phi),
-            cell(format!("{:e}", r.tolerance), r.tolerance),
+            cell(r.model.label(), r.model.label()),
             cell(format!("{:.2}", r.t_end * 1e3), r.t_end),
             cell(format!("{:.3}", r.particle_y), r.particle_y),
+            cell(format!("{:.3}–{:.3}", r.late.0, r.late.1), ""),
+            cell("", r.late.0),
+            cell("", r.late.1),
             cell(format!("{:.3}", r.cell_y), r.cell_y),
             cell(
                 r.t_centre
@@ -175,7 +246,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         .map_err(e)?
         .label("centre line")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-    let palette = [RED, BLUE, GREEN, MAGENTA];
+    let palette = super::PALETTE;
     for (k, r) in rows.iter().enumerate() {
         let c = palette[k % palette.len()];
         chart
@@ -184,7 +255,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                 c.stroke_width(2),
             ))
             .map_err(e)?
-            .label(format!("φ = {}, tolerance {:e}", r.phi, r.tolerance))
+            .label(format!("φ = {}, {}", r.phi, r.model.label()))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
     }
     super::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
