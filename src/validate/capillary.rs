@@ -12,6 +12,9 @@
 //!   doubled (Fig. 3.9);
 //! - `n12_h80/`: the same at 80 points per 10 µm, to 4 ms (the seed
 //!   compares the two grids over the first 4 ms);
+//! - `n12_tol1e-6/`: the same at the fluid solve's tolerance 1e-6 (the
+//!   default is 1e-8), to 2 ms: the check for `capillary_68.ron`, which
+//!   runs at 1e-6 to halve its cost;
 //! - `n68/`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
 //!   to 10 ms (Fig. 3.6).
 //!
@@ -69,9 +72,16 @@ fn specs(quick: bool) -> Vec<Spec> {
             "capillary_12",
             &["domain.h=0.125", "time.stop=4.0"],
         ),
+        spec("n12_tol1e-6", "capillary_12", &[TOL6, "time.stop=2.0"]),
         spec("n68", "capillary_68", &[]),
     ]
 }
+
+/// The 12-cell pipeline with the fluid solve's tolerance at 1e-6 instead
+/// of the default 1e-8, as `capillary_68.ron` runs: `n12_tol1e-6` shows at
+/// full resolution that this changes the cells' positions by far less than
+/// the grid does (2.5 times fewer Uzawa iterations on the coarse tier).
+const TOL6: &str = "systems=[MorseRepulsion(kr: 1e-9), Hematocrit(widths: [4.0, 6.0, 8.0]), OverlapCheck(every: 100), NavierStokesStep(tolerance: 1e-6)]";
 
 /// The strip widths of the shipped scenarios' `Hematocrit` [µm].
 const WIDTHS: [u32; 3] = [4, 6, 8];
