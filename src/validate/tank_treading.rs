@@ -16,9 +16,9 @@
 //! `II_s0.70`), case II for s* = 0.6, 0.8, 0.9 and the nearly circular 0.99
 //! (which should turn like the rigid cylinder, v_tt/(γ̇R0/2) = 0.511),
 //! cases I and III at s* = 0.7, then cases I and III at the other s*. The
-//! plot shows the runs at Δt = 2e-5 ms, the seed-Δt run as a cross. `--quick` is the coarse
-//! tier of `tests/tank_treading.rs`: h = 0.25 µm, a 20 µm window, Δt =
-//! 4e-5 ms, 4 strain units, case II at s* = 0.7.
+//! plot shows the runs at Δt = 2e-5 ms, the seed-Δt run as a cross.
+//! `--quick` is the coarse tier of `tests/tank_treading.rs`: h = 0.25 µm, a
+//! 20 µm window, Δt = 4e-5 ms, 4 strain units, case II at s* = 0.7.
 
 use std::path::Path;
 
