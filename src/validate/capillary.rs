@@ -8,13 +8,13 @@
 //!
 //! - `n12_h64/`: `scenarios/capillary_12.ron` as shipped, 64 points per
 //!   10 µm, to 6.25 ms;
-//! - `n12_kr2/`: the same with the cell–cell and cell–wall repulsion kr
-//!   doubled (Fig. 3.9);
-//! - `n12_h80/`: the same at 80 points per 10 µm, to 4 ms (the seed
-//!   compares the two grids over the first 4 ms);
 //! - `n12_tol1e-6/`: the same at the fluid solve's tolerance 1e-6 (the
-//!   default is 1e-8), to 2 ms: the check for `capillary_68.ron`, which
-//!   runs at 1e-6 to halve its cost;
+//!   default is 1e-8), a third of the cost: the check for
+//!   `capillary_68.ron` and the next two, which run at 1e-6;
+//! - `n12_kr2/`: as `n12_tol1e-6` with the cell–cell and cell–wall
+//!   repulsion kr doubled (Fig. 3.9);
+//! - `n12_h80/`: as `n12_tol1e-6` at 80 points per 10 µm, to 4 ms (the seed
+//!   compares the two grids over the first 4 ms);
 //! - `n68/`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
 //!   to 10 ms (Fig. 3.6).
 //!
@@ -25,8 +25,9 @@
 //! at the end, the tracked (red) cell's distance from the centre line at
 //! the start and the end, the largest spring strain, the overlap counters,
 //! the wall time, steps/s and the three costliest systems; then the
-//! centroid differences of `n12_kr2` and `n12_h80` from `n12_h64` over
-//! their common sample times (cells matched by id). Plots: `capillary.png`
+//! centroid differences of each run from the one it differs from by one
+//! thing (tolerance, kr, grid) over their common sample times (cells
+//! matched by id). Plots: `capillary.png`
 //! (Fig. 3.8: ν_eff/ν and u against time for the three strips, for each
 //! run) and the frames in each run's `png/`. `--quick`: the 12-cell case
 //! at 32 and 40 points per 10 µm (and doubled kr at 32), Δt = 4e-5 ms, to
@@ -43,44 +44,61 @@ struct Spec {
     name: &'static str,
     scenario: &'static str,
     sets: Vec<String>,
+    /// The run it differs from by one thing, compared in
+    /// `capillary_differences.md`.
+    against: Option<&'static str>,
 }
 
 fn specs(quick: bool) -> Vec<Spec> {
-    let spec = |name, scenario, sets: &[&str]| Spec {
+    let spec = |name, scenario, sets: &[&str], against| Spec {
         name,
         scenario,
         sets: sets.iter().map(|s| s.to_string()).collect(),
+        against,
     };
     if quick {
         let coarse = ["time.dt=4e-5", "time.stop=1.5", "outputs.png=None"];
         let with = |extra: &[&'static str]| [&coarse[..], extra].concat();
         return vec![
-            spec("n12_h32", "capillary_12", &with(&["domain.h=0.3125"])),
+            spec("n12_h32", "capillary_12", &with(&["domain.h=0.3125"]), None),
             spec(
                 "n12_h32_kr2",
                 "capillary_12",
                 &with(&["domain.h=0.3125", "systems[0].kr=2e-9"]),
+                Some("n12_h32"),
             ),
-            spec("n12_h40", "capillary_12", &with(&["domain.h=0.25"])),
+            spec(
+                "n12_h40",
+                "capillary_12",
+                &with(&["domain.h=0.25"]),
+                Some("n12_h32"),
+            ),
         ];
     }
     vec![
-        spec("n12_h64", "capillary_12", &[]),
-        spec("n12_kr2", "capillary_12", &["systems[0].kr=2e-9"]),
+        spec("n12_h64", "capillary_12", &[], None),
+        spec("n12_tol1e-6", "capillary_12", &[TOL6], Some("n12_h64")),
+        spec(
+            "n12_kr2",
+            "capillary_12",
+            &[TOL6, "systems[0].kr=2e-9"],
+            Some("n12_tol1e-6"),
+        ),
         spec(
             "n12_h80",
             "capillary_12",
-            &["domain.h=0.125", "time.stop=4.0"],
+            &[TOL6, "domain.h=0.125", "time.stop=4.0"],
+            Some("n12_tol1e-6"),
         ),
-        spec("n12_tol1e-6", "capillary_12", &[TOL6, "time.stop=2.0"]),
-        spec("n68", "capillary_68", &[]),
+        spec("n68", "capillary_68", &[], None),
     ]
 }
 
 /// The 12-cell pipeline with the fluid solve's tolerance at 1e-6 instead
 /// of the default 1e-8, as `capillary_68.ron` runs: `n12_tol1e-6` shows at
 /// full resolution that this changes the cells' positions by far less than
-/// the grid does (2.5 times fewer Uzawa iterations on the coarse tier).
+/// the grid does (3 times fewer Uzawa iterations), and the runs that change
+/// kr or the grid use it and are compared with it.
 const TOL6: &str = "systems=[MorseRepulsion(kr: 1e-9), Hematocrit(widths: [4.0, 6.0, 8.0]), OverlapCheck(every: 100), NavierStokesStep(tolerance: 1e-6)]";
 
 /// The strip widths of the shipped scenarios' `Hematocrit` [µm].
@@ -114,6 +132,7 @@ const SLUG: f64 = 8e-6;
 
 struct Row {
     name: &'static str,
+    against: Option<&'static str>,
     cells: usize,
     points_per_10um: f64,
     kr: f64,
@@ -149,7 +168,8 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
         let Some(sim) = run_folder(opts, &dir, spec.scenario, &spec.sets, registry)? else {
             continue;
         };
-        let row = analyse(spec.name, &dir, &sim)?;
+        let mut row = analyse(spec.name, &dir, &sim)?;
+        row.against = spec.against;
         let l8 = row.last.last().copied().unwrap_or([f64::NAN; 3]);
         eprintln!(
             "capillary {}: {:.2} ms, phi_8um {:.3}, nu_eff/nu {:.2}, K/K0 {:.3}, slug {} -> {} cells, max strain {:.2e}, overlaps {:?} in {} checks, {:.0} steps/s",
@@ -267,6 +287,7 @@ fn analyse(name: &'static str, dir: &Path, sim: &Simulation) -> Result<Row, Stri
         .unwrap_or(f64::NAN);
     Ok(Row {
         name,
+        against: None,
         cells: cells.iter().filter(|r| r[0] as u64 == s0).count(),
         points_per_10um: 1e-5 / domain.h,
         kr,
@@ -422,9 +443,10 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
 
     // the other 12-cell runs against the first
     let mut d = Table::new(
-        "# capillary: centroid differences from the first 12-cell run\n\n\
-         Over the samples (every 1000 steps) both runs have, cells matched by id; the seed compares 64 and 80 points\n\
-         per 10 µm over the first 4 ms and doubles kr (Fig. 3.9).\n\n",
+        "# capillary: centroid differences between runs that differ by one thing\n\n\
+         Over the samples (every 1000 steps) both runs have, cells matched by id: the fluid tolerance (1e-6 against\n\
+         1e-8), kr doubled (the seed's Fig. 3.9), 80 against 64 points per 10 µm (the seed compares them over the\n\
+         first 4 ms).\n\n",
         &[
             ("run", "run"),
             ("against", "against"),
@@ -436,9 +458,8 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             ("ΔK/K₀ 8 µm at the end", "dk_ratio_8um"),
         ],
     );
-    let base = rows.iter().find(|r| r.cells == 12);
-    for r in rows.iter().filter(|r| r.cells == 12) {
-        let Some(b) = base.filter(|b| b.name != r.name) else {
+    for r in rows {
+        let Some(b) = rows.iter().find(|b| Some(b.name) == r.against) else {
             continue;
         };
         let (mean, worst, n) = centroid_difference(r, b);
