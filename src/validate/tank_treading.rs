@@ -233,6 +233,21 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
         ]);
         t.row(&cells);
     }
+    // the Δt check: the same case at the seed's Δt and at the full runs'
+    let find = |dt: f64| {
+        rows.iter()
+            .find(|r| r.case == "II" && (r.s - 0.7).abs() < 1e-9 && r.dt == dt)
+    };
+    if let (Some(a), Some(b)) = (find(FULL_DT), find(SEED_DT)) {
+        t.md.push_str(&format!(
+            "\nΔt check, case II, s* = 0.7: ψ(Δt = {:e}) − ψ(Δt = {:e}) = {:+.2}°, v_tt ratio − 1 = {:+.2} % \
+             (tolerances ±3°, ±10 % against the reference).\n",
+            a.dt,
+            b.dt,
+            a.settled.psi - b.settled.psi,
+            100.0 * (a.settled.vtt / b.settled.vtt - 1.0)
+        ));
+    }
     t.write(dir, "tank_treading")
 }
 
