@@ -170,18 +170,24 @@ fn meshes() -> Vec<Mesh> {
     v
 }
 
+/// A velocity and a pressure on `mesh`, uniform in [−1, 1].
+fn random_fields(rng: &mut Rng, mesh: &Mesh) -> (Vec<DVec2>, Vec<f64>) {
+    let v = (0..mesh.len())
+        .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
+        .collect();
+    let q = (0..mesh.coarse_len())
+        .map(|_| rng.uniform(-1.0, 1.0))
+        .collect();
+    (v, q)
+}
+
 /// (B v, q) = (v, Bᵀ q) exactly (to round-off) for random v, q on every
 /// boundary combination.
 #[test]
 fn divergence_and_gradient_are_transposes() {
     let mut rng = Rng(3);
     for mesh in meshes() {
-        let v: Vec<DVec2> = (0..mesh.len())
-            .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
-            .collect();
-        let q: Vec<f64> = (0..mesh.coarse_len())
-            .map(|_| rng.uniform(-1.0, 1.0))
-            .collect();
+        let (v, q) = random_fields(&mut rng, &mesh);
         let mut fine = Vec::new();
         let mut bv = vec![0.0; mesh.coarse_len()];
         mesh.divergence(&v, &mut bv, &mut fine);
@@ -250,6 +256,77 @@ fn divergence_of_a_linear_field_is_exact() {
             for i in 1..mesh.nodes[0] - 1 {
                 assert!(g[mesh.idx(i, j)].length() < 1e-14);
             }
+        }
+    }
+}
+
+/// The stencil passes (divergence, gradient, stiffness) take a shortcut at
+/// nodes with all six triangles; they must equal the operators assembled
+/// triangle by triangle through `per_triangle` and `gather` on every
+/// boundary combination, edges and seams included (to round-off: the sums
+/// are ordered differently).
+#[test]
+fn stencil_operators_match_their_triangle_assembly() {
+    let mut rng = Rng(11);
+    for mesh in meshes() {
+        let h = mesh.h;
+        let (v, q) = random_fields(&mut rng, &mesh);
+        let close = |a: f64, b: f64, what: &str, k: usize| {
+            assert!(
+                (a - b).abs() < 1e-13,
+                "{:?}: {what} at {k}: stencil {a}, triangles {b}",
+                mesh.boundary
+            )
+        };
+        // B v: |T| (∇·v)_T / 3 gathered to the fine nodes, then restricted
+        let mut tri = Vec::new();
+        mesh.per_triangle(&mut tri, |[a, b, c, d]| {
+            [
+                ((v[b].x - v[a].x) + (v[c].y - v[b].y)) * h / 6.0,
+                ((v[c].x - v[d].x) + (v[d].y - v[a].y)) * h / 6.0,
+            ]
+        });
+        let mut fine_div = vec![0.0; mesh.len()];
+        mesh.gather(&tri, &mut fine_div, |acc: &mut f64, t: &f64, _| *acc += *t);
+        let mut expected = vec![0.0; mesh.coarse_len()];
+        mesh.restrict(&fine_div, &mut expected);
+        let (mut fine, mut bv) = (Vec::new(), vec![0.0; mesh.coarse_len()]);
+        mesh.divergence(&v, &mut bv, &mut fine);
+        for (k, (a, b)) in bv.iter().zip(&expected).enumerate() {
+            close(*a, *b, "B v", k);
+        }
+        // Bᵀ q: |T| mean(Q) ∇φ_a on each triangle of node a, Q the prolonged q
+        let mut qf = vec![0.0; mesh.len()];
+        mesh.prolong(&q, &mut qf);
+        mesh.per_triangle(&mut tri, |[a, b, c, d]| {
+            [qf[a] + qf[b] + qf[c], qf[a] + qf[c] + qf[d]]
+        });
+        let mut expected = vec![DVec2::ZERO; mesh.len()];
+        mesh.gather(&tri, &mut expected, |acc: &mut DVec2, s: &f64, g| {
+            *acc += g * (*s * h / 6.0)
+        });
+        let mut btq = vec![DVec2::ZERO; mesh.len()];
+        mesh.gradient(&q, &mut btq, &mut fine);
+        for (k, (a, b)) in btq.iter().zip(&expected).enumerate() {
+            close(a.x, b.x, "Bᵀq x", k);
+            close(a.y, b.y, "Bᵀq y", k);
+        }
+        // stiffness: Σ_T |T| ∇v_T·∇φ_a = ½ Σ_T (h ∇v_T)·g per component
+        let mut grads = Vec::new();
+        mesh.per_triangle(&mut grads, |[a, b, c, d]| {
+            [[v[b] - v[a], v[c] - v[b]], [v[c] - v[d], v[d] - v[a]]]
+        });
+        let mut expected = vec![DVec2::ZERO; mesh.len()];
+        mesh.gather(
+            &grads,
+            &mut expected,
+            |acc: &mut DVec2, [dx, dy]: &[DVec2; 2], g| *acc += (*dx * g.x + *dy * g.y) * 0.5,
+        );
+        let mut av = vec![DVec2::ZERO; mesh.len()];
+        mesh.stiffness(&v, &mut av);
+        for (k, (a, b)) in av.iter().zip(&expected).enumerate() {
+            close(a.x, b.x, "A v x", k);
+            close(a.y, b.y, "A v y", k);
         }
     }
 }

@@ -241,16 +241,41 @@ impl Mesh {
         f: impl Fn(&mut R, &T, DVec2) + Sync,
     ) {
         let nx = self.nodes[0];
-        let cx = self.cells[0];
+        let [cx, cy] = self.cells;
+        let py = self.periodic()[1];
         out.par_chunks_mut(nx)
             .with_min_len(rows_per_task(nx))
             .enumerate()
             .for_each(|(j, row)| {
+                // the squares' rows above (sj) and below (sjm) the node's row
+                let squares = match ((j < cy).then_some(j), step_down(j, cy, py)) {
+                    (Some(sj), Some(sjm)) => Some((
+                        &tri[2 * sj * cx..2 * (sj + 1) * cx],
+                        &tri[2 * sjm * cx..2 * (sjm + 1) * cx],
+                    )),
+                    _ => None,
+                };
                 for (i, o) in row.iter_mut().enumerate() {
                     let mut acc = R::default();
-                    self.each_triangle_of(i, j, |[si, sj], _, t, g| {
-                        f(&mut acc, &tri[2 * (sj * cx + si) + t], g)
-                    });
+                    match squares {
+                        // all six triangles, in the order of ROLES
+                        Some((up, down)) if i >= 1 && i < cx => {
+                            let own = [
+                                &up[2 * i],
+                                &up[2 * i + 1],
+                                &up[2 * i - 2],
+                                &down[2 * i - 2],
+                                &down[2 * i - 1],
+                                &down[2 * i + 1],
+                            ];
+                            for (v, (_, _, _, g)) in own.into_iter().zip(ROLES) {
+                                f(&mut acc, v, g);
+                            }
+                        }
+                        _ => self.each_triangle_of(i, j, |[si, sj], _, t, g| {
+                            f(&mut acc, &tri[2 * (sj * cx + si) + t], g)
+                        }),
+                    }
                     *o = acc;
                 }
             });
@@ -268,34 +293,31 @@ impl Mesh {
         let h6 = self.h / 6.0;
         let half_h = 0.5 * self.h;
         fine.resize(self.len(), 0.0);
-        let nx = self.nodes[0];
-        fine.par_chunks_mut(nx)
-            .with_min_len(rows_per_task(nx))
-            .enumerate()
-            .for_each(|(j, row)| {
-                for (i, o) in row.iter_mut().enumerate() {
-                    *o = match self.neighbourhood(i, j) {
-                        Some([_, e, w, n, s, ne, sw]) => {
-                            let dx = 2.0 * (u[e].x - u[w].x) + u[ne].x - u[n].x + u[s].x - u[sw].x;
-                            let dy = 2.0 * (u[n].y - u[s].y) + u[ne].y - u[e].y + u[w].y - u[sw].y;
-                            h6 * (dx + dy)
+        // the six neighbours' values [e, w, n, s, ne, sw]
+        let stencil = |[e, w, n, s, ne, sw]: [DVec2; 6]| {
+            let dx = 2.0 * (e.x - w.x) + ne.x - n.x + s.x - sw.x;
+            let dy = 2.0 * (n.y - s.y) + ne.y - e.y + w.y - sw.y;
+            h6 * (dx + dy)
+        };
+        let inner = |s: &[DVec2], c: &[DVec2], n: &[DVec2], i: usize| {
+            stencil([c[i + 1], c[i - 1], n[i], s[i], n[i + 1], s[i - 1]])
+        };
+        self.each_node(u, fine, inner, |i, j| match self.neighbourhood(i, j) {
+            Some([_, e, w, n, s, ne, sw]) => stencil([u[e], u[w], u[n], u[s], u[ne], u[sw]]),
+            None => {
+                let mut acc = 0.0;
+                self.each_triangle_of(i, j, |_, [a, b, c, d], t, _| {
+                    acc += half_h
+                        * if t == 0 {
+                            (u[b].x - u[a].x) + (u[c].y - u[b].y)
+                        } else {
+                            (u[c].x - u[d].x) + (u[d].y - u[a].y)
                         }
-                        None => {
-                            let mut acc = 0.0;
-                            self.each_triangle_of(i, j, |_, [a, b, c, d], t, _| {
-                                acc += half_h
-                                    * if t == 0 {
-                                        (u[b].x - u[a].x) + (u[c].y - u[b].y)
-                                    } else {
-                                        (u[c].x - u[d].x) + (u[d].y - u[a].y)
-                                    }
-                                    / 3.0;
-                            });
-                            acc
-                        }
-                    };
-                }
-            });
+                        / 3.0;
+                });
+                acc
+            }
+        });
         self.restrict(fine, out);
     }
 
@@ -311,35 +333,70 @@ impl Mesh {
         self.prolong(q, fine);
         let fine = &*fine;
         let h6 = self.h / 6.0;
-        let nx = self.nodes[0];
+        // the six neighbours' values [e, w, n, s, ne, sw]
+        let stencil = |[e, w, n, s, ne, sw]: [f64; 6]| {
+            let diag = sw - ne;
+            DVec2::new(2.0 * (w - e) + n - s + diag, 2.0 * (s - n) + e - w + diag) * h6
+        };
+        let inner = |s: &[f64], c: &[f64], n: &[f64], i: usize| {
+            stencil([c[i + 1], c[i - 1], n[i], s[i], n[i + 1], s[i - 1]])
+        };
+        self.each_node(fine, out, inner, |i, j| match self.neighbourhood(i, j) {
+            Some([_, e, w, n, s, ne, sw]) => {
+                stencil([fine[e], fine[w], fine[n], fine[s], fine[ne], fine[sw]])
+            }
+            None => {
+                let mut acc = DVec2::ZERO;
+                self.each_triangle_of(i, j, |_, [a, b, c, d], t, g| {
+                    let sum = if t == 0 {
+                        fine[a] + fine[b] + fine[c]
+                    } else {
+                        fine[a] + fine[c] + fine[d]
+                    };
+                    acc += g * (sum * h6);
+                });
+                acc
+            }
+        });
+    }
+
+    /// Fills `out`, one value per fine node, in parallel by rows. A node of a
+    /// row with a row below and above, and not first or last in its row, gets
+    /// `inner(south, own, north, i)` from those three rows of `field` (its
+    /// neighbours are then at i ± 1 of them); every other node gets
+    /// `edge(i, j)`, which must handle wrapping and missing neighbours. The
+    /// split only saves the per-node neighbour lookup: both must compute the
+    /// same value where both apply.
+    fn each_node<V: Sync, T: Send>(
+        &self,
+        field: &[V],
+        out: &mut [T],
+        inner: impl Fn(&[V], &[V], &[V], usize) -> T + Sync,
+        edge: impl Fn(usize, usize) -> T + Sync,
+    ) {
+        let [nx, ny] = self.nodes;
+        let p = self.periodic();
         out.par_chunks_mut(nx)
             .with_min_len(rows_per_task(nx))
             .enumerate()
-            .for_each(|(j, row)| {
-                for (i, o) in row.iter_mut().enumerate() {
-                    *o = match self.neighbourhood(i, j) {
-                        Some([_, e, w, n, s, ne, sw]) => {
-                            let diag = fine[sw] - fine[ne];
-                            DVec2::new(
-                                2.0 * (fine[w] - fine[e]) + fine[n] - fine[s] + diag,
-                                2.0 * (fine[s] - fine[n]) + fine[e] - fine[w] + diag,
-                            ) * h6
+            .for_each(
+                |(j, row)| match (step_down(j, ny, p[1]), step_up(j, ny, p[1])) {
+                    (Some(s), Some(n)) if nx >= 3 => {
+                        let rows = |r: usize| &field[r * nx..(r + 1) * nx];
+                        let (south, own, north) = (rows(s), rows(j), rows(n));
+                        row[0] = edge(0, j);
+                        for (i, o) in row.iter_mut().enumerate().take(nx - 1).skip(1) {
+                            *o = inner(south, own, north, i);
                         }
-                        None => {
-                            let mut acc = DVec2::ZERO;
-                            self.each_triangle_of(i, j, |_, [a, b, c, d], t, g| {
-                                let sum = if t == 0 {
-                                    fine[a] + fine[b] + fine[c]
-                                } else {
-                                    fine[a] + fine[c] + fine[d]
-                                };
-                                acc += g * (sum * h6);
-                            });
-                            acc
+                        row[nx - 1] = edge(nx - 1, j);
+                    }
+                    _ => {
+                        for (i, o) in row.iter_mut().enumerate() {
+                            *o = edge(i, j);
                         }
-                    };
-                }
-            });
+                    }
+                },
+            );
     }
 
     /// The node (i, j) and its six triangle neighbours [c, e, w, n, s, ne,
@@ -405,24 +462,27 @@ impl Mesh {
             .enumerate()
             .for_each(|(j, row)| {
                 let cj = j / 2;
-                // an odd fine row lies between coarse rows cj and cj + 1 (wrapping)
-                let cj1 = if j % 2 == 1 {
-                    Some(if cj + 1 == ncy { 0 } else { cj + 1 })
+                let here = &q[cj * ncx..(cj + 1) * ncx];
+                // an odd fine row lies between coarse rows cj and cj + 1
+                // (wrapping); its nodes take the mean along the vertical or
+                // diagonal edge, an even row's odd nodes along the horizontal
+                let next = if j % 2 == 1 {
+                    let cj1 = if cj + 1 == ncy { 0 } else { cj + 1 };
+                    &q[cj1 * ncx..(cj1 + 1) * ncx]
                 } else {
-                    None
+                    here
                 };
+                let odd_row = j % 2 == 1;
                 for (i, o) in row.iter_mut().enumerate() {
                     let ci = i / 2;
-                    let ci1 = if i % 2 == 1 {
-                        if ci + 1 == ncx { 0 } else { ci + 1 }
+                    let a = here[ci];
+                    *o = if i % 2 == 1 {
+                        let ci1 = if ci + 1 == ncx { 0 } else { ci + 1 };
+                        0.5 * (a + next[ci1])
+                    } else if odd_row {
+                        0.5 * (a + next[ci])
                     } else {
-                        ci
-                    };
-                    let a = q[cj * ncx + ci];
-                    *o = match (i % 2, cj1) {
-                        (0, None) => a,
-                        (_, None) => 0.5 * (a + q[cj * ncx + ci1]),
-                        (_, Some(cj1)) => 0.5 * (a + q[cj1 * ncx + ci1]),
+                        a
                     };
                 }
             });
@@ -440,8 +500,28 @@ impl Mesh {
             .for_each(|(cj, row)| {
                 let j = 2 * cj;
                 let (jm, jp) = (step_down(j, ny, p[1]), step_up(j, ny, p[1]));
+                let rows = |r: usize| &fine[r * nx..(r + 1) * nx];
+                let own = rows(j);
+                // all six midpoints in the stored rows: no lookup
+                let inner = match (jm, jp) {
+                    (Some(s), Some(n)) if ncx >= 3 => Some((rows(s), rows(n))),
+                    _ => None,
+                };
                 for (ci, o) in row.iter_mut().enumerate() {
                     let i = 2 * ci;
+                    if let Some((south, north)) = inner
+                        && ci > 0
+                        && ci + 1 < ncx
+                    {
+                        let mid = own[i + 1]
+                            + own[i - 1]
+                            + north[i]
+                            + south[i]
+                            + north[i + 1]
+                            + south[i - 1];
+                        *o = own[i] + 0.5 * mid;
+                        continue;
+                    }
                     let (im, ip) = (step_down(i, nx, p[0]), step_up(i, nx, p[0]));
                     let at = |a: Option<usize>, b: Option<usize>| match (a, b) {
                         (Some(a), Some(b)) => fine[b * nx + a],
@@ -453,7 +533,7 @@ impl Mesh {
                         + at(Some(i), jm)
                         + at(ip, jp)
                         + at(im, jm);
-                    *o = fine[j * nx + i] + 0.5 * mid;
+                    *o = own[i] + 0.5 * mid;
                 }
             });
     }
@@ -464,22 +544,22 @@ impl Mesh {
         let [nx, ny] = self.nodes;
         let [cx, cy] = self.cells;
         let p = self.periodic();
-        out.par_chunks_mut(nx)
-            .with_min_len(rows_per_task(nx))
-            .enumerate()
-            .for_each(|(j, row)| {
-                let wy = Self::weight(j, cy, p[1]);
-                let (jm, jp) = (step_down(j, ny, p[1]), step_up(j, ny, p[1]));
-                for (i, o) in row.iter_mut().enumerate() {
-                    let wx = Self::weight(i, cx, p[0]);
-                    let c = u[j * nx + i];
-                    let diff = |k: Option<usize>| k.map_or(DVec2::ZERO, |k| c - u[k]);
-                    let kx = diff(step_down(i, nx, p[0]).map(|a| j * nx + a))
-                        + diff(step_up(i, nx, p[0]).map(|a| j * nx + a));
-                    let ky = diff(jm.map(|b| b * nx + i)) + diff(jp.map(|b| b * nx + i));
-                    *o = kx * wy + ky * wx;
-                }
-            });
+        // away from the ends both weights are 1 (and x * 1 = x exactly)
+        let inner = |s: &[DVec2], c: &[DVec2], n: &[DVec2], i: usize| {
+            let kx = (c[i] - c[i - 1]) + (c[i] - c[i + 1]);
+            let ky = (c[i] - s[i]) + (c[i] - n[i]);
+            kx + ky
+        };
+        self.each_node(u, out, inner, |i, j| {
+            let (wx, wy) = (Self::weight(i, cx, p[0]), Self::weight(j, cy, p[1]));
+            let c = u[j * nx + i];
+            let diff = |k: Option<usize>| k.map_or(DVec2::ZERO, |k| c - u[k]);
+            let kx = diff(step_down(i, nx, p[0]).map(|a| j * nx + a))
+                + diff(step_up(i, nx, p[0]).map(|a| j * nx + a));
+            let ky = diff(step_down(j, ny, p[1]).map(|b| b * nx + i))
+                + diff(step_up(j, ny, p[1]).map(|b| b * nx + i));
+            kx * wy + ky * wx
+        });
     }
 
     /// ‖∇u‖² = Σ_T |T| |∇u_T|² over both components [m²/s²]. `tri` is scratch.

@@ -209,14 +209,19 @@ impl StokesSolver {
                     *o = (u[k] * alpha + f[k]) * mesh.mass(i, j);
                 }
             });
-        for (k, g) in self.ubar.iter_mut().enumerate() {
-            let (i, j) = (k % mesh.nodes[0], k / mesh.nodes[0]);
-            *g = if mesh.is_dirichlet(i, j) {
-                u[k]
-            } else {
-                DVec2::ZERO
-            };
-        }
+        self.ubar
+            .par_chunks_mut(mesh.nodes[0])
+            .with_min_len(rows_per_task(mesh.nodes[0]))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, g) in row.iter_mut().enumerate() {
+                    *g = if mesh.is_dirichlet(i, j) {
+                        u[mesh.idx(i, j)]
+                    } else {
+                        DVec2::ZERO
+                    };
+                }
+            });
         mesh.stiffness(&self.ubar, &mut self.grad);
         let nu = self.nu;
         self.rhs
@@ -454,8 +459,9 @@ pub fn solve_velocity(
             .with_min_len(rows_per_task(n[0]))
             .enumerate()
             .for_each(|(j, row)| {
-                for (i, o) in row.iter_mut().enumerate() {
-                    *o = rhs[mesh.idx(start[0] + i, start[1] + j)][c];
+                let first = mesh.idx(start[0], start[1] + j);
+                for (o, v) in row.iter_mut().zip(&rhs[first..first + n[0]]) {
+                    *o = v[c];
                 }
             });
         solver.solve(comp);
