@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::{Options, Table, cell, read_columns, run_folder, scenario_text};
+use super::{Options, Table, cell, read_columns, run_folder_to, scenario_text};
 use crate::prelude::*;
 
 /// |ω|/(Gs/2) of a circle centred between walls, against κ = 2a/H (B, validation.md §1).
@@ -214,6 +214,7 @@ pub fn jeffery_theta(t: f64) -> f64 {
 /// What one ellipse run gives.
 struct EllipseRow {
     h: f64,
+    orbit: Orbit,
     /// |ω|max and |ω|min of the fit of ω(θ) (see [`fit_omega`]).
     max_omega: f64,
     min_omega: f64,
@@ -222,8 +223,9 @@ struct EllipseRow {
     raw_min: f64,
     /// The rms of the samples about the fit: the grid-locking noise.
     noise: f64,
-    /// The time θ takes to fall by 2π (interpolated between samples); None
-    /// if the run has not got that far.
+    /// The time θ takes to fall by 2π, or twice the time it takes to fall
+    /// by π for half an orbit (interpolated between samples); None if the
+    /// run has not got that far.
     period: Option<f64>,
     steps: u64,
     iterations: f64,
@@ -232,27 +234,43 @@ struct EllipseRow {
     history: Vec<(f64, f64, f64)>,
 }
 
-/// The ellipse 0.1 × 0.05 from θ0 = π/4 through one orbit, at h = 1/128
-/// and 1/192 (`--quick`: 1/32 and 1/64, half an orbit). Each run is a run
-/// folder under the output folder, checkpointed: rerunning the validation
-/// continues unfinished runs instead of starting over.
+/// Half an orbit of the ellipse (Gs = 1): θ falls by π in about 7.9. ω(θ)
+/// has period π, and the ellipse, centred on a grid node, is symmetric
+/// under the half turn (so are its interior collocation nodes), so the second
+/// half of an orbit repeats the first: at h = 1/128, twice the half-orbit
+/// time is 15.7760 against 15.7744 for the full orbit, and the fits over
+/// either half give |ω|max and |ω|min within 0.02 % of the full orbit's.
+const HALF_ORBIT: f64 = 8.5;
+/// [`HALF_ORBIT`] in steps of `jeffery_ellipse.ron` (Δt = 1e-3).
+const HALF_ORBIT_STEPS: u64 = 8500;
+
+/// The ellipse 0.1 × 0.05 from θ0 = π/4, at h = 1/128 through one orbit and
+/// at h = 1/192 through half an orbit ([`HALF_ORBIT`]: it costs about 5 s a
+/// step, 300 Uzawa iterations); the h = 1/128 run is also measured over its
+/// first half, like for like. `--quick`: 1/32 and 1/64, half an orbit. Each
+/// run is a run folder under the output folder, checkpointed: rerunning the
+/// validation continues unfinished runs instead of starting over.
 pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
-    let (grids, stop): (&[f64], f64) = if opts.quick {
-        (&[1.0 / 32.0, 1.0 / 64.0], 8.5)
+    // (h, whether the run covers half an orbit)
+    let (runs, stop): (&[(f64, bool)], f64) = if opts.quick {
+        (&[(1.0 / 32.0, true), (1.0 / 64.0, true)], HALF_ORBIT)
     } else {
-        (&[1.0 / 128.0, 1.0 / 192.0], 16.0)
+        (&[(1.0 / 128.0, false), (1.0 / 192.0, true)], 16.0)
     };
-    let mut rows = Vec::new();
-    for &h in grids {
+    let (mut rows, mut plotted) = (Vec::new(), Vec::new());
+    for &(h, half) in runs {
         let dir = opts.out.join(format!("h{:.0}", 1.0 / h));
         // Debug formatting writes 16.0 as `16.0`, as the override was typed when
-        // the h = 1/128 run of the validation was started by hand
+        // the h = 1/128 run of the validation was started by hand; the
+        // half-orbit run at 1/192 keeps that scenario and ends at a step limit
         let sets = vec![format!("domain.h={h:?}"), format!("time.stop={stop:?}")];
+        let limit = (half && !opts.quick).then_some(HALF_ORBIT_STEPS);
         let t0 = Instant::now();
-        let Some(sim) = run_folder(opts, &dir, "jeffery_ellipse", &sets, registry)? else {
+        let Some(sim) = run_folder_to(opts, &dir, "jeffery_ellipse", &sets, limit, registry)?
+        else {
             continue;
         };
-        let history = read_columns(
+        let history: Vec<(f64, f64, f64)> = read_columns(
             &dir.join("particles.csv"),
             Some(("particle", "0")),
             &["t", "theta", "omega"],
@@ -260,7 +278,9 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         .into_iter()
         .map(|r| (r[0], r[1], r[2]))
         .collect();
-        let row = ellipse_row(h, &sim, history, t0.elapsed().as_secs_f64());
+        let seconds = t0.elapsed().as_secs_f64();
+        let orbit = if half { Orbit::Half } else { Orbit::Full };
+        let row = ellipse_row(h, &sim, history.clone(), seconds, orbit);
         eprintln!(
             "jeffery_ellipse h = 1/{:.0}: |omega| max {:.5}, min {:.5} (fit; raw {:.5}, {:.5}), period {}, {:.0} iterations/step",
             1.0 / h,
@@ -273,9 +293,37 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
             row.iterations
         );
         rows.push(row);
+        if !half {
+            let first: Vec<_> = history.into_iter().filter(|s| s.0 <= HALF_ORBIT).collect();
+            let mut first_half = ellipse_row(h, &sim, first, seconds, Orbit::FirstHalf);
+            first_half.steps = HALF_ORBIT_STEPS.min(sim.res.clock.step);
+            rows.push(first_half);
+        }
+        plotted.push(rows.len() - 1 - usize::from(!half));
         write_ellipse_tables(&opts.out, &rows)?;
     }
-    plot_ellipse(&opts.out.join("jeffery_ellipse.png"), &rows)
+    let plotted: Vec<&EllipseRow> = plotted.into_iter().map(|k| &rows[k]).collect();
+    plot_ellipse(&opts.out.join("jeffery_ellipse.png"), &plotted)
+}
+
+/// What part of an orbit an ellipse row measures.
+#[derive(Clone, Copy, PartialEq)]
+enum Orbit {
+    Full,
+    /// A run of half an orbit: the period is twice the time θ takes to fall by π.
+    Half,
+    /// The first half of a full-orbit run, measured as [`Orbit::Half`].
+    FirstHalf,
+}
+
+impl Orbit {
+    fn label(self) -> &'static str {
+        match self {
+            Orbit::Full => "full",
+            Orbit::Half => "half",
+            Orbit::FirstHalf => "first half of the full",
+        }
+    }
 }
 
 /// Least-squares fit of ω as a function of θ by 1, cos 2θ, sin 2θ, cos 4θ,
@@ -333,6 +381,7 @@ fn ellipse_row(
     sim: &Simulation,
     history: Vec<(f64, f64, f64)>,
     seconds: f64,
+    orbit: Orbit,
 ) -> EllipseRow {
     let gs = ELLIPSE.3;
     // skip the spin-up from rest (the first few steps)
@@ -349,13 +398,20 @@ fn ellipse_row(
     let (max_omega, min_omega, noise) = fitted_extremes(&settled);
     let (max_omega, min_omega) = (max_omega / gs, min_omega / gs);
     let theta0 = history.first().map_or(ELLIPSE.2, |s| s.1);
-    let target = theta0 - std::f64::consts::TAU;
+    // the time θ takes to fall by `turn`, scaled to a full turn
+    let turn = match orbit {
+        Orbit::Full => std::f64::consts::TAU,
+        Orbit::Half | Orbit::FirstHalf => std::f64::consts::PI,
+    };
+    let target = theta0 - turn;
     let period = history.windows(2).find_map(|w| {
         let ((t0, a, _), (t1, b, _)) = (w[0], w[1]);
-        (a > target && b <= target).then(|| t0 + (t1 - t0) * (a - target) / (a - b))
+        (a > target && b <= target)
+            .then(|| (t0 + (t1 - t0) * (a - target) / (a - b)) * std::f64::consts::TAU / turn)
     });
     EllipseRow {
         h,
+        orbit,
         max_omega,
         min_omega,
         raw_max,
@@ -380,13 +436,16 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
         &format!(
             "# jeffery_ellipse: ellipse 0.1 × 0.05 from θ0 = π/4 between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
              Against the confined Stokes reference (reference/validation.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
-             period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π.\n\
+             period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π\n\
+             (full orbit), or twice the time it takes to fall by π (half orbit: ω(θ) has period π and the\n\
+             centred ellipse is symmetric under the half turn, so the second half repeats the first).\n\
              |ω|max and |ω|min are those of a least-squares fit of ω(θ) by 1, cos 2θ, sin 2θ, cos 4θ, sin 4θ: as the\n\
              body turns over the fixed grid, ω jitters about the smooth orbit (rms about the fit: `noise`), and the\n\
              raw extremes (in brackets) carry that noise.\n\n"
         ),
         &[
             ("h", "h"),
+            ("orbit", "orbit"),
             ("steps", "steps"),
             ("\\|ω\\|max (raw)", "max_omega"),
             ("error", "max_error"),
@@ -408,6 +467,7 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
         };
         t.row(&[
             cell(format!("1/{:.0}", 1.0 / r.h), r.h),
+            cell(r.orbit.label(), r.orbit.label()),
             cell(r.steps, r.steps),
             cell(
                 format!("{:.5} ({:.5})", r.max_omega, r.raw_max),
@@ -436,7 +496,7 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
 }
 
 /// θ(t) and ω(t) of each run against Jeffery's unbounded orbit.
-fn plot_ellipse(path: &Path, rows: &[EllipseRow]) -> Result<(), String> {
+fn plot_ellipse(path: &Path, rows: &[&EllipseRow]) -> Result<(), String> {
     use plotters::prelude::*;
     let root = super::canvas(path, (1000, 900))?;
     let (top, bottom) = root.split_vertically(450);

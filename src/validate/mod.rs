@@ -12,9 +12,11 @@
 //!   periodic length L = 2 and in L = 4 (`--quick`: a = 0.1, 0.15 at h = 1/32
 //!   and 1/64, L = 2).
 //! - `jeffery_ellipse`: the ellipse 0.1 × 0.05 from θ0 = π/4 through one
-//!   orbit at h = 1/128 and 1/192: |ω|max, |ω|min, the period and θ(t)
-//!   against Jeffery (seed Fig. 2.4; validation.md §2). `--quick`: h = 1/32
-//!   and 1/64, half an orbit.
+//!   orbit at h = 1/128 and half an orbit at 1/192 (the second half repeats
+//!   the first by symmetry; the 1/128 run is also measured over its first
+//!   half): |ω|max, |ω|min, the period and θ(t) against Jeffery (seed
+//!   Fig. 2.4; validation.md §2). `--quick`: h = 1/32 and 1/64, half an
+//!   orbit.
 //! - `compound_vesicle_shear`: the tank-treading inclination of a vesicle
 //!   with a disk inside, s* = 0.84 and 0.95, φ = 0.05–0.2 (seed Fig. 2.7;
 //!   validation.md §3), each run stopped by `SteadyState`. `--quick`:
@@ -469,6 +471,20 @@ fn run_folder(
     sets: &[String],
     registry: &Registry,
 ) -> Result<Option<Simulation>, String> {
+    run_folder_to(opts, dir, name, sets, None, registry)
+}
+
+/// [`run_folder`], ending after `steps` steps in all when given (before the
+/// scenario's stop), as `cellflow run --steps` does; the scenario, and so
+/// the folder, is the same as without the limit.
+fn run_folder_to(
+    opts: &Options,
+    dir: &Path,
+    name: &str,
+    sets: &[String],
+    steps: Option<u64>,
+    registry: &Registry,
+) -> Result<Option<Simulation>, String> {
     let loaded = scenario_text(name, sets, registry)?;
     let want = scenario_hash(&loaded.setup);
     let threads = rayon::current_num_threads();
@@ -503,7 +519,7 @@ fn run_folder(
         let o = Outputs::create(dir, &sim, threads).map_err(|e| e.to_string())?;
         (sim, o)
     };
-    let total = sim.setup.time.total_steps();
+    let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
     let mut progress =
         crate::output::progress::Progress::new(total, false, std::time::Duration::from_secs(30));
     let status = sim
