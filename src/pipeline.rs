@@ -9,6 +9,7 @@
 use std::fmt;
 use std::time::Instant;
 
+use glam::DVec2;
 use hecs::World;
 use serde::Serialize;
 
@@ -368,13 +369,21 @@ pub fn check_finite(
         }
     }
     if writes.contains(Writes::FLUID) {
-        let s: f64 = res
-            .fluid
-            .velocity
-            .iter()
-            .chain(&res.fluid.force)
-            .map(|v| v.x + v.y)
-            .sum();
+        // a NaN or an infinity anywhere makes the sum non-finite; four
+        // partial sums instead of one chain of dependent adds
+        let lanes = |f: &[DVec2]| {
+            let mut acc = [0.0_f64; 4];
+            let mut chunks = f.chunks_exact(2);
+            for c in &mut chunks {
+                acc[0] += c[0].x;
+                acc[1] += c[0].y;
+                acc[2] += c[1].x;
+                acc[3] += c[1].y;
+            }
+            let rest: f64 = chunks.remainder().iter().map(|v| v.x + v.y).sum();
+            acc.iter().sum::<f64>() + rest
+        };
+        let s = lanes(&res.fluid.velocity) + lanes(&res.fluid.force);
         if !s.is_finite() {
             return Err(fail("the fluid grid".to_string()));
         }
