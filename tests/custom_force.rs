@@ -31,3 +31,58 @@ fn body_force_from_ron_drifts_the_cell_at_force_over_drag() {
         c1 - c0
     );
 }
+
+/// Puts a NaN into one fluid force value at a given step (writes: FluidGrid.force).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct PoisonFluid {
+    at_step: u64,
+    node: usize,
+}
+
+impl System for PoisonFluid {
+    fn name(&self) -> &'static str {
+        "PoisonFluid"
+    }
+
+    fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
+        if ctx.res.clock.step == self.at_step {
+            ctx.res.fluid.force[self.node].y = f64::NAN;
+        }
+        Ok(())
+    }
+
+    fn writes(&self) -> Writes {
+        Writes::FLUID
+    }
+}
+
+impl Configurable for PoisonFluid {
+    const DOC: &'static str = "a NaN in the fluid force at one step (a test of NanCheck)";
+    const PARAMS: &'static [ParamDoc] = &[];
+}
+
+/// NanCheck stops the run at the system that wrote a non-finite fluid
+/// value, at that step, wherever the value is (last node, odd node: the
+/// check sums the fields in partial sums and a remainder).
+#[test]
+fn nan_check_names_the_system_that_wrote_a_nan_into_the_fluid() {
+    let mut r = Registry::builtin();
+    r.force::<PoisonFluid>("PoisonFluid");
+    let text = "Scenario(name: \"nan\", units: (base: Seed), domain: (size: (10.0, 10.0), h: 0.5),
+        fluid: Stokes(viscosity: 0.012), materials: {}, bodies: [],
+        systems: [PoisonFluid(at_step: 3, node: 0)], time: (dt: 1e-5, stop: 1e-4), outputs: (csv: None))";
+    let nodes = 21 * 21;
+    for node in [0, 1, 230, nodes - 2, nodes - 1] {
+        let sets = [format!("systems[0].node={node}")];
+        let loaded = cellflow::scenario::load_str(Path::new("nan.ron"), text, &sets, &r).unwrap();
+        let mut sim = Simulation::new(loaded).unwrap();
+        assert_eq!(sim.res.fluid.len(), nodes);
+        match sim.proceed(10) {
+            Err(SimError::NonFinite { system, step, .. }) => {
+                assert_eq!((system.as_str(), step), ("PoisonFluid", 3), "node {node}")
+            }
+            other => panic!("node {node}: expected NonFinite, got {other:?}"),
+        }
+    }
+}
