@@ -318,19 +318,29 @@ fn analyse(name: &'static str, dir: &Path, sim: &Simulation) -> Result<Row, Stri
     })
 }
 
-/// The mean and the largest centroid distance between runs `a` and `b`
-/// over the (step, cell) samples both have [m], and how many there are.
-fn centroid_difference(a: &Row, b: &Row) -> (f64, f64, usize) {
+/// Centroid distances between runs `a` and `b` over the (step, cell)
+/// samples both have [m]: the mean, the largest, how many samples, and the
+/// mean over the cells at the last step both have (differences grow once
+/// the cells pack, so the mean over the run understates the end).
+fn centroid_difference(a: &Row, b: &Row) -> (f64, f64, usize, f64) {
     let (mut sum, mut worst, mut n) = (0.0, 0.0_f64, 0usize);
+    let mut last = (0u64, 0.0, 0usize);
     for (key, p) in &a.centroids {
         if let Some(q) = b.centroids.get(key) {
             let d = p.distance(*q);
             sum += d;
             worst = worst.max(d);
             n += 1;
+            // keys are ordered by step: a later step starts a new last sample
+            if key.0 != last.0 {
+                last = (key.0, 0.0, 0);
+            }
+            last.1 += d;
+            last.2 += 1;
         }
     }
-    (if n > 0 { sum / n as f64 } else { f64::NAN }, worst, n)
+    let mean = |s: f64, n: usize| if n > 0 { s / n as f64 } else { f64::NAN };
+    (mean(sum, n), worst, n, mean(last.1, last.2))
 }
 
 fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
@@ -454,6 +464,7 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             ("until [ms]", "until_s"),
             ("mean difference [µm]", "mean_m"),
             ("largest [µm]", "max_m"),
+            ("mean at the end [µm]", "mean_end_m"),
             ("Δφ 8 µm at the end", "dphi_8um"),
             ("ΔK/K₀ 8 µm at the end", "dk_ratio_8um"),
         ],
@@ -462,7 +473,7 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
         let Some(b) = rows.iter().find(|b| Some(b.name) == r.against) else {
             continue;
         };
-        let (mean, worst, n) = centroid_difference(r, b);
+        let (mean, worst, n, mean_end) = centroid_difference(r, b);
         let until = r.t_end.min(b.t_end);
         // both runs' 8 µm strip at the end of the shorter one
         let w8 = WIDTHS.len() - 1;
@@ -476,6 +487,7 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             cell(format!("{:.2}", until * 1e3), until),
             cell(format!("{:.3e}", mean * 1e6), mean),
             cell(format!("{:.3e}", worst * 1e6), worst),
+            cell(format!("{:.3e}", mean_end * 1e6), mean_end),
             cell(format!("{dphi:+.4}"), dphi),
             cell(format!("{dk:+.4}"), dk),
         ]);
