@@ -240,7 +240,7 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
     };
     if let (Some(a), Some(b)) = (find(FULL_DT), find(SEED_DT)) {
         t.md.push_str(&format!(
-            "\nΔt check, case II, s* = 0.7: ψ(Δt = {:e}) − ψ(Δt = {:e}) = {:+.2}°, v_tt ratio − 1 = {:+.2} % \
+            "\nΔt check, case II, s* = 0.7: ψ(Δt = {:e}) − ψ(Δt = {:e}) = {:+.1e}°, v_tt ratio − 1 = {:+.1e} % \
              (tolerances ±3°, ±10 % against the reference).\n",
             a.dt,
             b.dt,
