@@ -168,8 +168,7 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
         let Some(sim) = run_folder(opts, &dir, spec.scenario, &spec.sets, registry)? else {
             continue;
         };
-        let mut row = analyse(spec.name, &dir, &sim)?;
-        row.against = spec.against;
+        let row = analyse(spec.name, spec.against, &dir, &sim)?;
         let l8 = row.last.last().copied().unwrap_or([f64::NAN; 3]);
         eprintln!(
             "capillary {}: {:.2} ms, phi_8um {:.3}, nu_eff/nu {:.2}, K/K0 {:.3}, slug {} -> {} cells, max strain {:.2e}, overlaps {:?} in {} checks, {:.0} steps/s",
@@ -194,7 +193,12 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
     plot(&opts.out.join("capillary.png"), &rows)
 }
 
-fn analyse(name: &'static str, dir: &Path, sim: &Simulation) -> Result<Row, String> {
+fn analyse(
+    name: &'static str,
+    against: Option<&'static str>,
+    dir: &Path,
+    sim: &Simulation,
+) -> Result<Row, String> {
     let domain = &sim.res.domain;
     let mid = domain.origin.y + 0.5 * domain.size.y;
     let mut names: Vec<String> = vec!["t".into(), "step".into(), "x_interface".into()];
@@ -287,7 +291,7 @@ fn analyse(name: &'static str, dir: &Path, sim: &Simulation) -> Result<Row, Stri
         .unwrap_or(f64::NAN);
     Ok(Row {
         name,
-        against: None,
+        against,
         cells: cells.iter().filter(|r| r[0] as u64 == s0).count(),
         points_per_10um: 1e-5 / domain.h,
         kr,
@@ -451,7 +455,7 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
     }
     t.write(dir, "capillary")?;
 
-    // the other 12-cell runs against the first
+    // each run against the run it differs from by one thing
     let mut d = Table::new(
         "# capillary: centroid differences between runs that differ by one thing\n\n\
          Over the samples (every 1000 steps) both runs have, cells matched by id: the fluid tolerance (1e-6 against\n\
