@@ -65,8 +65,9 @@ impl Ends {
 
 enum Transform {
     Fourier(Arc<dyn RealToComplex<f64>>, Arc<dyn ComplexToReal<f64>>),
-    /// DST-I of length n as the real FFT of its odd extension, length 2(n + 1).
-    Sine(Arc<dyn RealToComplex<f64>>),
+    /// DST-I of length n through a real FFT of length n + 1 (see
+    /// [`Scratch::dst1`]), with the weights sin(πj/(n + 1)), j = 1..n.
+    Sine(Arc<dyn RealToComplex<f64>>, Vec<f64>),
     Quarter(Arc<dyn TransformType2And3<f64>>, bool),
     Cosine(Arc<dyn Dct1<f64>>),
 }
@@ -145,8 +146,14 @@ impl FastSolver {
                         2.0 - 2.0 * (std::f64::consts::PI * (k + 1) as f64 / (nx + 1) as f64).cos()
                     })
                     .collect();
+                let weight = (1..=nx)
+                    .map(|j| (std::f64::consts::PI * j as f64 / (nx + 1) as f64).sin())
+                    .collect();
                 (
-                    Transform::Sine(RealFftPlanner::<f64>::new().plan_fft_forward(2 * (nx + 1))),
+                    Transform::Sine(
+                        RealFftPlanner::<f64>::new().plan_fft_forward(nx + 1),
+                        weight,
+                    ),
                     nx,
                     lambda,
                     vec![2.0 / (nx + 1) as f64; nx],
@@ -433,10 +440,10 @@ impl Scratch {
                 vec![Complex::default(); f.get_scratch_len().max(i.get_scratch_len())],
                 Vec::new(),
             ),
-            Transform::Sine(f) => (
-                vec![Complex::default(); n + 2],
+            Transform::Sine(f, _) => (
+                vec![Complex::default(); (n + 1) / 2 + 1],
                 vec![Complex::default(); f.get_scratch_len()],
-                vec![0.0; 2 * (n + 1)],
+                vec![0.0; n + 1],
             ),
             Transform::Quarter(d, _) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
             Transform::Cosine(d) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
@@ -449,22 +456,40 @@ impl Scratch {
         }
     }
 
-    /// out_k = Σ_i x_i sin(π (i+1)(k+1)/(n+1)): with the odd extension
-    /// e = [0, x, 0, −x reversed] of length 2(n+1), its FFT is
-    /// E_k = −2i Σ_i x_i sin(π (i+1) k/(n+1)), so out_k = −Im E_{k+1} / 2.
-    fn dst1(&mut self, f: &Arc<dyn RealToComplex<f64>>, x: &[f64], out: &mut [f64]) {
+    /// The DST-I `out[k−1] = S_k = Σ_{j=1..n} x_{j−1} sin(πjk/N)`, N = n + 1,
+    /// by one real FFT of length N (the half-length algorithm of Numerical
+    /// Recipes' `sinft`). With `w_j = sin(πj/N)`, the sequence
+    /// `y_0 = 0`, `y_j = w_j (x_j + x_{N−j}) + ½ (x_j − x_{N−j})` has the FFT
+    /// `F_k = Σ y_j e^{−2πijk/N}` with `Im F_k = −S_{2k}` (the antisymmetric
+    /// part) and `Re F_k = S_{2k+1} − S_{2k−1}` (the symmetric part, by
+    /// 2 sin a cos b = sin(a + b) − sin(b − a)), so the odd S follow by a
+    /// running sum from `S_1 = Re F_0 / 2`. Any N, odd or even.
+    fn dst1(&mut self, f: &Arc<dyn RealToComplex<f64>>, w: &[f64], x: &[f64], out: &mut [f64]) {
         let n = x.len();
-        let e = &mut self.real_scratch;
-        e[0] = 0.0;
-        e[n + 1] = 0.0;
-        for (i, v) in x.iter().enumerate() {
-            e[i + 1] = *v;
-            e[2 * n + 1 - i] = -*v;
+        let big = n + 1;
+        let y = &mut self.real_scratch;
+        y[0] = 0.0;
+        // pairs (j, N − j) share the weight; j = N/2 (N even) pairs with itself
+        for j in 1..=big / 2 {
+            let (a, b) = (x[j - 1], x[big - j - 1]);
+            let sym = w[j - 1] * (a + b);
+            let anti = 0.5 * (a - b);
+            y[j] = sym + anti;
+            y[big - j] = sym - anti;
         }
-        f.process_with_scratch(e, &mut self.spec, &mut self.scratch)
+        f.process_with_scratch(y, &mut self.spec, &mut self.scratch)
             .expect("FFT buffer sizes are fixed at construction");
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = -0.5 * self.spec[k + 1].im;
+        let mut odd = 0.5 * self.spec[0].re;
+        out[0] = odd;
+        for (k, z) in self.spec.iter().enumerate().skip(1) {
+            if 2 * k - 1 >= n {
+                break;
+            }
+            out[2 * k - 1] = -z.im;
+            if 2 * k < n {
+                odd += z.re;
+                out[2 * k] = odd;
+            }
         }
     }
 
@@ -481,7 +506,7 @@ impl Scratch {
                     out[2 * k + 1] = z.im;
                 }
             }
-            Transform::Sine(f) => self.dst1(f, row, out),
+            Transform::Sine(f, w) => self.dst1(f, w, row, out),
             Transform::Quarter(d, reversed) => {
                 if *reversed {
                     out.iter_mut()
@@ -517,7 +542,7 @@ impl Scratch {
                 i.process_with_scratch(&mut self.spec, row, &mut self.scratch)
                     .expect("FFT buffer sizes are fixed at construction");
             }
-            Transform::Sine(f) => self.dst1(f, c, row),
+            Transform::Sine(f, w) => self.dst1(f, w, c, row),
             Transform::Quarter(d, reversed) => {
                 d.process_dct2_with_scratch(c, &mut self.real_scratch);
                 if *reversed {
