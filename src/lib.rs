@@ -32,6 +32,11 @@
 //! });
 //! ```
 
+/// The source this binary was built from: the git commit, `-dirty` with
+/// uncommitted changes, or `unknown` (see `build.rs`). Run folders record
+/// it in manifest.json, with the build of each resume.
+pub const BUILD: &str = env!("CELLFLOW_BUILD");
+
 pub mod checkpoint;
 pub mod components;
 pub mod error;

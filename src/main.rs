@@ -22,7 +22,7 @@ const EXIT_INTERRUPTED: u8 = 130;
 #[derive(Parser)]
 #[command(
     name = "cellflow",
-    version,
+    version = concat!(env!("CARGO_PKG_VERSION"), " (build ", env!("CELLFLOW_BUILD"), ")"),
     about = "2D red blood cells, vesicles and rigid particles in microchannel flow"
 )]
 struct Cli {

@@ -84,6 +84,10 @@ fn resume_after_stop(
     assert_eq!(summary["steps"].as_u64(), Some(total));
     let manifest = read_json(&part.join("manifest.json"));
     assert_eq!(manifest["resumed"].as_array().map(Vec::len), Some(1));
+    // the resume names the build that continued the run, as the start does
+    let build = manifest["build"].as_str().unwrap();
+    assert_eq!(build, cellflow::BUILD);
+    assert!(manifest["resumed"][0].as_str().unwrap().ends_with(&format!("build {build}")));
     // the counters (solver iterations, window means) continue exactly
     let full_summary = read_json(&full.join("summary.json"));
     assert_eq!(summary["counters"], full_summary["counters"]);

@@ -117,6 +117,7 @@ impl Outputs {
                 write_atomic(&dir.join("scenario.ron"), setup.text.as_bytes()).map_err(err)?;
                 Manifest {
                     cellflow_version: env!("CARGO_PKG_VERSION").to_string(),
+                    build: crate::BUILD.to_string(),
                     scenario: setup.file.display().to_string(),
                     scenario_hash: scenario_hash(setup),
                     overrides: setup.overrides.clone(),
@@ -129,8 +130,9 @@ impl Outputs {
             Some(_) => {
                 let mut m = Manifest::read(dir).map_err(err)?;
                 m.resumed.push(format!(
-                    "{now} at step {} with {threads} threads",
-                    sim.res.clock.step
+                    "{now} at step {} with {threads} threads, build {}",
+                    sim.res.clock.step,
+                    crate::BUILD
                 ));
                 m.ended = None;
                 m

@@ -16,6 +16,9 @@ use crate::sim::{Simulation, Status};
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Manifest {
     pub cellflow_version: String,
+    /// [`crate::BUILD`] of the binary that started the run.
+    #[serde(default)]
+    pub build: String,
     pub scenario: String,
     /// FNV-1a 64 of the resolved scenario text (`scenario.ron`).
     pub scenario_hash: String,
@@ -23,7 +26,8 @@ pub struct Manifest {
     pub threads: usize,
     pub started: String,
     pub ended: Option<String>,
-    /// When and where the run was continued from a checkpoint.
+    /// When, at which step, with how many threads and by which build the
+    /// run was continued from a checkpoint.
     #[serde(default)]
     pub resumed: Vec<String>,
 }
