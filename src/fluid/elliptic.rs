@@ -24,7 +24,11 @@
 //! solved on the right-hand side projected to zero sum, returning the
 //! solution of zero mean (weighted by W).
 //!
-//! The transforms come from `realfft` and `rustdct`; the result is the same
+//! The transforms are real FFTs from `realfft`: the DST-I through a
+//! half-length FFT, the DCT-II/III through a same-length one (faster than
+//! the padded 2(n + 1) FFT and `rustdct`'s scalar split radix used before:
+//! the 640 × 56 Dirichlet solve 1.40 → 0.88 ms, the 12-cell capillary's
+//! fluid step −14 %), and `rustdct`'s DCT-I; the result is the same
 //! for any thread count (each row and each mode is computed by one task).
 
 use std::sync::Arc;
@@ -34,7 +38,7 @@ use rayon::prelude::*;
 use super::mesh::rows_per_task;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
-use rustdct::{Dct1, DctPlanner, TransformType2And3};
+use rustdct::{Dct1, DctPlanner};
 
 /// The end conditions of one direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,8 +72,109 @@ enum Transform {
     /// DST-I of length n through a real FFT of length n + 1 (see
     /// [`Scratch::dst1`]), with the weights sin(πj/(n + 1)), j = 1..n.
     Sine(Arc<dyn RealToComplex<f64>>, Vec<f64>),
-    Quarter(Arc<dyn TransformType2And3<f64>>, bool),
+    /// DCT-III (analysis) and DCT-II (synthesis) of length n through real
+    /// FFTs of length n (see [`Quarter`]); reversed for Dirichlet-natural.
+    Quarter(Quarter, bool),
     Cosine(Arc<dyn Dct1<f64>>),
+}
+
+/// The DCT-II `X_k = Σ x_n cos(πk(2n + 1)/(2N))` and its transpose, the
+/// DCT-III `X_k = x_0/2 + Σ_{n≥1} x_n cos(πn(2k + 1)/(2N))` (rustdct's
+/// unnormalised definitions), each by one real FFT of length N (Makhoul,
+/// IEEE Trans. ASSP 28, 1980). The DCT-II reorders `v = [x_0, x_2, …, x_3,
+/// x_1]` (even samples up, odd ones down), so that `X_k = Re(e^{−iπk/(2N)}
+/// V_k)` with V the FFT of v; the DCT-III runs the same steps backwards.
+struct Quarter {
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+    /// (cos, sin)(πk/(2N)) for k = 0..=N/2.
+    twiddle: Vec<(f64, f64)>,
+}
+
+impl Quarter {
+    fn new(n: usize) -> Self {
+        let mut p = RealFftPlanner::<f64>::new();
+        let twiddle = (0..=n / 2)
+            .map(|k| {
+                let a = std::f64::consts::PI * k as f64 / (2 * n) as f64;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        Quarter {
+            forward: p.plan_fft_forward(n),
+            inverse: p.plan_fft_inverse(n),
+            twiddle,
+        }
+    }
+
+    fn scratch_len(&self) -> usize {
+        self.forward
+            .get_scratch_len()
+            .max(self.inverse.get_scratch_len())
+    }
+
+    /// DCT-II of `x` in place (`v`: n reals, `spec`: n/2 + 1 complex).
+    fn dct2(
+        &self,
+        x: &mut [f64],
+        v: &mut [f64],
+        spec: &mut [Complex<f64>],
+        scratch: &mut [Complex<f64>],
+    ) {
+        let n = x.len();
+        for (m, pair) in x.chunks(2).enumerate() {
+            v[m] = pair[0];
+            if let Some(odd) = pair.get(1) {
+                v[n - 1 - m] = *odd;
+            }
+        }
+        self.forward
+            .process_with_scratch(v, spec, scratch)
+            .expect("FFT buffer sizes are fixed at construction");
+        x[0] = spec[0].re;
+        // X_k = c Re V_k + s Im V_k and X_{N−k} = s Re V_k − c Im V_k (V
+        // is Hermitian); for even N, k = N/2 gives both at once
+        for k in 1..=n / 2 {
+            let (c, s) = self.twiddle[k];
+            let z = spec[k];
+            x[k] = c * z.re + s * z.im;
+            if n - k != k {
+                x[n - k] = s * z.re - c * z.im;
+            }
+        }
+    }
+
+    /// DCT-III of `x` in place: the spectrum `Z_k = ½ (x_k − i x_{N−k})
+    /// e^{iπk/(2N)}` (x_N = 0, Hermitian), its inverse FFT, and the
+    /// reordering back.
+    fn dct3(
+        &self,
+        x: &mut [f64],
+        v: &mut [f64],
+        spec: &mut [Complex<f64>],
+        scratch: &mut [Complex<f64>],
+    ) {
+        let n = x.len();
+        spec[0] = Complex::new(0.5 * x[0], 0.0);
+        for k in 1..=n / 2 {
+            let (c, s) = self.twiddle[k];
+            let (a, b) = (x[k], x[n - k]);
+            spec[k] = Complex::new(0.5 * (a * c + b * s), 0.5 * (a * s - b * c));
+        }
+        if n % 2 == 0 {
+            // real in exact arithmetic (a = b, c = s)
+            spec[n / 2].im = 0.0;
+        }
+        self.inverse
+            .process_with_scratch(spec, v, scratch)
+            .expect("FFT buffer sizes are fixed at construction");
+        for (m, pair) in x.chunks_mut(2).enumerate() {
+            pair[0] = v[m];
+            if let Some(odd) = pair.get_mut(1) {
+                *odd = v[n - 1 - m];
+            }
+        }
+    }
 }
 
 /// Mode columns solved together by one task.
@@ -166,10 +271,7 @@ impl FastSolver {
                     })
                     .collect();
                 (
-                    Transform::Quarter(
-                        DctPlanner::new().plan_dct2(nx),
-                        ends[0] == Ends::DirichletNatural,
-                    ),
+                    Transform::Quarter(Quarter::new(nx), ends[0] == Ends::DirichletNatural),
                     nx,
                     lambda,
                     vec![2.0 / nx as f64; nx],
@@ -445,7 +547,11 @@ impl Scratch {
                 vec![Complex::default(); f.get_scratch_len()],
                 vec![0.0; n + 1],
             ),
-            Transform::Quarter(d, _) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
+            Transform::Quarter(q, _) => (
+                vec![Complex::default(); n / 2 + 1],
+                vec![Complex::default(); q.scratch_len()],
+                vec![0.0; n],
+            ),
             Transform::Cosine(d) => (Vec::new(), Vec::new(), vec![0.0; d.get_scratch_len()]),
         };
         Scratch {
@@ -482,7 +588,7 @@ impl Scratch {
         let mut odd = 0.5 * self.spec[0].re;
         out[0] = odd;
         for (k, z) in self.spec.iter().enumerate().skip(1) {
-            if 2 * k - 1 >= n {
+            if 2 * k > n {
                 break;
             }
             out[2 * k - 1] = -z.im;
@@ -507,7 +613,7 @@ impl Scratch {
                 }
             }
             Transform::Sine(f, w) => self.dst1(f, w, row, out),
-            Transform::Quarter(d, reversed) => {
+            Transform::Quarter(q, reversed) => {
                 if *reversed {
                     out.iter_mut()
                         .zip(row.iter().rev())
@@ -516,7 +622,12 @@ impl Scratch {
                     out.copy_from_slice(row);
                 }
                 out[0] *= 2.0;
-                d.process_dct3_with_scratch(out, &mut self.real_scratch);
+                q.dct3(
+                    out,
+                    &mut self.real_scratch,
+                    &mut self.spec,
+                    &mut self.scratch,
+                );
             }
             Transform::Cosine(d) => {
                 out.copy_from_slice(row);
@@ -543,8 +654,8 @@ impl Scratch {
                     .expect("FFT buffer sizes are fixed at construction");
             }
             Transform::Sine(f, w) => self.dst1(f, w, c, row),
-            Transform::Quarter(d, reversed) => {
-                d.process_dct2_with_scratch(c, &mut self.real_scratch);
+            Transform::Quarter(q, reversed) => {
+                q.dct2(c, &mut self.real_scratch, &mut self.spec, &mut self.scratch);
                 if *reversed {
                     row.iter_mut()
                         .zip(c.iter().rev())
@@ -558,6 +669,50 @@ impl Scratch {
                 c[n - 1] *= 2.0;
                 d.process_dct1_with_scratch(c, &mut self.real_scratch);
                 row.copy_from_slice(c);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The FFT-based DCT-II and DCT-III agree with `rustdct`'s to round-off
+    /// (1e-13 of the largest coefficient; both are O(ε log N) accurate) for
+    /// odd and even lengths, powers of two and the seed's grids included.
+    #[test]
+    fn quarter_transforms_match_rustdct() {
+        for n in [2, 3, 5, 8, 13, 64, 127, 639, 1024] {
+            let q = Quarter::new(n);
+            let mut planner = DctPlanner::new();
+            let reference = planner.plan_dct2(n);
+            let x: Vec<f64> = (0..n)
+                .map(|i| ((i * 7919 + 13) % 101) as f64 / 50.0 - 1.0)
+                .collect();
+            let mut v = vec![0.0; n];
+            let mut spec = vec![Complex::default(); n / 2 + 1];
+            let mut scratch = vec![Complex::default(); q.scratch_len()];
+            let mut rs = vec![0.0; reference.get_scratch_len()];
+            for third in [false, true] {
+                let (mut ours, mut theirs) = (x.clone(), x.clone());
+                if third {
+                    q.dct3(&mut ours, &mut v, &mut spec, &mut scratch);
+                    reference.process_dct3_with_scratch(&mut theirs, &mut rs);
+                } else {
+                    q.dct2(&mut ours, &mut v, &mut spec, &mut scratch);
+                    reference.process_dct2_with_scratch(&mut theirs, &mut rs);
+                }
+                let big = theirs.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
+                let err = ours
+                    .iter()
+                    .zip(&theirs)
+                    .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    err < 1e-13 * big,
+                    "n = {n}, DCT-{}: {err:e} of {big:e}",
+                    if third { "III" } else { "II" }
+                );
             }
         }
     }
