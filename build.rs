@@ -16,12 +16,23 @@ fn main() {
         Some(commit) => {
             let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
                 .is_some_and(|s| !s.is_empty());
-            if dirty { format!("{commit}-dirty") } else { commit }
+            if dirty {
+                format!("{commit}-dirty")
+            } else {
+                commit
+            }
         }
         None => "unknown".to_string(),
     };
     println!("cargo:rustc-env=CELLFLOW_BUILD={build}");
-    for path in [".git/HEAD", ".git/index", ".git/refs/heads", "src", "systems", "Cargo.toml"] {
+    for path in [
+        ".git/HEAD",
+        ".git/index",
+        ".git/refs/heads",
+        "src",
+        "systems",
+        "Cargo.toml",
+    ] {
         println!("cargo:rerun-if-changed={path}");
     }
 }

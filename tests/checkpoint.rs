@@ -87,7 +87,12 @@ fn resume_after_stop(
     // the resume names the build that continued the run, as the start does
     let build = manifest["build"].as_str().unwrap();
     assert_eq!(build, cellflow::BUILD);
-    assert!(manifest["resumed"][0].as_str().unwrap().ends_with(&format!("build {build}")));
+    assert!(
+        manifest["resumed"][0]
+            .as_str()
+            .unwrap()
+            .ends_with(&format!("build {build}"))
+    );
     // the counters (solver iterations, window means) continue exactly
     let full_summary = read_json(&full.join("summary.json"));
     assert_eq!(summary["counters"], full_summary["counters"]);
