@@ -182,8 +182,6 @@ const BLOCK: usize = 32;
 
 /// The Thomas factorisation of a block of mode columns.
 struct Block {
-    /// First coefficient column.
-    c0: usize,
     width: usize,
     /// Per (row, column): upper / pivot and 1 / pivot.
     cp: Vec<f64>,
@@ -197,8 +195,6 @@ struct Block {
     pinned: Vec<bool>,
     /// The off-diagonal −s.
     off: f64,
-    /// The block's right-hand sides and solutions, row-major (rows × width).
-    data: Vec<f64>,
 }
 
 /// A fast solver of `L u = b` for fixed m, s and end conditions.
@@ -323,7 +319,6 @@ impl FastSolver {
                 let c0 = b * BLOCK;
                 let width = BLOCK.min(m - c0);
                 let mut blk = Block {
-                    c0,
                     width,
                     cp: vec![0.0; ny * width],
                     inv: vec![0.0; ny * width],
@@ -332,7 +327,6 @@ impl FastSolver {
                     denom: vec![0.0; width],
                     pinned: vec![false; width],
                     off,
-                    data: vec![0.0; ny * width],
                 };
                 if ey == Ends::Periodic {
                     blk.z = vec![0.0; ny * width];
@@ -440,29 +434,33 @@ impl FastSolver {
                 || Scratch::new(transform, nx),
                 |s, (out, row)| s.analyse(transform, row, out),
             );
-        // 2. the tridiagonal solves in y, a block of modes per task
-        let (coeffs, wy) = (&self.coeffs, &self.wy);
-        self.blocks.par_iter_mut().for_each(|blk| {
-            let w = blk.width;
-            for j in 0..ny {
-                blk.data[j * w..(j + 1) * w]
-                    .copy_from_slice(&coeffs[j * m + blk.c0..j * m + blk.c0 + w]);
+        // 2. the tridiagonal solves in y in place, a block of mode columns
+        // per task: each task gets its block's segment of every row
+        let mut segments: Vec<Vec<&mut [f64]>> = (0..self.blocks.len())
+            .map(|_| Vec::with_capacity(ny))
+            .collect();
+        for row in self.coeffs.chunks_mut(m) {
+            for (seg, part) in segments.iter_mut().zip(row.chunks_mut(BLOCK)) {
+                seg.push(part);
             }
-            blk.solve(ny, wy);
-        });
+        }
+        let wy = &self.wy;
+        self.blocks
+            .par_iter()
+            .zip(segments.par_iter_mut())
+            .for_each(|(blk, rows)| blk.solve(rows, wy));
         // 3. synthesis along x
-        let (blocks, scale) = (&self.blocks, &self.scale);
+        let (coeffs, scale) = (&self.coeffs, &self.scale);
         b.par_chunks_mut(nx)
             .with_min_len(rows_per_task(nx))
-            .enumerate()
+            .zip(coeffs.par_chunks(m))
             .for_each_init(
                 || (Scratch::new(transform, nx), vec![0.0; m]),
-                |(s, c), (j, row)| {
-                    for blk in blocks {
-                        let w = blk.width;
-                        c[blk.c0..blk.c0 + w].copy_from_slice(&blk.data[j * w..(j + 1) * w]);
-                    }
-                    c.iter_mut().zip(scale).for_each(|(x, s)| *x *= s);
+                |(s, c), (row, coef)| {
+                    c.iter_mut()
+                        .zip(coef)
+                        .zip(scale)
+                        .for_each(|((x, k), s)| *x = k * s);
                     s.synthesise(transform, c, row);
                 },
             );
@@ -470,31 +468,35 @@ impl FastSolver {
 }
 
 impl Block {
-    /// Solves the block's columns in place (`data` holds the right-hand sides).
-    fn solve(&mut self, ny: usize, wy: &[f64]) {
-        let w = self.width;
+    /// Solves the block's columns in place: `d[j]` is row j's segment of
+    /// the block (right-hand sides in, solutions out).
+    fn solve(&self, d: &mut [&mut [f64]], wy: &[f64]) {
+        let (w, ny) = (self.width, d.len());
         let off = self.off;
-        let d = &mut self.data;
         // forward sweep: d_j = (b_j − lower_j d_{j−1}) / pivot_j. A pinned
         // column's row 0 is the equation u_0 = 0, decoupled from row 1.
         for k in 0..w {
-            d[k] = if self.pinned[k] {
+            d[0][k] = if self.pinned[k] {
                 0.0
             } else {
-                d[k] * self.inv[k]
+                d[0][k] * self.inv[k]
             };
         }
         for j in 1..ny {
-            for k in 0..w {
-                let i = j * w + k;
-                d[i] = (d[i] - off * d[i - w]) * self.inv[i];
+            let (done, rest) = d.split_at_mut(j);
+            let (prev, cur) = (&done[j - 1], &mut rest[0]);
+            let inv = &self.inv[j * w..(j + 1) * w];
+            for ((c, p), i) in cur.iter_mut().zip(prev.iter()).zip(inv) {
+                *c = (*c - off * p) * i;
             }
         }
         // back substitution: u_j = d_j − cp_j u_{j+1}
         for j in (0..ny - 1).rev() {
-            for k in 0..w {
-                let i = j * w + k;
-                d[i] -= self.cp[i] * d[i + w];
+            let (head, tail) = d.split_at_mut(j + 1);
+            let (cur, next) = (&mut head[j], &tail[0]);
+            let cp = &self.cp[j * w..(j + 1) * w];
+            for ((c, n), q) in cur.iter_mut().zip(next.iter()).zip(cp) {
+                *c -= q * n;
             }
         }
         // cyclic correction: u = y − (v·y) / (1 + v·z) z
@@ -503,9 +505,9 @@ impl Block {
                 if self.pinned[k] {
                     continue;
                 }
-                let f = (d[k] + self.ratio[k] * d[(ny - 1) * w + k]) * self.denom[k];
-                for j in 0..ny {
-                    d[j * w + k] -= f * self.z[j * w + k];
+                let f = (d[0][k] + self.ratio[k] * d[ny - 1][k]) * self.denom[k];
+                for (j, row) in d.iter_mut().enumerate() {
+                    row[k] -= f * self.z[j * w + k];
                 }
             }
         }
@@ -513,13 +515,13 @@ impl Block {
         for k in 0..w {
             if self.pinned[k] {
                 let (mut s, mut ws) = (0.0, 0.0);
-                for (j, wj) in wy.iter().enumerate() {
-                    s += wj * d[j * w + k];
+                for (row, wj) in d.iter().zip(wy) {
+                    s += wj * row[k];
                     ws += wj;
                 }
                 let mean = s / ws;
-                for j in 0..ny {
-                    d[j * w + k] -= mean;
+                for row in d.iter_mut() {
+                    row[k] -= mean;
                 }
             }
         }
