@@ -25,10 +25,12 @@
 //! solution of zero mean (weighted by W).
 //!
 //! The transforms are real FFTs from `realfft`: the DST-I through a
-//! half-length FFT, the DCT-II/III through a same-length one (faster than
-//! the padded 2(n + 1) FFT and `rustdct`'s scalar split radix used before:
-//! the 640 × 56 Dirichlet solve 1.40 → 0.88 ms, the 12-cell capillary's
-//! fluid step −14 %), and `rustdct`'s DCT-I; the result is the same
+//! half-length FFT, the DCT-II/III through a same-length one, and
+//! `rustdct`'s DCT-I. Against the padded 2(n + 1) FFT and `rustdct`'s scalar
+//! split radix used before, one thread, median of 5 runs on an idle 2-core
+//! machine: the tank-treading fluid step −6 %, the 12-cell capillary's
+//! −15 % (−25 % and −14 % with a second run sharing the cores, where memory
+//! traffic counts more). The result is the same
 //! for any thread count (each row and each mode is computed by one task).
 
 use std::sync::Arc;
