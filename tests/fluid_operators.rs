@@ -103,6 +103,15 @@ fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
 }
 
+/// The fast solution of L u = b and its relative residual max|Lu − b| / max|b|.
+fn fast_solve(n: [usize; 2], ends: [Ends; 2], m: f64, s: f64, b: &[f64]) -> (Vec<f64>, f64) {
+    let mut u = b.to_vec();
+    FastSolver::new(n, ends, m, s).solve(&mut u);
+    let lu = apply(n, ends, m, s, &u);
+    let res: Vec<f64> = lu.iter().zip(b).map(|(a, c)| a - c).collect();
+    (u, max_abs(&res) / max_abs(b))
+}
+
 /// Every end combination, with and without mass: the fast solution satisfies
 /// L u = b to round-off (relative 1e-12) and matches a CG solve of the same
 /// stencil to 1e-10 relative (CG's own accuracy on these condition numbers).
@@ -126,12 +135,7 @@ fn fast_solver_matches_the_stencil_for_every_boundary_combination() {
                     let mean = b.iter().sum::<f64>() / b.len() as f64;
                     b.iter_mut().for_each(|x| *x -= mean);
                 }
-                let mut solver = FastSolver::new(n, [ex, ey], m, s);
-                let mut u = b.clone();
-                solver.solve(&mut u);
-                let lu = apply(n, [ex, ey], m, s, &u);
-                let res: Vec<f64> = lu.iter().zip(&b).map(|(a, c)| a - c).collect();
-                let rel = max_abs(&res) / max_abs(&b);
+                let (u, rel) = fast_solve(n, [ex, ey], m, s, &b);
                 assert!(
                     rel < 1e-12,
                     "{ex:?} x {ey:?}, n = {n:?}, m = {m}: residual {rel:e}"
@@ -346,12 +350,7 @@ fn fast_solver_residual_at_the_seed_grid() {
         for (m, s) in [(1e3 * h * h / 2e-8, 1.2e-3), (0.0, 1.0)] {
             let ey = Ends::Dirichlet;
             let b: Vec<f64> = (0..n[0] * n[1]).map(|_| rng.uniform(-1.0, 1.0)).collect();
-            let mut solver = FastSolver::new(n, [ex, ey], m, s);
-            let mut u = b.clone();
-            solver.solve(&mut u);
-            let lu = apply(n, [ex, ey], m, s, &u);
-            let res: Vec<f64> = lu.iter().zip(&b).map(|(a, c)| a - c).collect();
-            let rel = max_abs(&res) / max_abs(&b);
+            let (_, rel) = fast_solve(n, [ex, ey], m, s, &b);
             assert!(rel < 1e-12, "{ex:?}, m = {m:e}: residual {rel:e}");
         }
     }

@@ -115,15 +115,10 @@ impl Quarter {
             .max(self.inverse.get_scratch_len())
     }
 
-    /// DCT-II of `x` in place (`v`: n reals, `spec`: n/2 + 1 complex).
-    fn dct2(
-        &self,
-        x: &mut [f64],
-        v: &mut [f64],
-        spec: &mut [Complex<f64>],
-        scratch: &mut [Complex<f64>],
-    ) {
+    /// DCT-II of `x` in place.
+    fn dct2(&self, x: &mut [f64], buffers: &mut Scratch) {
         let n = x.len();
+        let (v, spec) = (&mut buffers.real_scratch, &mut buffers.spec);
         for (m, pair) in x.chunks(2).enumerate() {
             v[m] = pair[0];
             if let Some(odd) = pair.get(1) {
@@ -131,7 +126,7 @@ impl Quarter {
             }
         }
         self.forward
-            .process_with_scratch(v, spec, scratch)
+            .process_with_scratch(v, spec, &mut buffers.scratch)
             .expect("FFT buffer sizes are fixed at construction");
         x[0] = spec[0].re;
         // X_k = c Re V_k + s Im V_k and X_{N−k} = s Re V_k − c Im V_k (V
@@ -149,14 +144,9 @@ impl Quarter {
     /// DCT-III of `x` in place: the spectrum `Z_k = ½ (x_k − i x_{N−k})
     /// e^{iπk/(2N)}` (x_N = 0, Hermitian), its inverse FFT, and the
     /// reordering back.
-    fn dct3(
-        &self,
-        x: &mut [f64],
-        v: &mut [f64],
-        spec: &mut [Complex<f64>],
-        scratch: &mut [Complex<f64>],
-    ) {
+    fn dct3(&self, x: &mut [f64], buffers: &mut Scratch) {
         let n = x.len();
+        let (v, spec) = (&mut buffers.real_scratch, &mut buffers.spec);
         spec[0] = Complex::new(0.5 * x[0], 0.0);
         for k in 1..=n / 2 {
             let (c, s) = self.twiddle[k];
@@ -168,7 +158,7 @@ impl Quarter {
             spec[n / 2].im = 0.0;
         }
         self.inverse
-            .process_with_scratch(spec, v, scratch)
+            .process_with_scratch(spec, v, &mut buffers.scratch)
             .expect("FFT buffer sizes are fixed at construction");
         for (m, pair) in x.chunks_mut(2).enumerate() {
             pair[0] = v[m];
@@ -626,12 +616,7 @@ impl Scratch {
                     out.copy_from_slice(row);
                 }
                 out[0] *= 2.0;
-                q.dct3(
-                    out,
-                    &mut self.real_scratch,
-                    &mut self.spec,
-                    &mut self.scratch,
-                );
+                q.dct3(out, self);
             }
             Transform::Cosine(d) => {
                 out.copy_from_slice(row);
@@ -659,7 +644,7 @@ impl Scratch {
             }
             Transform::Sine(f, w) => self.dst1(f, w, c, row),
             Transform::Quarter(q, reversed) => {
-                q.dct2(c, &mut self.real_scratch, &mut self.spec, &mut self.scratch);
+                q.dct2(c, self);
                 if *reversed {
                     row.iter_mut()
                         .zip(c.iter().rev())
@@ -688,23 +673,23 @@ mod tests {
     #[test]
     fn quarter_transforms_match_rustdct() {
         for n in [2, 3, 5, 8, 13, 64, 127, 639, 1024] {
-            let q = Quarter::new(n);
-            let mut planner = DctPlanner::new();
-            let reference = planner.plan_dct2(n);
+            let t = Transform::Quarter(Quarter::new(n), false);
+            let Transform::Quarter(q, _) = &t else {
+                unreachable!()
+            };
+            let mut buffers = Scratch::new(&t, n);
+            let reference = DctPlanner::new().plan_dct2(n);
             let x: Vec<f64> = (0..n)
                 .map(|i| ((i * 7919 + 13) % 101) as f64 / 50.0 - 1.0)
                 .collect();
-            let mut v = vec![0.0; n];
-            let mut spec = vec![Complex::default(); n / 2 + 1];
-            let mut scratch = vec![Complex::default(); q.scratch_len()];
             let mut rs = vec![0.0; reference.get_scratch_len()];
             for third in [false, true] {
                 let (mut ours, mut theirs) = (x.clone(), x.clone());
                 if third {
-                    q.dct3(&mut ours, &mut v, &mut spec, &mut scratch);
+                    q.dct3(&mut ours, &mut buffers);
                     reference.process_dct3_with_scratch(&mut theirs, &mut rs);
                 } else {
-                    q.dct2(&mut ours, &mut v, &mut spec, &mut scratch);
+                    q.dct2(&mut ours, &mut buffers);
                     reference.process_dct2_with_scratch(&mut theirs, &mut rs);
                 }
                 let big = theirs.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
