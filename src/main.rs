@@ -97,6 +97,15 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Where every run folder below the given folders stands (status, steps,
+    /// simulated time against the stop time, wall time, steps/s, the age of
+    /// its last write, the builds that ran it), read from its manifest.json
+    /// and summary.json; safe beside running processes. A run killed without
+    /// writing its end still says `running`: its last write is old.
+    Status {
+        /// Folders to search [default: out].
+        dirs: Vec<PathBuf>,
+    },
 }
 
 static INTERRUPT: AtomicBool = AtomicBool::new(false);
@@ -121,6 +130,7 @@ fn main() -> ExitCode {
             print_systems(&registry);
             ExitCode::SUCCESS
         }
+        Command::Status { dirs } => status(dirs),
         Command::Check { scenario, sets } => match scenario::load(&scenario, &sets, &registry) {
             Ok(loaded) => {
                 print_setup(&loaded);
@@ -287,6 +297,44 @@ fn run(
             ExitCode::from(EXIT_FAILED)
         }
     }
+}
+
+fn status(dirs: Vec<PathBuf>) -> ExitCode {
+    use cellflow::output::status;
+    let dirs = if dirs.is_empty() {
+        vec![PathBuf::from("out")]
+    } else {
+        dirs
+    };
+    let mut code = ExitCode::SUCCESS;
+    for d in &dirs {
+        if !d.is_dir() {
+            eprintln!("error: {}: no such folder", d.display());
+            code = ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
+    let now = std::time::SystemTime::now();
+    let mut rows = Vec::new();
+    for dir in status::find_runs(&dirs) {
+        match status::read(&dir, now) {
+            Ok(r) => rows.push(r),
+            Err(e) => {
+                eprintln!("error: {}: {e}", dir.display());
+                code = ExitCode::from(EXIT_BAD_INPUT);
+            }
+        }
+    }
+    if rows.is_empty() {
+        eprintln!("no run folders (a folder holding manifest.json) below the given folders");
+    } else {
+        let base = if dirs.len() == 1 {
+            dirs[0].as_path()
+        } else {
+            Path::new("")
+        };
+        print!("{}", status::table(&rows, base));
+    }
+    code
 }
 
 fn print_timing(sim: &Simulation) {

@@ -316,3 +316,39 @@ fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
             > 0.0
     );
 }
+
+/// `cellflow status` finds the run folders below a folder and reports each
+/// from its own files: steps, the share of the stop time reached, the build
+/// that ran it. A missing folder is bad input: exit 2, naming it.
+#[test]
+fn status_reports_each_run_folder_from_its_files() {
+    let dir = temp_dir("status");
+    let f = dir.join("s.ron");
+    std::fs::write(&f, scenario(ONE_CELL, "", "dt: 1e-7, stop: 2e-6")).unwrap();
+    let runs = dir.join("runs");
+    run_into(&f, &runs.join("full"), &[]);
+    run_into(&f, &runs.join("part"), &["--steps", "5"]);
+    let r = cellflow(&["status", runs.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&r.stdout).to_string();
+    let row = |name: &str| -> Vec<String> {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("| {name} |")))
+            .unwrap_or_else(|| panic!("no row for {name} in\n{text}"));
+        line.split('|').map(|c| c.trim().to_string()).collect()
+    };
+    // columns: run, scenario, status, steps, t / stop, wall, steps/s, last write, build
+    let full = row("full");
+    assert_eq!(full[2..5], ["t", "done", "20"]);
+    assert!(full[5].ends_with("(100.0 %)"), "{}", full[5]);
+    assert_eq!(full[9], cellflow::BUILD);
+    let part = row("part");
+    assert_eq!(part[4], "5");
+    assert!(part[5].ends_with("(25.0 %)"), "{}", part[5]);
+    let missing = dir.join("nothing");
+    let r = cellflow(&["status", missing.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("nothing: no such folder"), "{err}");
+}

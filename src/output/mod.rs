@@ -9,6 +9,7 @@
 mod csv;
 pub mod png;
 pub mod progress;
+pub mod status;
 mod summary;
 pub mod vtk;
 
