@@ -33,6 +33,9 @@ fn main() {
         "systems",
         "Cargo.toml",
     ] {
-        println!("cargo:rerun-if-changed={path}");
+        // a path that does not exist would rerun this script on every build
+        if std::path::Path::new(path).exists() {
+            println!("cargo:rerun-if-changed={path}");
+        }
     }
 }

@@ -558,7 +558,8 @@ impl Scratch {
 
     /// The DST-I `out[k−1] = S_k = Σ_{j=1..n} x_{j−1} sin(πjk/N)`, N = n + 1,
     /// by one real FFT of length N (the half-length algorithm of Numerical
-    /// Recipes' `sinft`). With `w_j = sin(πj/N)`, the sequence
+    /// Recipes' `sinft`). Writing x_j for `x[j − 1]` and `w_j = sin(πj/N)`,
+    /// the sequence
     /// `y_0 = 0`, `y_j = w_j (x_j + x_{N−j}) + ½ (x_j − x_{N−j})` has the FFT
     /// `F_k = Σ y_j e^{−2πijk/N}` with `Im F_k = −S_{2k}` (the antisymmetric
     /// part) and `Re F_k = S_{2k+1} − S_{2k−1}` (the symmetric part, by
