@@ -38,6 +38,11 @@ pub enum ScenarioError {
         dir: PathBuf,
         source: std::io::Error,
     },
+    #[error(
+        "{}: in use by process {pid}, which is running it (see its run.lock); wait for it to end, or stop it first",
+        .dir.display()
+    )]
+    Busy { dir: PathBuf, pid: u32 },
 }
 
 fn format_invalid(file: &std::path::Path, loc: &Location, path: &str, msg: &str) -> String {

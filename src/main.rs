@@ -101,7 +101,7 @@ enum Command {
     /// simulated time against the stop time, wall time, steps/s, the age of
     /// its last write, the builds that ran it), read from its manifest.json
     /// and summary.json; safe beside running processes. A run killed without
-    /// writing its end still says `running`: its last write is old.
+    /// writing its end says `running, no process`.
     Status {
         /// Folders to search [default: out].
         dirs: Vec<PathBuf>,

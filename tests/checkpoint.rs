@@ -165,6 +165,59 @@ fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
 }
 
+/// One process at a time in a run folder: while a run is going, resuming
+/// its folder or starting another run into it is refused (exit 2, naming
+/// the folder and the process) and `status` says it runs; once it is killed
+/// (SIGKILL) `status` says `running, no process`, the resume takes the folder
+/// over, and its end removes the lock.
+#[test]
+fn a_live_run_keeps_its_folder_to_itself() {
+    let dir = temp_dir("resume_busy");
+    let f = write(&dir, &cells_ns(1_000_000));
+    let part = dir.join("part");
+    let mut child = spawn_run(&f, &part);
+    let ckpt = part.join("checkpoint.bin");
+    let t0 = Instant::now();
+    while !ckpt.exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let p = part.to_str().unwrap();
+    let busy = format!("in use by process {}", child.id());
+    for args in [
+        vec!["run", "--resume", p, "--quiet"],
+        vec!["run", f.to_str().unwrap(), "--out", p, "--quiet"],
+    ] {
+        let r = cellflow(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(p) && err.contains(&busy), "{args:?}: {err}");
+    }
+    let status = |want: &str| {
+        let r = cellflow(&["status", p]);
+        let out = String::from_utf8_lossy(&r.stdout);
+        assert!(out.contains(&format!("| {want} |")), "want {want}:\n{out}");
+    };
+    status("running");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    status("running, no process");
+    let text = std::fs::read(&ckpt).unwrap();
+    let header: serde_json::Value =
+        serde_json::from_slice(text.split(|b| *b == b'\n').nth(1).unwrap()).unwrap();
+    let at = header["step"].as_u64().unwrap();
+    let until = (at + 20).to_string();
+    ok(&["run", "--resume", p, "--quiet", "--steps", &until]);
+    assert!(
+        !part.join("run.lock").exists(),
+        "the lock is removed at the end"
+    );
+    status("done");
+}
+
 #[test]
 fn resume_refuses_a_folder_it_cannot_continue() {
     let dir = temp_dir("resume_bad");

@@ -7,6 +7,7 @@
 //! interrupted run leaves complete rows.
 
 mod csv;
+pub mod lock;
 pub mod png;
 pub mod progress;
 pub mod status;
@@ -80,6 +81,8 @@ pub struct Outputs {
     checkpoint: Option<Schedule>,
     last_checkpoint: Instant,
     resumed: bool,
+    /// This process's `run.lock`, removed when the outputs are dropped.
+    _lock: lock::RunLock,
 }
 
 impl Outputs {
@@ -111,6 +114,14 @@ impl Outputs {
             source,
         };
         std::fs::create_dir_all(dir).map_err(err)?;
+        // before anything in the folder is written or cut back
+        let lock = lock::RunLock::acquire(dir).map_err(|e| match e {
+            lock::LockError::Busy(pid) => ScenarioError::Busy {
+                dir: dir.to_path_buf(),
+                pid,
+            },
+            lock::LockError::Io(source) => err(source),
+        })?;
         let setup = &sim.setup;
         let now = utc_timestamp(SystemTime::now());
         let manifest = match resume {
@@ -200,6 +211,7 @@ impl Outputs {
             checkpoint: setup.outputs.checkpoint.clone(),
             last_checkpoint: Instant::now(),
             resumed: resume.is_some(),
+            _lock: lock,
         };
         o.write_summary(sim, &Status::Running).map_err(err)?;
         Ok(o)

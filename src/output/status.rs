@@ -4,8 +4,9 @@
 //!
 //! A run folder is a folder holding `manifest.json`. `summary.json` is
 //! rewritten as the run goes, so a run killed without a chance to write its
-//! end (SIGKILL, a session's end) still says `running`: the age of its last
-//! write tells such a run from a live one.
+//! end (SIGKILL, a session's end) still says `running` there; its
+//! `run.lock` names a process that is gone, and the status says
+//! `running, no process`.
 
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
@@ -18,8 +19,9 @@ pub struct RunStatus {
     pub dir: PathBuf,
     pub scenario: String,
     /// summary.json's status (`running`, `done`, `interrupted`, or
-    /// `stopped: …` / `failed: …` with the first clause of the reason), or
-    /// `started` before its first write.
+    /// `stopped: …` / `failed: …` with the first clause of the reason),
+    /// `started` before its first write, `running, no process` when no live
+    /// process holds the folder's `run.lock`.
     pub status: String,
     pub steps: u64,
     /// [s]
@@ -122,6 +124,10 @@ pub fn read(dir: &Path, now: SystemTime) -> Result<RunStatus, String> {
         s.wall_time = v["wall_time"].as_f64().unwrap_or(0.0);
         s.steps_per_second = v["steps_per_second"].as_f64().unwrap_or(0.0);
         s.age = age_of(&summary_path, now).unwrap_or(s.age);
+    }
+    if s.status == "running" && super::lock::holder(dir).is_none() {
+        // killed before it could write its end (SIGKILL, a machine gone)
+        s.status = "running, no process".into();
     }
     Ok(s)
 }
