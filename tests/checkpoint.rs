@@ -130,6 +130,29 @@ fn a_stopped_particle_run_resumes_to_the_same_bytes() {
     );
 }
 
+/// `run SCENARIO --out OUT` in the background, returned once its first
+/// checkpoint is written.
+fn spawn_until_checkpoint(scenario: &Path, out: &Path) -> std::process::Child {
+    let child = spawn_run(scenario, out);
+    let t0 = Instant::now();
+    while !out.join("checkpoint.bin").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child
+}
+
+/// The step a checkpoint file is at (its JSON header, the second line).
+fn checkpoint_step(ckpt: &Path) -> u64 {
+    let text = std::fs::read(ckpt).unwrap();
+    let header: serde_json::Value =
+        serde_json::from_slice(text.split(|b| *b == b'\n').nth(1).unwrap()).unwrap();
+    header["step"].as_u64().unwrap()
+}
+
 /// SIGKILL leaves rows past the last checkpoint; the resumed run cuts them
 /// back and rewrites them identically.
 #[test]
@@ -140,23 +163,12 @@ fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     let full = dir.join("full");
     run_into(&f, &full, &[]);
     let part = dir.join("part");
-    let mut child = spawn_run(&f, &part);
+    let mut child = spawn_until_checkpoint(&f, &part);
     let ckpt = part.join("checkpoint.bin");
-    let t0 = Instant::now();
-    while !ckpt.exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
     std::thread::sleep(Duration::from_millis(30));
     child.kill().unwrap();
     child.wait().unwrap();
-    let text = std::fs::read(&ckpt).unwrap();
-    let header: serde_json::Value =
-        serde_json::from_slice(text.split(|b| *b == b'\n').nth(1).unwrap()).unwrap();
-    let at = header["step"].as_u64().unwrap();
+    let at = checkpoint_step(&ckpt);
     assert!(
         at < total,
         "killed before the end (checkpoint at step {at})"
@@ -175,16 +187,8 @@ fn a_live_run_keeps_its_folder_to_itself() {
     let dir = temp_dir("resume_busy");
     let f = write(&dir, &cells_ns(1_000_000));
     let part = dir.join("part");
-    let mut child = spawn_run(&f, &part);
+    let mut child = spawn_until_checkpoint(&f, &part);
     let ckpt = part.join("checkpoint.bin");
-    let t0 = Instant::now();
-    while !ckpt.exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
     let p = part.to_str().unwrap();
     let busy = format!("in use by process {}", child.id());
     for args in [
@@ -205,10 +209,7 @@ fn a_live_run_keeps_its_folder_to_itself() {
     child.kill().unwrap();
     child.wait().unwrap();
     status("running, no process");
-    let text = std::fs::read(&ckpt).unwrap();
-    let header: serde_json::Value =
-        serde_json::from_slice(text.split(|b| *b == b'\n').nth(1).unwrap()).unwrap();
-    let at = header["step"].as_u64().unwrap();
+    let at = checkpoint_step(&ckpt);
     let until = (at + 20).to_string();
     ok(&["run", "--resume", p, "--quiet", "--steps", &until]);
     assert!(
