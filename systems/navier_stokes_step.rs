@@ -132,6 +132,7 @@ impl System for NavierStokesStep {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             extrapolate: self.extrapolate_pressure,
+            ..SolverSettings::default()
         };
         let res = &mut *ctx.res;
         let mesh = self.solve.mesh().ok_or_else(|| SimError::Setup {

@@ -15,7 +15,7 @@
 //! Reads: FluidGrid.force, boundary; Params.viscosity; RigidParticle force,
 //! torque. Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
-use crate::fluid::dlm::{LambdaGuess, RigidBody};
+use crate::fluid::dlm::{LambdaGuess, MultiplierPreconditioner, RigidBody};
 use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
@@ -32,6 +32,9 @@ pub struct StokesStep {
     /// Interior collocation nodes of a particle lie deeper than this many h
     /// below its surface (the seed: 0.5; see `fluid::dlm`).
     pub collocation_depth: f64,
+    /// The preconditioner of the particles' multipliers (`Green`, the
+    /// default, or `Local`; see `fluid::dlm`).
+    pub multiplier_preconditioner: MultiplierPreconditioner,
     #[serde(skip)]
     solve: FluidSolve,
     /// Each particle's multipliers from the last step (the warm start).
@@ -47,6 +50,7 @@ impl Default for StokesStep {
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
             collocation_depth: 1.0,
+            multiplier_preconditioner: s.multipliers,
             solve: FluidSolve::default(),
             lambda: Vec::new(),
         }
@@ -76,6 +80,7 @@ impl System for StokesStep {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             extrapolate: self.extrapolate_pressure,
+            multipliers: self.multiplier_preconditioner,
         };
         let res = &mut *ctx.res;
         let dt = res.clock.dt;
@@ -152,6 +157,11 @@ impl Configurable for StokesStep {
             name: "collocation_depth",
             dim: Dim::None,
             doc: "particles: interior collocation nodes deeper than this many h (default 1; the seed's 0.5)",
+        },
+        ParamDoc {
+            name: "multiplier_preconditioner",
+            dim: Dim::None,
+            doc: "particles: Green (default: the dense inverse of the multiplier block with a translated Green's function) or Local (the sparse C H C^T)",
         },
     ];
 }

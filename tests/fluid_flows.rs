@@ -48,6 +48,7 @@ fn steady_couette_and_poiseuille_are_exact_for_every_boundary() {
         tolerance: 1e-11,
         max_iterations: 300,
         extrapolate: false,
+        ..SolverSettings::default()
     };
     for x in [
         XBoundary::Periodic,
@@ -159,6 +160,7 @@ fn manufactured(n: usize, x: XBoundary, periodic_y: bool, alpha: f64) -> (f64, f
         tolerance: 1e-12,
         max_iterations: 500,
         extrapolate: false,
+        ..SolverSettings::default()
     };
     let rep = solver.solve(&mut u, &mut p, &f, &settings);
     assert!(rep.converged, "n = {n}: {rep:?}");

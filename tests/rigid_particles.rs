@@ -282,3 +282,52 @@ fn navier_stokes_carries_a_rigid_particle_by_projection() {
         "|omega|/(Gs/2) = {ratio}"
     );
 }
+
+/// The two multiplier preconditioners (`fluid::dlm`) solve the same
+/// problem: on the seed's ellipse at h = 1/64, 20 steps at tolerance 1e-7,
+/// ω and θ agree to the solver's accuracy, and `Green` needs fewer Uzawa
+/// iterations than `Local` (measured: 45.8 against 230.9 a step; ω apart by
+/// 5e-6 relative, θ by 4e-8 rad). The bound on ω: a defect of ε = 1e-7 of
+/// the largest speed U = 1 at the n ≈ 80 points leaves ω uncertain by about
+/// ε·U·√n/(|ω| a) ≈ 2e-5 relative (a = 0.1, |ω| ≈ 0.5); asserted 1e-4.
+/// The `Green` factor forms at every step (no fallback to `Local`).
+#[test]
+fn multiplier_preconditioners_agree_and_green_iterates_less() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/jeffery_ellipse.ron");
+    let run = |pc: &str| {
+        let sets: Vec<String> = [
+            "outputs.csv=None".to_string(),
+            "outputs.png=None".to_string(),
+            "domain.h=0.015625".to_string(),
+            format!(
+                "systems=[StokesStep(tolerance: 1e-7, max_iterations: 3000, multiplier_preconditioner: {pc})]"
+            ),
+        ]
+        .to_vec();
+        let loaded = cellflow::scenario::load(&path, &sets, &Registry::builtin())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Simulation::new(loaded).unwrap();
+        sim.proceed(20).unwrap();
+        let mut p = None;
+        sim.for_each_particle(|_, q| p = Some(q.clone()));
+        let p = p.unwrap();
+        let counter = |name: &str| sim.res.counters.get(name).map_or(0.0, |c| c.sum);
+        (
+            p.angular_velocity,
+            p.angle,
+            counter("StokesStep.iterations") / 20.0,
+            counter("StokesStep.local_fallbacks"),
+        )
+    };
+    let (w_local, th_local, it_local, _) = run("Local");
+    let (w_green, th_green, it_green, fallbacks) = run("Green");
+    println!(
+        "Local: omega {w_local:.9}, theta {th_local:.9}, {it_local:.1} its/step; \
+         Green: omega {w_green:.9}, theta {th_green:.9}, {it_green:.1} its/step"
+    );
+    assert!((w_green / w_local - 1.0).abs() < 1e-4, "omega {w_green} vs {w_local}");
+    assert!((th_green - th_local).abs() < 1e-6, "theta {th_green} vs {th_local}");
+    assert!(it_green < it_local, "Green {it_green} its/step, Local {it_local}");
+    assert_eq!(fallbacks, 0.0, "the Green factor failed to form");
+}

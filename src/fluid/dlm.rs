@@ -19,11 +19,70 @@
 //! The solve itself is [`super::StokesSolver::solve_with_bodies`]: the
 //! one-shot Uzawa CG on (p, λ) with the particle velocities updated inside
 //! the iteration.
+//!
+//! # The multiplier preconditioner
+//!
+//! The CG's multiplier block is S = C H⁻¹ Cᵀ + R D Rᵀ: the fluid's response
+//! at the points to forces at the points (H = αM + νA), plus the body's own
+//! response (R the rigid modes at the points, D = diag(Δt/Mp, Δt/Mp, Δt/Ip)).
+//! H⁻¹ is a Green's function, so S is dense and smoothing, and its inverse
+//! is what the block needs. Two preconditioners, chosen by
+//! [`MultiplierPreconditioner`]:
+//!
+//! - `Local`: C H Cᵀ, sparse, exact only for points on grid nodes away from
+//!   the boundary points. It misses the exterior's response, so the
+//!   iterations grow fast with resolution (mean Uzawa iterations a step on
+//!   the seed's ellipse: 46 at h = 1/64, 192 at 1/128, 304 at 1/192).
+//! - `Green` (the default): S⁻¹ itself, dense, with H⁻¹ replaced by the
+//!   translated Green's function of H at the node c nearest the centre (one
+//!   fast solve): H⁻¹(a, b) ≈ ½ [g(c + a − b) + g(c − a + b)], g = H⁻¹ e_c
+//!   (exact along x in a periodic channel; in y the walls are far against
+//!   the particle). S₀ = C G Cᵀ is factored by Cholesky, O(n³) in the number
+//!   of points n, on the body's [`GreenGeometry`] (its pose snapped to h/16),
+//!   and the factor is reused while that geometry stays the same; the
+//!   rank-3 body term is added each step by the Woodbury formula. Should S₀
+//!   come out not positive definite (a particle against a wall, where the
+//!   translated Green's function is poor), the body falls back to `Local`
+//!   (counted in `StokesStep.local_fallbacks`).
+//!
+//! Mean Uzawa iterations a step and `StokesStep` wall time, one thread, on
+//! this 2-core machine beside two long runs (tolerance 1e-5):
+//!
+//! | case | steps | `Local` | `Green` |
+//! |---|---|---|---|
+//! | ellipse, h = 1/64 | 300 | 36.1 (5.6 s) | 8.7 (1.9 s) |
+//! | ellipse, h = 1/128 | 100 | 227 (50 s) | 34.6 (9.5 s) |
+//! | ellipse, h = 1/192 | 100 | 330 | 118 (74 s) |
+//! | circle a = 0.15, h = 1/128 | 200 | 22.7 (14.6 s) | 3.0 (5.7 s) |
+//! | compound vesicle, Poiseuille | 200 | 87 (30 s) | 37 (17 s) |
+//!
+//! With the exact H⁻¹ instead of the translated one (an experiment, 300
+//! solves a step) the ellipse at h = 1/128 took 30.5 iterations a step, so
+//! the translation costs little; what is left grows with 1/h through the
+//! coupling with the pressure near the surface. Boundary points alone
+//! (`collocation_depth` beyond the particle's half-width) took 6–7
+//! iterations a step at both 1/128 and 1/192, but ω moves by 1e-3 relative
+//! at h = 1/64 against the interior-and-boundary points of the seed: not
+//! adopted without a validation of its own.
 
 use glam::DVec2;
+use serde::{Deserialize, Serialize};
 
 use super::mesh::Mesh;
 use crate::components::RigidParticle;
+use crate::linalg::{cholesky, cholesky_solve};
+
+/// Which preconditioner the one-shot solve applies to a body's multipliers
+/// (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MultiplierPreconditioner {
+    /// C H Cᵀ: sparse, cheap, weak at fine grids.
+    Local,
+    /// The dense inverse of the multiplier block, with a translated Green's
+    /// function of the velocity operator.
+    #[default]
+    Green,
+}
 
 /// One rigid body in a (quasi-)Stokes solve.
 #[derive(Clone, Debug)]
@@ -51,6 +110,32 @@ pub struct RigidBody {
     /// The first `interior` points are grid nodes (in grid order); the rest
     /// are boundary points (body-fixed on an ellipse, lab-fixed on a disk).
     pub interior: usize,
+    /// The geometry the `Green` multiplier preconditioner is built on.
+    pub green: GreenGeometry,
+}
+
+/// The geometry a body's `Green` multiplier preconditioner is factored on:
+/// its interior collocation nodes, and its boundary points at the pose
+/// snapped to a lattice (h/16 in G, h/(16 r) in the angle, r the bounding
+/// radius). One factorisation then serves every step while the snapped pose
+/// and the interior nodes stay the same, and it is a function of the
+/// current geometry alone, so a resumed run rebuilds the same one.
+/// What identifies a [`GreenGeometry`]: the interior nodes, the snapped
+/// pose (lattice units) and the grid node (i, j) nearest the snapped
+/// centre, where the Green's function is taken.
+pub type GreenKey = (Vec<usize>, [i64; 3], (usize, usize));
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GreenGeometry {
+    pub key: GreenKey,
+    /// The P1 stencils of the interior nodes and the snapped boundary points.
+    stencil: Vec<[(usize, f64); 3]>,
+}
+
+impl GreenGeometry {
+    pub fn centre_node(&self) -> (usize, usize) {
+        self.key.2
+    }
 }
 
 impl RigidBody {
@@ -66,7 +151,9 @@ impl RigidBody {
         let area = particle.shape.area();
         let mass = particle.density * area;
         let inertia = particle.density * second_moment(&particle.shape);
+        let green = green_geometry(particle, mesh, origin, &points, interior, &stencil);
         RigidBody {
+            green,
             centre: particle.centre,
             mass,
             inertia,
@@ -118,6 +205,124 @@ impl RigidBody {
     /// points on grid nodes away from the boundary points).
     pub fn preconditioner(&self, mesh: &Mesh, m: f64, s: f64) -> Rows {
         gram_rows(mesh, &self.stencil, &|_| m + 4.0 * s, -s)
+    }
+
+    /// The Cholesky factor of S₀ = C G Cᵀ on [`RigidBody::green`]'s
+    /// geometry (the `Green` preconditioner, module docs), with `column` =
+    /// H⁻¹ e_c on the whole grid (c = its centre node, zero on Dirichlet
+    /// nodes); `None` when S₀ is not positive definite.
+    pub fn green_factor(&self, mesh: &Mesh, column: &[f64]) -> Option<Vec<f64>> {
+        let stencil = &self.green.stencil;
+        let n = stencil.len();
+        let [nx, ny] = mesh.nodes.map(|v| v as i64);
+        let periodic = mesh.periodic();
+        let (ic, jc) = self.green.centre_node();
+        let (ic, jc) = (ic as i64, jc as i64);
+        // each point's stencil as (offset from c, weight), unwrapped across a periodic seam
+        let offset = |node: usize| -> (i64, i64) {
+            let (i, j) = ((node as i64) % nx, (node as i64) / nx);
+            let mut di = i - ic;
+            if periodic[0] {
+                di = (di + nx / 2).rem_euclid(nx) - nx / 2;
+            }
+            (di, j - jc)
+        };
+        let stencils: Vec<Vec<((i64, i64), f64)>> = stencil
+            .iter()
+            .map(|s| {
+                s.iter()
+                    .filter(|(_, w)| *w != 0.0)
+                    .map(|(k, w)| (offset(*k), *w))
+                    .collect()
+            })
+            .collect();
+        // the symmetrised translated kernel on every offset the stencils span
+        let reach = stencils
+            .iter()
+            .flatten()
+            .fold(0_i64, |m, ((di, dj), _)| m.max(di.abs()).max(dj.abs()));
+        let span = 2 * reach;
+        let g = |di: i64, dj: i64| -> f64 {
+            let (mut i, j) = (ic + di, jc + dj);
+            if periodic[0] {
+                i = i.rem_euclid(nx);
+            }
+            if (0..nx).contains(&i) && (0..ny).contains(&j) {
+                column[(j * nx + i) as usize]
+            } else {
+                0.0
+            }
+        };
+        let width = 2 * span + 1;
+        let kernel: Vec<f64> = (0..width * width)
+            .map(|k| {
+                let (di, dj) = (k % width - span, k / width - span);
+                0.5 * (g(di, dj) + g(-di, -dj))
+            })
+            .collect();
+        let at = |a: (i64, i64), b: (i64, i64)| {
+            kernel[((a.1 - b.1 + span) * width + a.0 - b.0 + span) as usize]
+        };
+        let mut s0 = vec![0.0; n * n];
+        for k in 0..n {
+            for l in 0..=k {
+                let mut v = 0.0;
+                for (a, wa) in &stencils[k] {
+                    for (b, wb) in &stencils[l] {
+                        v += wa * wb * at(*a, *b);
+                    }
+                }
+                s0[k * n + l] = v;
+            }
+        }
+        cholesky(&mut s0, n).ok()?;
+        Some(s0)
+    }
+
+    /// The `Green` preconditioner for this step: `factor` (from
+    /// [`RigidBody::green_factor`], perhaps of an earlier step with the same
+    /// [`GreenGeometry`]) and this step's body term R D Rᵀ, D from `dt`,
+    /// added by the Woodbury formula.
+    pub fn green_block(&self, factor: std::sync::Arc<Vec<f64>>, dt: f64) -> GreenBlock {
+        let n = self.points.len();
+        assert_eq!(factor.len(), n * n, "a Green factor of another geometry");
+        // S⁻¹ = S₀⁻¹ − Y (D⁻¹ + Rᵀ Y)⁻¹ Yᵀ, Y = S₀⁻¹ R
+        let modes: [Vec<DVec2>; 3] = std::array::from_fn(|i| {
+            (0..n)
+                .map(|k| match i {
+                    0 => DVec2::X,
+                    1 => DVec2::Y,
+                    _ => self.arm(k),
+                })
+                .collect()
+        });
+        let mut y = modes.clone();
+        for v in &mut y {
+            cholesky_solve(&factor, n, v);
+        }
+        let small = if dt > 0.0 {
+            let dinv = [self.mass / dt, self.mass / dt, self.inertia / dt];
+            let a: [[f64; 3]; 3] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    let ry: f64 = modes[i].iter().zip(&y[j]).map(|(r, v)| r.dot(*v)).sum();
+                    ry + if i == j { dinv[i] } else { 0.0 }
+                })
+            });
+            // the inverse, column by column
+            let cols: [[f64; 3]; 3] = std::array::from_fn(|j| {
+                crate::linalg::solve_dense(a, std::array::from_fn(|i| f64::from(u8::from(i == j))))
+            });
+            std::array::from_fn(|i| std::array::from_fn(|j| cols[j][i]))
+        } else {
+            [[0.0; 3]; 3]
+        };
+        GreenBlock {
+            n,
+            factor,
+            modes,
+            y,
+            small,
+        }
     }
 
     /// C u: the P1 values of `u` at the collocation points.
@@ -281,6 +486,35 @@ impl RigidBody {
     }
 }
 
+/// The factored `Green` multiplier preconditioner of one body
+/// ([`RigidBody::green_preconditioner`]).
+#[derive(Clone, Debug)]
+pub struct GreenBlock {
+    n: usize,
+    /// The Cholesky factor of S₀ = C G Cᵀ.
+    factor: std::sync::Arc<Vec<f64>>,
+    /// The rigid modes R at the points (x, y translation and rotation).
+    modes: [Vec<DVec2>; 3],
+    /// S₀⁻¹ R.
+    y: [Vec<DVec2>; 3],
+    /// (D⁻¹ + Rᵀ S₀⁻¹ R)⁻¹.
+    small: [[f64; 3]; 3],
+}
+
+impl GreenBlock {
+    /// z = (S₀ + R D Rᵀ)⁻¹ r.
+    pub fn apply(&self, r: &[DVec2], z: &mut [DVec2]) {
+        z.copy_from_slice(r);
+        cholesky_solve(&self.factor, self.n, z);
+        let t: [f64; 3] =
+            std::array::from_fn(|i| self.modes[i].iter().zip(z.iter()).map(|(m, v)| m.dot(*v)).sum());
+        let c: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| self.small[i][j] * t[j]).sum());
+        for (k, v) in z.iter_mut().enumerate() {
+            *v -= self.y[0][k] * c[0] + self.y[1][k] * c[1] + self.y[2][k] * c[2];
+        }
+    }
+}
+
 /// A body's multipliers kept from one step to the next.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LambdaGuess {
@@ -378,6 +612,52 @@ pub fn collocation_points(
     };
     pts.extend(p.shape.outline(p.centre, angle, n));
     (pts, interior)
+}
+
+/// The [`GreenGeometry`] of `particle`, whose collocation `points` (the
+/// first `interior` of them grid nodes) have the P1 `stencil`.
+fn green_geometry(
+    particle: &RigidParticle,
+    mesh: &Mesh,
+    origin: DVec2,
+    points: &[DVec2],
+    interior: usize,
+    stencil: &[[(usize, f64); 3]],
+) -> GreenGeometry {
+    let h = mesh.h;
+    let step = h / 16.0;
+    let c = ((particle.centre - origin) / step).round();
+    let turn = step / particle.shape.bounding_radius();
+    let (angle, snapped_angle) = match particle.shape {
+        // a disk's boundary points do not turn with it
+        crate::components::ParticleShape::Disk { .. } => (0, 0.0),
+        crate::components::ParticleShape::Ellipse { .. } => {
+            let a = (particle.angle / turn).round();
+            (a as i64, a * turn)
+        }
+    };
+    let centre = origin + c * step;
+    let q = ((centre - origin) / h).round();
+    let periodic = mesh.periodic();
+    let node: [usize; 2] = std::array::from_fn(|d| {
+        let (v, n) = (q[d] as i64, mesh.nodes[d] as i64);
+        if periodic[d] {
+            v.rem_euclid(n) as usize
+        } else {
+            v.clamp(0, n - 1) as usize
+        }
+    });
+    let boundary = particle.shape.outline(centre, snapped_angle, points.len() - interior);
+    let mut snapped = stencil[..interior].to_vec();
+    snapped.extend(boundary.iter().map(|x| p1_stencil(mesh, origin, *x)));
+    GreenGeometry {
+        key: (
+            stencil[..interior].iter().map(|s| s[0].0).collect(),
+            [c.x as i64, c.y as i64, angle],
+            (node[0], node[1]),
+        ),
+        stencil: snapped,
+    }
 }
 
 /// The three (node, weight) pairs of the P1 interpolant at `x`: the fine

@@ -144,6 +144,12 @@ impl FluidSolve {
             .record(&format!("{system}.iterations"), rep.iterations as f64);
         res.counters
             .record(&format!("{system}.residual"), rep.residual);
+        if !bodies.is_empty() {
+            res.counters.record(
+                &format!("{system}.local_fallbacks"),
+                rep.local_fallbacks as f64,
+            );
+        }
         if rep.converged {
             Ok(rep)
         } else {

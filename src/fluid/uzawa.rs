@@ -22,12 +22,14 @@
 //! speed, when that is larger: in a plug flow ‖∇u‖ ≈ 0), a dimensionless
 //! measure of how far the field is from divergence-free.
 
+use std::sync::Arc;
+
 use glam::DVec2;
 use rayon::prelude::*;
 
 use super::mesh::{PAR_ELEMS, rows_per_task};
 
-use super::dlm::{RigidBody, Rows, apply_rows};
+use super::dlm::{GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows};
 use super::elliptic::FastSolver;
 use super::mesh::Mesh;
 
@@ -41,6 +43,8 @@ pub struct SolverSettings {
     /// Start from the linear extrapolation 2pⁿ − pⁿ⁻¹ of the last two
     /// pressures instead of pⁿ (the seed's warm start).
     pub extrapolate: bool,
+    /// The preconditioner of the rigid bodies' multipliers.
+    pub multipliers: MultiplierPreconditioner,
 }
 
 impl Default for SolverSettings {
@@ -49,6 +53,7 @@ impl Default for SolverSettings {
             tolerance: 1e-8,
             max_iterations: 200,
             extrapolate: true,
+            multipliers: MultiplierPreconditioner::default(),
         }
     }
 }
@@ -60,6 +65,9 @@ pub struct SolveReport {
     /// ‖M_p⁻¹ B u‖ / ‖∇u‖ of the returned field (recomputed from it).
     pub residual: f64,
     pub converged: bool,
+    /// Bodies whose `Green` multiplier preconditioner could not be formed
+    /// (not positive definite), so the solve used `Local` for them.
+    pub local_fallbacks: usize,
 }
 
 /// The Uzawa solver for one (α, ν) on one mesh, with its factorisations and buffers.
@@ -85,7 +93,13 @@ pub struct StokesSolver {
     tri: Vec<f64>,
     fine: Vec<f64>,
     inv_coarse_mass: Vec<f64>,
+    /// H⁻¹ e_c on the whole grid, for the `Green` multiplier preconditioner.
+    column: Vec<f64>,
+    /// Each body's (in order) last `Green` factorisation and the geometry
+    /// it is of (`None` inside: that geometry's S₀ was not positive definite).
+    green_cache: Vec<Option<(GreenKey, Option<Arc<Vec<f64>>>)>>,
 }
+
 
 impl StokesSolver {
     /// A solver for `α M + ν A`: `alpha` = ρ/Δt [kg/(m³ s)] (0 for steady
@@ -123,6 +137,8 @@ impl StokesSolver {
             tri: Vec::new(),
             fine: Vec::new(),
             inv_coarse_mass,
+            column: Vec::new(),
+            green_cache: Vec::new(),
             mesh,
         }
     }
@@ -166,10 +182,10 @@ impl StokesSolver {
     /// momentum equation gains Cᵀλ, each body moves by
     /// Mp (V − Vⁿ)/Δt = F_r − Σ_k λ_k, Ip (ω − ωⁿ)/Δt = T_r − Σ_k λ_k·(x_k − G)^⊥,
     /// and the constraint u(x_k) = V + ω (x_k − G)^⊥ joins ∇·u = 0. The
-    /// preconditioner is µ M_p⁻¹ (+ α A_p⁻¹) on the pressure and, on the
-    /// multipliers C H Cᵀ ([`RigidBody::preconditioner`], with this solver's
-    /// H: C H⁻¹ Cᵀ smooths like a Green's function, and the plain iteration
-    /// of the SPEC crawls below a 1e-3 defect). Converged when
+    /// preconditioner is µ M_p⁻¹ (+ α A_p⁻¹) on the pressure and, on each
+    /// body's multipliers, the one `settings.multipliers` names (the
+    /// `super::dlm` module docs; the plain iteration of the SPEC crawls
+    /// below a 1e-3 defect). Converged when
     /// both the relative divergence and the rms rigid-motion defect relative
     /// to the largest speed are below the tolerance. λ starts from the
     /// bodies' `lambda`.
@@ -242,15 +258,46 @@ impl StokesSolver {
         }
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
         let (m, s) = (alpha * mesh.h * mesh.h, nu);
-        let mut blocks: Vec<BodyBlock> = bodies
-            .iter_mut()
-            .map(|b| {
-                let (sl, tl) = b.load(&b.lambda);
-                b.velocity += (b.force - sl) * (dt / b.mass);
-                b.omega += (b.torque - tl) * (dt / b.inertia);
-                BodyBlock::new(b, u, b.preconditioner(mesh, m, s))
-            })
-            .collect();
+        let mut blocks: Vec<BodyBlock> = Vec::with_capacity(bodies.len());
+        let mut local_fallbacks = 0;
+        for b in bodies.iter_mut() {
+            let (sl, tl) = b.load(&b.lambda);
+            b.velocity += (b.force - sl) * (dt / b.mass);
+            b.omega += (b.torque - tl) * (dt / b.inertia);
+            let green = match settings.multipliers {
+                MultiplierPreconditioner::Green => {
+                    let k = blocks.len();
+                    if self.green_cache.len() <= k {
+                        self.green_cache.resize(k + 1, None);
+                    }
+                    let hit = matches!(&self.green_cache[k], Some((key, _)) if *key == b.green.key);
+                    if !hit {
+                        green_column(
+                            mesh,
+                            &mut self.velocity,
+                            b.green.centre_node(),
+                            &mut self.comp,
+                            &mut self.column,
+                        );
+                        self.green_cache[k] = Some((
+                            b.green.key.clone(),
+                            b.green_factor(mesh, &self.column).map(Arc::new),
+                        ));
+                    }
+                    let factor = self.green_cache[k].as_ref().and_then(|(_, f)| f.clone());
+                    factor.map(|f| b.green_block(f, dt))
+                }
+                MultiplierPreconditioner::Local => None,
+            };
+            let precond = match green {
+                Some(g) => BlockPreconditioner::Green(g),
+                None => {
+                    local_fallbacks += usize::from(settings.multipliers == MultiplierPreconditioner::Green);
+                    BlockPreconditioner::Local(b.preconditioner(mesh, m, s))
+                }
+            };
+            blocks.push(BodyBlock::new(b, u, precond));
+        }
 
         let speed = bodies.iter().zip(&blocks).fold(
             u.iter().fold(0.0_f64, |m, x| m.max(x.length())),
@@ -353,7 +400,7 @@ impl StokesSolver {
                     break;
                 }
                 self.precondition();
-                for blk in &mut blocks {
+                    for blk in &mut blocks {
                     blk.precondition();
                 }
                 let rz_new = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
@@ -401,6 +448,7 @@ impl StokesSolver {
             iterations,
             residual,
             converged: residual <= settings.tolerance,
+            local_fallbacks,
         }
     }
 
@@ -479,6 +527,33 @@ pub fn solve_velocity(
     }
 }
 
+/// `column` = H⁻¹ e_c on the whole grid, H = αM + νA the velocity operator
+/// of `solver` and c = `node` (i, j); zero on the Dirichlet nodes, and all
+/// zero when c is one.
+fn green_column(
+    mesh: &Mesh,
+    solver: &mut FastSolver,
+    node: (usize, usize),
+    comp: &mut Vec<f64>,
+    column: &mut Vec<f64>,
+) {
+    let (start, n, _) = mesh.velocity_unknowns();
+    column.clear();
+    column.resize(mesh.len(), 0.0);
+    let (i, j) = (node.0.wrapping_sub(start[0]), node.1.wrapping_sub(start[1]));
+    if i >= n[0] || j >= n[1] {
+        return;
+    }
+    comp.clear();
+    comp.resize(n[0] * n[1], 0.0);
+    comp[j * n[0] + i] = 1.0;
+    solver.solve(comp);
+    for (jj, row) in comp.chunks_exact(n[0]).enumerate() {
+        let first = mesh.idx(start[0], start[1] + jj);
+        column[first..first + n[0]].copy_from_slice(row);
+    }
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -495,12 +570,18 @@ struct BodyBlock {
     obar: f64,
     /// The largest |x_k − G|.
     reach: f64,
-    /// The rows of the multiplier preconditioner C H Cᵀ.
-    chc: Rows,
+    precond: BlockPreconditioner,
+}
+
+/// A body's multiplier preconditioner in the one-shot CG.
+enum BlockPreconditioner {
+    /// The rows of C H Cᵀ.
+    Local(Rows),
+    Green(GreenBlock),
 }
 
 impl BodyBlock {
-    fn new(b: &RigidBody, u: &[DVec2], chc: Rows) -> Self {
+    fn new(b: &RigidBody, u: &[DVec2], precond: BlockPreconditioner) -> Self {
         let n = b.points.len();
         let mut blk = BodyBlock {
             r: vec![DVec2::ZERO; n],
@@ -513,7 +594,7 @@ impl BodyBlock {
                 .points
                 .iter()
                 .fold(0.0_f64, |m, x| m.max((*x - b.centre).length())),
-            chc,
+            precond,
         };
         blk.defect(b, u);
         blk
@@ -528,9 +609,12 @@ impl BodyBlock {
         }
     }
 
-    /// z = C H Cᵀ r.
+    /// z = P r.
     fn precondition(&mut self) {
-        apply_rows(&self.chc, &self.r, &mut self.z);
+        match &self.precond {
+            BlockPreconditioner::Local(chc) => apply_rows(chc, &self.r, &mut self.z),
+            BlockPreconditioner::Green(g) => g.apply(&self.r, &mut self.z),
+        }
     }
 
     fn rz(&self) -> f64 {
