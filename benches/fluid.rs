@@ -140,11 +140,11 @@ fn fluid_step(c: &mut Criterion) {
 
 /// The seed's Jeffery domain ([0, 2]², h = 1/128, periodic in x, Couette
 /// flow between walls, Stokes, Δt = 1e-3) holding `body` (or nothing).
-fn jeffery_domain(body: &str) -> Simulation {
+fn jeffery_domain(body: &str, multipliers: &str) -> Simulation {
     let text = format!(
         "Scenario(name: \"bench\", domain: (size: (2.0, 2.0), h: 0.0078125, periodic: (true, false)),
          fluid: Stokes(viscosity: 1.0, flow: Shear(rate: 1.0)),
-         systems: [StokesStep(tolerance: 1e-5, max_iterations: 3000)],
+         systems: [StokesStep(tolerance: 1e-5, max_iterations: 3000, multiplier_preconditioner: {multipliers})],
          bodies: [{body}], time: (dt: 1e-3, max_steps: 1000000000), outputs: (csv: None), nan_check: false)"
     );
     common::simulation(&text)
@@ -152,23 +152,22 @@ fn jeffery_domain(body: &str) -> Simulation {
 
 /// The cost of a Stokes step with one rigid particle against one without,
 /// in the seed's Jeffery domain, after 20 steps (spin-up from rest, so the
-/// multipliers' warm start is in its steady regime).
+/// multipliers' warm start is in its steady regime), with the default
+/// `Green` multiplier preconditioner and with `Local` (`_local`).
 fn particle_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("system");
     g.sample_size(10);
     g.warm_up_time(Duration::from_secs(1));
-    for (name, body) in [
-        ("none", ""),
-        (
-            "disk",
-            "Particle(shape: Disk(radius: 0.15), centre: (1.0, 1.0), density: 1.0)",
-        ),
-        (
-            "ellipse",
-            "Particle(shape: Ellipse(semi_major: 0.1, semi_minor: 0.05), centre: (1.0, 1.0), angle: 0.7853981633974483, density: 1.0)",
-        ),
+    let disk = "Particle(shape: Disk(radius: 0.15), centre: (1.0, 1.0), density: 1.0)";
+    let ellipse = "Particle(shape: Ellipse(semi_major: 0.1, semi_minor: 0.05), centre: (1.0, 1.0), angle: 0.7853981633974483, density: 1.0)";
+    for (name, body, multipliers) in [
+        ("none", "", "Green"),
+        ("disk", disk, "Green"),
+        ("disk_local", disk, "Local"),
+        ("ellipse", ellipse, "Green"),
+        ("ellipse_local", ellipse, "Local"),
     ] {
-        let mut sim = jeffery_domain(body);
+        let mut sim = jeffery_domain(body, multipliers);
         sim.proceed(20).unwrap();
         let before = sim.res.counters.get("StokesStep.iterations").copied();
         g.throughput(Throughput::Elements(sim.res.fluid.len() as u64));
