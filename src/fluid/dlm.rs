@@ -287,15 +287,7 @@ impl RigidBody {
         let n = self.points.len();
         assert_eq!(factor.len(), n * n, "a Green factor of another geometry");
         // S⁻¹ = S₀⁻¹ − Y (D⁻¹ + Rᵀ Y)⁻¹ Yᵀ, Y = S₀⁻¹ R
-        let modes: [Vec<DVec2>; 3] = std::array::from_fn(|i| {
-            (0..n)
-                .map(|k| match i {
-                    0 => DVec2::X,
-                    1 => DVec2::Y,
-                    _ => self.arm(k),
-                })
-                .collect()
-        });
+        let modes = self.rigid_modes();
         let mut y = modes.clone();
         for v in &mut y {
             cholesky_solve(&factor, n, v);
@@ -352,6 +344,17 @@ impl RigidBody {
             .fold((DVec2::ZERO, 0.0), |(s, t), (k, l)| {
                 (s + *l, t + l.dot(self.arm(k)))
             })
+    }
+
+    /// The rigid modes at the points: translation in x, in y, and the
+    /// rotation (x_k − G)^⊥.
+    pub fn rigid_modes(&self) -> [Vec<DVec2>; 3] {
+        let n = self.points.len();
+        [
+            vec![DVec2::X; n],
+            vec![DVec2::Y; n],
+            (0..n).map(|k| self.arm(k)).collect(),
+        ]
     }
 
     /// (x_k − G)^⊥ = (−(y_k − G_y), x_k − G_x).
@@ -440,14 +443,7 @@ impl RigidBody {
             }
             x
         };
-        let mode = |i: usize, k: usize| match i {
-            0 => DVec2::X,
-            1 => DVec2::Y,
-            _ => self.arm(k),
-        };
-        let modes: Vec<Vec<DVec2>> = (0..3)
-            .map(|i| (0..n).map(|k| mode(i, k)).collect())
-            .collect();
+        let modes = self.rigid_modes();
         let gm: Vec<Vec<DVec2>> = modes.iter().map(|m| solve(m)).collect();
         let mut at = Vec::new();
         self.collocate(u, &mut at);
