@@ -65,7 +65,11 @@ pub struct NotPositiveDefinite {
 /// Solves L Lᵀ x = b in place for the factor `l` of [`cholesky`], with a
 /// vector right-hand side per unknown (both components share the matrix).
 pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [DVec2]) {
-    assert_eq!(b.len(), n, "cholesky_solve: the right-hand side has the wrong length");
+    assert_eq!(
+        b.len(),
+        n,
+        "cholesky_solve: the right-hand side has the wrong length"
+    );
     // L y = b, row by row
     for i in 0..n {
         let row = &l[i * n..i * n + i];
@@ -91,7 +95,9 @@ mod tests {
     fn cholesky_solves_a_positive_definite_system_and_refuses_an_indefinite_one() {
         // A = Bᵀ B + I for a fixed B: symmetric positive definite
         let n = 7;
-        let bm: Vec<f64> = (0..n * n).map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0).collect();
+        let bm: Vec<f64> = (0..n * n)
+            .map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0)
+            .collect();
         let mut a = vec![0.0; n * n];
         for i in 0..n {
             for j in 0..n {
@@ -99,7 +105,9 @@ mod tests {
                     + if i == j { 1.0 } else { 0.0 };
             }
         }
-        let x: Vec<DVec2> = (0..n).map(|k| DVec2::new(k as f64 - 3.0, 0.5 * k as f64)).collect();
+        let x: Vec<DVec2> = (0..n)
+            .map(|k| DVec2::new(k as f64 - 3.0, 0.5 * k as f64))
+            .collect();
         let mut b: Vec<DVec2> = (0..n)
             .map(|i| (0..n).map(|j| x[j] * a[i * n + j]).sum())
             .collect();
@@ -111,7 +119,10 @@ mod tests {
             assert!((*got - *want).length() < 1e-12, "{got} against {want}");
         }
         let mut indefinite = vec![1.0, 2.0, 2.0, 1.0]; // eigenvalues 3 and −1
-        assert_eq!(cholesky(&mut indefinite, 2), Err(NotPositiveDefinite { pivot: 1 }));
+        assert_eq!(
+            cholesky(&mut indefinite, 2),
+            Err(NotPositiveDefinite { pivot: 1 })
+        );
     }
 
     #[test]

@@ -326,8 +326,17 @@ fn multiplier_preconditioners_agree_and_green_iterates_less() {
         "Local: omega {w_local:.9}, theta {th_local:.9}, {it_local:.1} its/step; \
          Green: omega {w_green:.9}, theta {th_green:.9}, {it_green:.1} its/step"
     );
-    assert!((w_green / w_local - 1.0).abs() < 1e-4, "omega {w_green} vs {w_local}");
-    assert!((th_green - th_local).abs() < 1e-6, "theta {th_green} vs {th_local}");
-    assert!(it_green < it_local, "Green {it_green} its/step, Local {it_local}");
+    assert!(
+        (w_green / w_local - 1.0).abs() < 1e-4,
+        "omega {w_green} vs {w_local}"
+    );
+    assert!(
+        (th_green - th_local).abs() < 1e-6,
+        "theta {th_green} vs {th_local}"
+    );
+    assert!(
+        it_green < it_local,
+        "Green {it_green} its/step, Local {it_local}"
+    );
     assert_eq!(fallbacks, 0.0, "the Green factor failed to form");
 }

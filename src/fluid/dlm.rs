@@ -502,8 +502,13 @@ impl GreenBlock {
     pub fn apply(&self, r: &[DVec2], z: &mut [DVec2]) {
         z.copy_from_slice(r);
         cholesky_solve(&self.factor, self.n, z);
-        let t: [f64; 3] =
-            std::array::from_fn(|i| self.modes[i].iter().zip(z.iter()).map(|(m, v)| m.dot(*v)).sum());
+        let t: [f64; 3] = std::array::from_fn(|i| {
+            self.modes[i]
+                .iter()
+                .zip(z.iter())
+                .map(|(m, v)| m.dot(*v))
+                .sum()
+        });
         let c: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| self.small[i][j] * t[j]).sum());
         for (k, v) in z.iter_mut().enumerate() {
             *v -= self.y[0][k] * c[0] + self.y[1][k] * c[1] + self.y[2][k] * c[2];
@@ -643,7 +648,9 @@ fn green_geometry(
             v.clamp(0, n - 1) as usize
         }
     });
-    let boundary = particle.shape.outline(centre, snapped_angle, points.len() - interior);
+    let boundary = particle
+        .shape
+        .outline(centre, snapped_angle, points.len() - interior);
     let mut snapped = stencil[..interior].to_vec();
     snapped.extend(boundary.iter().map(|x| p1_stencil(mesh, origin, *x)));
     GreenGeometry {

@@ -100,7 +100,6 @@ pub struct StokesSolver {
     green_cache: Vec<Option<(GreenKey, Option<Arc<Vec<f64>>>)>>,
 }
 
-
 impl StokesSolver {
     /// A solver for `α M + ν A`: `alpha` = ρ/Δt [kg/(m³ s)] (0 for steady
     /// Stokes), `nu` = µ [Pa s].
@@ -292,7 +291,8 @@ impl StokesSolver {
             let precond = match green {
                 Some(g) => BlockPreconditioner::Green(g),
                 None => {
-                    local_fallbacks += usize::from(settings.multipliers == MultiplierPreconditioner::Green);
+                    local_fallbacks +=
+                        usize::from(settings.multipliers == MultiplierPreconditioner::Green);
                     BlockPreconditioner::Local(b.preconditioner(mesh, m, s))
                 }
             };
@@ -400,7 +400,7 @@ impl StokesSolver {
                     break;
                 }
                 self.precondition();
-                    for blk in &mut blocks {
+                for blk in &mut blocks {
                     blk.precondition();
                 }
                 let rz_new = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
