@@ -55,6 +55,14 @@
 //! | ellipse, h = 1/192 | 100 | 330 | 118 (74 s) |
 //! | circle a = 0.15, h = 1/128 | 200 | 22.7 (14.6 s) | 3.0 (5.7 s) |
 //! | compound vesicle, Poiseuille | 200 | 87 (30 s) | 37 (17 s) |
+//! | circle a = 0.25, h = 1/128 | 100 | 71.3 (22.5 s) | 11.5 (76.3 s) |
+//!
+//! The last row is the limit of the dense block: 3 300 points make an
+//! 87 MB factor, and its two triangular solves each iteration cost more
+//! than the iterations saved (and the factorisation about 10 s). A particle
+//! with thousands of points is better served by `Local` today; splitting off
+//! the deep interior points, whose multipliers are nearly zero in Stokes
+//! flow, would keep the dense block to the points near the surface.
 //!
 //! With the exact H⁻¹ instead of the translated one (an experiment, 300
 //! solves a step) the ellipse at h = 1/128 took 30.5 iterations a step, so
