@@ -245,8 +245,9 @@ const HALF_ORBIT: f64 = 8.5;
 const HALF_ORBIT_STEPS: u64 = 8500;
 
 /// The ellipse 0.1 × 0.05 from θ0 = π/4, at h = 1/128 through one orbit and
-/// at h = 1/192 through half an orbit ([`HALF_ORBIT`]: it costs about 5 s a
-/// step, 300 Uzawa iterations); the h = 1/128 run is also measured over its
+/// at h = 1/192 through half an orbit ([`HALF_ORBIT`]: with the `Green`
+/// multiplier preconditioner about 0.5 s a step, 118 Uzawa iterations over
+/// the first 100 steps; 5 s and 330 with `Local`); the h = 1/128 run is also measured over its
 /// first half, like for like. `--quick`: 1/32 and 1/64, half an orbit. Each
 /// run is a run folder under the output folder, checkpointed: rerunning the
 /// validation continues unfinished runs instead of starting over.
