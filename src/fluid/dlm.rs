@@ -42,8 +42,7 @@
 //!   and the factor is reused while that geometry stays the same; the
 //!   rank-3 body term is added each step by the Woodbury formula. Should S₀
 //!   come out not positive definite (a particle against a wall, where the
-//!   translated Green's function is poor), the body falls back to `Local`
-//!   (counted in `StokesStep.local_fallbacks`).
+//!   translated Green's function is poor), the body falls back to `Local`.
 //!
 //! Mean Uzawa iterations a step and `StokesStep` wall time, one thread, on
 //! this 2-core machine beside two long runs (tolerance 1e-5):
@@ -57,12 +56,20 @@
 //! | compound vesicle, Poiseuille | 200 | 87 (30 s) | 37 (17 s) |
 //! | circle a = 0.25, h = 1/128 | 100 | 71.3 (22.5 s) | 11.5 (76.3 s) |
 //!
-//! The last row is the limit of the dense block: 3 300 points make an
-//! 87 MB factor, and its two triangular solves each iteration cost more
-//! than the iterations saved (and the factorisation about 10 s). A particle
-//! with thousands of points is better served by `Local` today; splitting off
-//! the deep interior points, whose multipliers are nearly zero in Stokes
-//! flow, would keep the dense block to the points near the surface.
+//! The last row (3 160 points, `Green` forced for the measurement) is the
+//! limit of the dense block: an 80 MB factor, whose two triangular solves
+//! each iteration cost more than the iterations saved (and the
+//! factorisation about 10 s). In `validate jeffery_circle` (h = 1/128, 300
+//! steps; `Local` in an earlier session, `Green` in this one) the two break
+//! even at a = 0.15 (1 160 points, 12 s each); so `Green` serves
+//! bodies of up to [`GREEN_MAX_POINTS`] = 1000 points and `Local` the larger
+//! ones (counted in `StokesStep.local_fallbacks`). Tried and dropped: the
+//! dense block on the points less than 3h deep and `Local` on the deeper
+//! ones. On the a = 0.25 circle it was 1.7 times faster than `Local`
+//! (40 steps: 81 against 172 iterations a step), but ignoring the coupling
+//! between the two sets brought the ellipse at 1/128 from 34 to 55
+//! iterations and the Poiseuille compound vesicle from 37 to 86, `Local`'s
+//! count.
 //!
 //! With the exact H⁻¹ instead of the translated one (an experiment, 300
 //! solves a step) the ellipse at h = 1/128 took 30.5 iterations a step, so
@@ -79,6 +86,13 @@ use serde::{Deserialize, Serialize};
 use super::mesh::Mesh;
 use crate::components::RigidParticle;
 use crate::linalg::{cholesky, cholesky_solve};
+
+/// `Green` serves bodies of at most this many collocation points (`Local`
+/// the larger ones): beyond about a thousand, the dense factor's two
+/// triangular solves each iteration cost more than the iterations they save
+/// (module docs: the two broke even on the seed's circle at h = 1/128,
+/// a = 0.15, 1 160 points).
+pub const GREEN_MAX_POINTS: usize = 1000;
 
 /// Which preconditioner the one-shot solve applies to a body's multipliers
 /// (see the module docs).

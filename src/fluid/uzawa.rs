@@ -29,7 +29,9 @@ use rayon::prelude::*;
 
 use super::mesh::{PAR_ELEMS, rows_per_task};
 
-use super::dlm::{GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows};
+use super::dlm::{
+    GREEN_MAX_POINTS, GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows,
+};
 use super::elliptic::FastSolver;
 use super::mesh::Mesh;
 
@@ -65,8 +67,9 @@ pub struct SolveReport {
     /// ‖M_p⁻¹ B u‖ / ‖∇u‖ of the returned field (recomputed from it).
     pub residual: f64,
     pub converged: bool,
-    /// Bodies whose `Green` multiplier preconditioner could not be formed
-    /// (not positive definite), so the solve used `Local` for them.
+    /// Bodies for which the `Green` multiplier preconditioner was asked
+    /// but `Local` served: more than `GREEN_MAX_POINTS` collocation points,
+    /// or a dense block that is not positive definite.
     pub local_fallbacks: usize,
 }
 
@@ -264,7 +267,7 @@ impl StokesSolver {
             b.velocity += (b.force - sl) * (dt / b.mass);
             b.omega += (b.torque - tl) * (dt / b.inertia);
             let green = match settings.multipliers {
-                MultiplierPreconditioner::Green => {
+                MultiplierPreconditioner::Green if b.points.len() <= GREEN_MAX_POINTS => {
                     let k = blocks.len();
                     if self.green_cache.len() <= k {
                         self.green_cache.resize(k + 1, None);
@@ -286,7 +289,7 @@ impl StokesSolver {
                     let factor = self.green_cache[k].as_ref().and_then(|(_, f)| f.clone());
                     factor.map(|f| b.green_block(f, dt))
                 }
-                MultiplierPreconditioner::Local => None,
+                _ => None,
             };
             let precond = match green {
                 Some(g) => BlockPreconditioner::Green(g),
