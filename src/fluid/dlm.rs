@@ -76,9 +76,11 @@
 //! the translation costs little; what is left grows with 1/h through the
 //! coupling with the pressure near the surface. Boundary points alone
 //! (`collocation_depth` beyond the particle's half-width) took 6–7
-//! iterations a step at both 1/128 and 1/192, but ω moves by 1e-3 relative
-//! at h = 1/64 against the interior-and-boundary points of the seed: not
-//! adopted without a validation of its own.
+//! iterations a step at both 1/128 and 1/192, but they are less accurate:
+//! over the ellipse's full orbit at h = 1/128 (7.2 iterations a step, 442 s)
+//! |ω|max, |ω|min and the period are −0.49 %, +2.27 % and −0.83 % from the
+//! confined reference, against −0.25 %, +1.26 % and −0.47 % with the
+//! interior nodes. Not adopted.
 
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
