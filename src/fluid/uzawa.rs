@@ -100,8 +100,12 @@ pub struct StokesSolver {
     column: Vec<f64>,
     /// Each body's (in order) last `Green` factorisation and the geometry
     /// it is of (`None` inside: that geometry's S₀ was not positive definite).
-    green_cache: Vec<Option<(GreenKey, Option<Arc<Vec<f64>>>)>>,
+    green_cache: Vec<Option<GreenCached>>,
 }
+
+/// A `Green` factorisation and the geometry it is of (`None`: that
+/// geometry's dense block was not positive definite).
+type GreenCached = (GreenKey, Option<Arc<Vec<f64>>>);
 
 impl StokesSolver {
     /// A solver for `α M + ν A`: `alpha` = ρ/Δt [kg/(m³ s)] (0 for steady
@@ -292,7 +296,7 @@ impl StokesSolver {
                 _ => None,
             };
             let precond = match green {
-                Some(g) => BlockPreconditioner::Green(g),
+                Some(g) => BlockPreconditioner::Green(Box::new(g)),
                 None => {
                     local_fallbacks +=
                         usize::from(settings.multipliers == MultiplierPreconditioner::Green);
@@ -580,7 +584,7 @@ struct BodyBlock {
 enum BlockPreconditioner {
     /// The rows of C H Cᵀ.
     Local(Rows),
-    Green(GreenBlock),
+    Green(Box<GreenBlock>),
 }
 
 impl BodyBlock {
