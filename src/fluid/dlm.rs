@@ -507,7 +507,7 @@ impl RigidBody {
 }
 
 /// The factored `Green` multiplier preconditioner of one body
-/// ([`RigidBody::green_preconditioner`]).
+/// ([`RigidBody::green_block`]).
 #[derive(Clone, Debug)]
 pub struct GreenBlock {
     n: usize,
