@@ -18,6 +18,44 @@ fn mesh() -> Mesh {
     Mesh::new(1.0 / 32.0, [64, 64], b)
 }
 
+/// The multipliers' warm start: all of them carry over while the interior
+/// collocation nodes stay the same; once the body has crossed the grid far
+/// enough to gain or lose interior nodes, the interior ones start from zero
+/// and the boundary ones still carry over by index. (Carrying the interior
+/// ones node by node across such changes made them grow without bound on
+/// the compound vesicle in Poiseuille flow: see `RigidBody::start_from`.)
+#[test]
+fn warm_start_carries_the_multipliers_only_onto_the_same_interior() {
+    let m = mesh();
+    let mut rng = Rng(3);
+    // centred off the grid's nodes, so that no node is at the threshold depth
+    let disk = |dx: f64| {
+        let centre = DVec2::new(1.0 + (0.3 + dx) * m.h, 1.0 + 0.2 * m.h);
+        RigidParticle::new(ParticleShape::Disk { radius: 0.2 }, centre, 0.0, 1.0)
+    };
+    let mut from = RigidBody::new(&disk(0.0), &m, DVec2::ZERO, 1.0);
+    for l in &mut from.lambda {
+        *l = DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+    }
+    let guess = from.warm_start();
+    // a small move keeps the interior nodes: everything carries over
+    let mut near = RigidBody::new(&disk(0.01), &m, DVec2::ZERO, 1.0);
+    assert_eq!(near.interior, from.interior);
+    near.start_from(&guess);
+    assert_eq!(near.lambda, from.lambda);
+    // a move of 0.6 h changes the interior set (same number of boundary points)
+    let mut far = RigidBody::new(&disk(0.6), &m, DVec2::ZERO, 1.0);
+    let nodes = |b: &RigidBody| (0..b.interior).map(|k| b.node_of(k)).collect::<Vec<_>>();
+    assert_ne!(nodes(&far), nodes(&from));
+    assert_eq!(
+        far.points.len() - far.interior,
+        from.points.len() - from.interior
+    );
+    far.start_from(&guess);
+    assert!(far.lambda[..far.interior].iter().all(|l| *l == DVec2::ZERO));
+    assert_eq!(far.lambda[far.interior..], from.lambda[from.interior..]);
+}
+
 /// (C u, λ) = (u, Cᵀ λ) to round-off, for a disk and an ellipse, one of them
 /// across the periodic seam; collocation points are the nodes deeper than
 /// h/2 inside plus boundary points about h apart.

@@ -208,14 +208,35 @@ impl RigidBody {
         }
     }
 
-    /// Starts λ from `guess` where it applies (zero elsewhere).
+    /// Starts λ from `guess` where it applies (zero elsewhere): the
+    /// boundary multipliers by index, the interior ones by grid node if the
+    /// interior nodes are those of the guess.
+    ///
+    /// When the interior set has changed (a body crossing the grid gains
+    /// and loses nodes near its surface), the interior multipliers start
+    /// from zero. Carrying them over node by node made the multipliers grow
+    /// without bound: the multiplier block is nearly singular for patterns
+    /// that alternate from point to point (the fluid hardly feels them),
+    /// the nodes that leave take their share of such a pattern with them,
+    /// and each step's solve adds more of it. On the compound vesicle in
+    /// Poiseuille flow at h = 0.125 µm (φ = 0.2), from step 2900, the
+    /// largest multiplier grew 10¹¹-fold in 475 steps and the iterations
+    /// from 22 to 400 a step with `Green` (to 1266 with `Local`), and the
+    /// disk's spin blew up; the ellipse at h = 1/192 went the same way
+    /// within 500 steps. Starting the changed interior from zero keeps the
+    /// multipliers at their size over those steps (Σ|λ_k| 5–8e-3 N/m, as
+    /// when every multiplier starts from zero) at 44 iterations a step,
+    /// against 40 from zero. A body whose interior stays the same (a disk
+    /// spinning in place) keeps the whole warm start.
     pub fn start_from(&mut self, guess: &LambdaGuess) {
+        let same_interior = guess.by_node.len() == self.interior
+            && (0..self.interior).all(|k| guess.by_node.contains_key(&self.node_of(k)));
         for k in 0..self.interior {
-            self.lambda[k] = guess
-                .by_node
-                .get(&self.node_of(k))
-                .copied()
-                .unwrap_or(DVec2::ZERO);
+            self.lambda[k] = if same_interior {
+                guess.by_node[&self.node_of(k)]
+            } else {
+                DVec2::ZERO
+            };
         }
         if guess.boundary.len() == self.points.len() - self.interior {
             self.lambda[self.interior..].copy_from_slice(&guess.boundary);
@@ -385,6 +406,13 @@ impl RigidBody {
     #[inline]
     pub fn arm(&self, k: usize) -> DVec2 {
         (self.points[k] - self.centre).perp()
+    }
+
+    /// The largest |x_k − G| over the collocation points.
+    pub fn reach(&self) -> f64 {
+        self.points
+            .iter()
+            .fold(0.0_f64, |m, x| m.max((*x - self.centre).length()))
     }
 
     /// The rigid velocity V + ω (x_k − G)^⊥ at point k.

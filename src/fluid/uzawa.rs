@@ -262,6 +262,24 @@ impl StokesSolver {
         for b in bodies.iter() {
             b.scatter(&b.lambda, &mut self.grad);
         }
+        // The residuals are relative to the flow's scales: ‖∇u‖ and the
+        // largest speed (the bodies' rigid speeds Vⁿ, ωⁿ included). With
+        // bodies these are taken of the flow on entry (the last step's) as
+        // well as of the first iterate, and the smaller kept: a poor warm
+        // start of the multipliers drives spurious flow in the first
+        // iterate, and a tolerance relative to its inflated scale let the
+        // solve stop early, feeding the error into the next step's start
+        // (seen with the warm start `RigidBody::start_from` mends: the first
+        // iterate's speed grew from 1e-2 to 1e2 m/s while the true one
+        // stayed 1e-2). The rigid speeds are those on entry, not after the
+        // warm start's load below, which kicks V and ω by Δt/Mp and Δt/Ip,
+        // large for a small body.
+        let body_speed = bodies.iter().fold(0.0_f64, |m, b| {
+            m.max(b.velocity.length() + b.omega.abs() * b.reach())
+        });
+        let entry = (!bodies.is_empty())
+            .then(|| flow_scales(mesh, u, body_speed, &mut self.tri))
+            .filter(|(grad, speed)| *grad > 0.0 || *speed > 0.0);
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
         let (m, s) = (alpha * mesh.h * mesh.h, nu);
         let mut blocks: Vec<BodyBlock> = Vec::with_capacity(bodies.len());
@@ -306,13 +324,14 @@ impl StokesSolver {
             blocks.push(BodyBlock::new(b, u, precond));
         }
 
-        let speed = bodies.iter().zip(&blocks).fold(
-            u.iter().fold(0.0_f64, |m, x| m.max(x.length())),
-            |m, (b, blk)| m.max(b.velocity.length() + b.omega.abs() * blk.reach),
-        );
+        let (grad, speed) = flow_scales(mesh, u, body_speed, &mut self.tri);
+        let (grad, speed) = match entry {
+            Some((g, v)) => (grad.min(g), speed.min(v)),
+            None => (grad, speed),
+        };
         // ‖∇u‖, but never below the largest speed (both m/s in 2D): a plug
         // flow has ‖∇u‖ ≈ 0, and its divergence is small against its speed
-        let scale = mesh.gradient_norm_sq(u, &mut self.tri).sqrt().max(speed);
+        let scale = grad.max(speed);
         let scale = if scale > 0.0 { scale } else { 1.0 };
         let speed = if speed > 0.0 { speed } else { 1.0 };
         mesh.divergence(u, &mut self.r, &mut self.fine);
@@ -498,6 +517,13 @@ impl StokesSolver {
     }
 }
 
+/// (‖∇u‖, the largest of |u| and `body_speed`): the scales the one-shot
+/// solve's residuals are measured against.
+fn flow_scales(mesh: &Mesh, u: &[DVec2], body_speed: f64, tri: &mut Vec<f64>) -> (f64, f64) {
+    let speed = u.iter().fold(body_speed, |m, x| m.max(x.length()));
+    (mesh.gradient_norm_sq(u, tri).sqrt(), speed)
+}
+
 /// Solves `(αM + νA) u = rhs` at the velocity unknowns, one component at a
 /// time, writing the unknown nodes of `u` (its Dirichlet nodes are untouched).
 pub fn solve_velocity(
@@ -575,8 +601,6 @@ struct BodyBlock {
     q: Vec<DVec2>,
     vbar: DVec2,
     obar: f64,
-    /// The largest |x_k − G|.
-    reach: f64,
     precond: BlockPreconditioner,
 }
 
@@ -597,10 +621,6 @@ impl BodyBlock {
             q: vec![DVec2::ZERO; n],
             vbar: DVec2::ZERO,
             obar: 0.0,
-            reach: b
-                .points
-                .iter()
-                .fold(0.0_f64, |m, x| m.max((*x - b.centre).length())),
             precond,
         };
         blk.defect(b, u);
