@@ -187,8 +187,9 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
     let mut t = Table::new(
         "# tank_treading: one RBC tank-treading in shear between walls, 2R0/H = 0.8 (Navier–Stokes)\n\n\
          ψ: inclination of the long axis (second area moments), mean over the last strain unit, with its range there;\n\
-         v_tt: mean tangential membrane velocity relative to the cell's rotation / (γ̇R0/2). Cases: I 112 × 7 µm, II 80 × 7 µm\n\
-         Dirichlet ends, III 80 × 7 µm do-nothing left end. Reference: reference/validation.md §4 (Ca = 10; s* = 0.99\n\
+         v_tt: mean tangential node velocity relative to the centroid's (the shape does not turn at a steady angle),\n\
+         over the last strain unit, / (γ̇R0/2). Cases: I 112 × 7 µm, II 80 × 7 µm Dirichlet ends, III 80 × 7 µm\n\
+         do-nothing left end. Reference: reference/validation.md §4 (Ca = 10; s* = 0.99\n\
          against the rigid cylinder's 0.511). Tolerances: ±3° on ψ, ±10 % on v_tt.\n\n",
         &[
             &[
