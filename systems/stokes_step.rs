@@ -10,7 +10,8 @@
 //! then the multipliers at its collocation points make the fluid move rigidly
 //! there, and its new velocity comes out of the same iteration (its
 //! repulsion force and torque included). The multipliers start from the last
-//! step's (by grid node inside, by index on the boundary).
+//! step's (by index on the boundary; by grid node inside while the interior
+//! nodes stay the same, else from zero: see `RigidBody::start_from`).
 //!
 //! Reads: FluidGrid.force, boundary; Params.viscosity; RigidParticle force,
 //! torque. Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
