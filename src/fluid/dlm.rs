@@ -45,15 +45,17 @@
 //!   translated Green's function is poor), the body falls back to `Local`.
 //!
 //! Mean Uzawa iterations a step and `StokesStep` wall time, one thread, on
-//! this 2-core machine beside two long runs (tolerance 1e-5):
+//! this 2-core machine beside two long runs, tolerance 1e-5, measured
+//! before the warm-start mend of [`RigidBody::start_from`]; in brackets the
+//! iterations after it (the Poiseuille case at its scenario's 1e-4):
 //!
 //! | case | steps | `Local` | `Green` |
 //! |---|---|---|---|
-//! | ellipse, h = 1/64 | 300 | 36.1 (5.6 s) | 8.7 (1.9 s) |
-//! | ellipse, h = 1/128 | 100 | 227 (50 s) | 34.6 (9.5 s) |
+//! | ellipse, h = 1/64 | 300 | 36.1 (5.6 s) [36.5] | 8.7 (1.9 s) [9.1] |
+//! | ellipse, h = 1/128 | 100 | 227 (50 s) [232] | 34.6 (9.5 s) [35.8] |
 //! | ellipse, h = 1/192 | 100 | 330 | 118 (74 s) |
-//! | circle a = 0.15, h = 1/128 | 200 | 22.7 (14.6 s) | 3.0 (5.7 s) |
-//! | compound vesicle, Poiseuille | 200 | 87 (30 s) | 37 (17 s) |
+//! | circle a = 0.15, h = 1/128 | 200 | 22.7 (14.6 s) [25.3] | 3.0 (5.7 s) [25.3: over the cap below, so `Local`] |
+//! | compound vesicle, Poiseuille | 200 | 87 (30 s) [107] | 37 (17 s) [47.5] |
 //! | circle a = 0.25, h = 1/128 | 100 | 71.3 (22.5 s) | 11.5 (76.3 s) |
 //!
 //! The last row (3 160 points, `Green` forced for the measurement) is the
