@@ -56,6 +56,70 @@ fn warm_start_carries_the_multipliers_only_onto_the_same_interior() {
     assert_eq!(far.lambda[far.interior..], from.lambda[from.interior..]);
 }
 
+/// A poor start of the multipliers does not loosen the solve: one step of a
+/// disk in shear from a wildly wrong warm start (random multipliers 10⁴
+/// times the converged ones' size) gives the same V and ω as the step from
+/// zero. Both meet tolerance 1e-7 against the flow's own scale (wall speed
+/// 1): ω is then fixed to about 1e-7 · speed / reach ≈ 5e-7, and the bound
+/// 1e-5 leaves room. When the scale was taken of the first iterate, which
+/// such a start inflates (and the start's load kicks V and ω by Δt/Mp and
+/// Δt/Ip), the solve stopped early: ω then missed by 3.4e-4.
+#[test]
+fn a_bad_warm_start_does_not_loosen_the_solve() {
+    use cellflow::fluid::{SolverSettings, StokesSolver};
+    let b = Boundary {
+        x: XBoundary::Periodic,
+        periodic_y: false,
+        flow: Flow::Shear { rate: 1.0 },
+        body_force: DVec2::ZERO,
+    };
+    let m = Mesh::new(1.0 / 32.0, [64, 64], b);
+    let u0: Vec<DVec2> = (0..m.len())
+        .map(|k| b.flow.velocity((k / m.nodes[0]) as f64 * m.h, 2.0))
+        .collect();
+    let disk = RigidParticle::new(
+        ParticleShape::Disk { radius: 0.2 },
+        DVec2::new(1.0 + 0.3 * m.h, 1.0 + 0.2 * m.h),
+        0.0,
+        1.0,
+    );
+    let settings = SolverSettings {
+        tolerance: 1e-7,
+        max_iterations: 3000,
+        extrapolate: false,
+        ..SolverSettings::default()
+    };
+    let mut rng = Rng(5);
+    let mut step = |scale: f64| {
+        let mut solver = StokesSolver::new(m.clone(), 0.0, 1.0);
+        let mut body = RigidBody::new(&disk, &m, DVec2::ZERO, 1.0);
+        for l in &mut body.lambda {
+            *l = DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)) * scale;
+        }
+        let (mut u, mut p) = (u0.clone(), vec![0.0; m.coarse_len()]);
+        let f = vec![DVec2::ZERO; m.len()];
+        let rep = solver.solve_with_bodies(
+            &mut u,
+            &mut p,
+            &f,
+            std::slice::from_mut(&mut body),
+            1e-3,
+            &settings,
+        );
+        assert!(rep.converged, "{rep:?}");
+        (body, rep.iterations)
+    };
+    let (exact, its0) = step(0.0);
+    let size = exact.lambda.iter().fold(0.0_f64, |m, l| m.max(l.length()));
+    let (started, its1) = step(1e4 * size);
+    println!(
+        "omega {:.8} from zero ({its0} iterations), {:.8} from the bad start ({its1})",
+        exact.omega, started.omega
+    );
+    assert!((started.omega - exact.omega).abs() < 1e-5, "omega");
+    assert!((started.velocity - exact.velocity).length() < 1e-5, "V");
+}
+
 /// (C u, λ) = (u, Cᵀ λ) to round-off, for a disk and an ellipse, one of them
 /// across the periodic seam; collocation points are the nodes deeper than
 /// h/2 inside plus boundary points about h apart.
