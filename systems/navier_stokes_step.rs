@@ -16,7 +16,10 @@
 //!
 //! Records `NavierStokesStep.iterations`, `.residual`, `.advection_substeps`
 //! and, with particles, `.rigid_defect` (the rms of the rigid-motion defect
-//! left by the projection, relative to the largest rigid speed).
+//! left by the projection, relative to the largest rigid speed). A step
+//! that would need more than `max_advection_substeps` sub-steps fails with
+//! an error: the flow has blown up (an unstable Δt sends the speed, and
+//! with it the sub-step count, up by orders of magnitude within steps).
 //!
 //! Reads: FluidGrid.force, boundary; Params.density, viscosity; Clock.dt;
 //! RigidParticle pose, velocities, force.
@@ -39,6 +42,10 @@ pub struct NavierStokesStep {
     pub extrapolate_pressure: bool,
     /// Advection sub-steps satisfy τ |u|max √2 / h ≤ cfl.
     pub cfl: f64,
+    /// Fail when a step would need more advection sub-steps than this: the
+    /// flow has blown up (an unstable Δt), and the sub-steps, whose count
+    /// grows with the speed, would otherwise run on for hours.
+    pub max_advection_substeps: usize,
     #[serde(skip)]
     solve: FluidSolve,
     #[serde(skip)]
@@ -57,6 +64,7 @@ impl Default for NavierStokesStep {
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
             cfl: 0.5,
+            max_advection_substeps: 1000,
             solve: FluidSolve::default(),
             advection: Advection::default(),
             frozen: Vec::new(),
@@ -141,6 +149,25 @@ impl System for NavierStokesStep {
         })?;
         self.frozen.clear();
         self.frozen.extend_from_slice(&res.fluid.velocity);
+        let (q, vmax) = Advection::substeps(mesh, &self.frozen, self.dt, self.cfl);
+        if q > self.max_advection_substeps {
+            return Err(SimError::Step {
+                system: "NavierStokesStep".into(),
+                step: res.clock.step,
+                message: format!(
+                    "the flow's largest speed, {vmax:.3e} m/s, needs {} advection sub-steps at cfl = {}, \
+                     more than max_advection_substeps = {}: the flow has blown up (is Δt too large for \
+                     the membrane's stiffness?) or the limit is too low for this flow",
+                    if q == usize::MAX {
+                        "countless".to_string()
+                    } else {
+                        q.to_string()
+                    },
+                    self.cfl,
+                    self.max_advection_substeps
+                ),
+            });
+        }
         let q = self.advection.advect(
             mesh,
             &mut res.fluid.velocity,
@@ -181,6 +208,11 @@ impl Configurable for NavierStokesStep {
             name: "cfl",
             dim: Dim::None,
             doc: "advection sub-steps satisfy tau |u|max sqrt2 / h <= cfl (default 0.5)",
+        },
+        ParamDoc {
+            name: "max_advection_substeps",
+            dim: Dim::None,
+            doc: "fail when a step needs more advection sub-steps than this: the flow has blown up (default 1000)",
         },
     ];
 }

@@ -220,6 +220,35 @@ fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
     );
 }
 
+/// A flow that has blown up needs ever more advection sub-steps (their count
+/// grows with the largest speed); beyond `max_advection_substeps` the step
+/// fails with an error naming the speed and the count, instead of the run
+/// sub-stepping for hours. Here start-up Couette at Δt = 0.2 ms: the walls'
+/// 1.375 mm/s on h = 0.25 µm at cfl 0.5 needs ⌈0.2e-3 · 1.375e-3 · √2 /
+/// (0.5 · 0.25e-6)⌉ = 4 sub-steps at step 0, against a limit of 3.
+#[test]
+fn a_step_needing_too_many_advection_substeps_fails_naming_the_speed() {
+    let text = include_str!("../scenarios/couette.ron").replace(
+            "time: (dt: 1e-4, stop: 0.2),",
+            "systems: [NavierStokesStep(max_advection_substeps: 3)],\n    time: (dt: 0.2, max_steps: 3),",
+        );
+    assert!(text.contains("max_advection_substeps: 3"));
+    let (r, o) = run_scenario("substeps", &text, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "stderr: {err}");
+    assert!(
+        err.contains("NavierStokesStep at step 0: the flow's largest speed, 1.375e-3 m/s, needs 4 advection sub-steps"),
+        "stderr: {err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    let summary = read_json(&o.join("summary.json"));
+    assert!(
+        summary["status"]
+            .to_string()
+            .contains("max_advection_substeps = 3")
+    );
+}
+
 /// `validate` names its cases: an unknown one is bad input (exit 2, one
 /// line), and its help lists every case it knows.
 #[test]

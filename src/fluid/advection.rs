@@ -37,6 +37,24 @@ pub struct Advection {
 }
 
 impl Advection {
+    /// (Q, |V|max): the sub-steps [`advect`](Self::advect) takes over `dt`,
+    /// the smallest count with τ |V|max √2 / h ≤ `cfl` (0 when V vanishes;
+    /// `usize::MAX` when |V|max is not finite or Q would overflow).
+    pub fn substeps(mesh: &Mesh, v: &[DVec2], dt: f64, cfl: f64) -> (usize, f64) {
+        let vmax = v.iter().fold(0.0_f64, |m, x| m.max(x.length()));
+        if vmax == 0.0 {
+            return (0, vmax);
+        }
+        let q = (dt * vmax * std::f64::consts::SQRT_2 / (cfl * mesh.h)).ceil();
+        // `as` saturates: a non-finite or huge count becomes usize::MAX
+        let q = if q.is_finite() {
+            q as usize
+        } else {
+            usize::MAX
+        };
+        (q.max(1), vmax)
+    }
+
     /// Advects `u` by the frozen velocity `v` over `dt`; returns the number of
     /// sub-steps Q (0 when V vanishes).
     pub fn advect(
@@ -47,11 +65,10 @@ impl Advection {
         dt: f64,
         cfl: f64,
     ) -> usize {
-        let vmax = v.iter().fold(0.0_f64, |m, x| m.max(x.length()));
-        if vmax == 0.0 {
+        let (q, _) = Self::substeps(mesh, v, dt, cfl);
+        if q == 0 {
             return 0;
         }
-        let q = ((dt * vmax * std::f64::consts::SQRT_2 / (cfl * mesh.h)).ceil() as usize).max(1);
         let tau = dt / q as f64;
         self.inv_mass.resize(mesh.len(), 0.0);
         let nx = mesh.nodes[0];
