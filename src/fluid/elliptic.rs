@@ -568,28 +568,39 @@ impl Scratch {
     fn dst1(&mut self, f: &Arc<dyn RealToComplex<f64>>, w: &[f64], x: &[f64], out: &mut [f64]) {
         let n = x.len();
         let big = n + 1;
-        let y = &mut self.real_scratch;
+        let y = &mut self.real_scratch[..big];
         y[0] = 0.0;
-        // pairs (j, N − j) share the weight; j = N/2 (N even) pairs with itself
-        for j in 1..=big / 2 {
-            let (a, b) = (x[j - 1], x[big - j - 1]);
-            let sym = w[j - 1] * (a + b);
+        // pairs (j, N − j) share the weight, j = 1..=m; with N even,
+        // j = N/2 pairs with itself. Slices and zipped iterators rather than
+        // indices: the same arithmetic without a bounds check per element.
+        let m = (big - 1) / 2;
+        let (lower, upper) = y.split_at_mut(m + 1);
+        let ends = x[..m].iter().zip(x[n - m..].iter().rev()).zip(&w[..m]);
+        let skip = upper.len() - m;
+        for ((lo, hi), ((a, b), wj)) in lower[1..]
+            .iter_mut()
+            .zip(upper[skip..].iter_mut().rev())
+            .zip(ends)
+        {
+            let sym = wj * (a + b);
             let anti = 0.5 * (a - b);
-            y[j] = sym + anti;
-            y[big - j] = sym - anti;
+            *lo = sym + anti;
+            *hi = sym - anti;
+        }
+        if big % 2 == 0 {
+            let a = x[m];
+            upper[0] = w[m] * (a + a) - 0.5 * (a - a);
         }
         f.process_with_scratch(y, &mut self.spec, &mut self.scratch)
             .expect("FFT buffer sizes are fixed at construction");
+        // out[2k − 1] = S_{2k} = −Im F_k, out[2k] = S_{2k+1} = S_{2k−1} + Re F_k
         let mut odd = 0.5 * self.spec[0].re;
         out[0] = odd;
-        for (k, z) in self.spec.iter().enumerate().skip(1) {
-            if 2 * k > n {
-                break;
-            }
-            out[2 * k - 1] = -z.im;
-            if 2 * k < n {
+        for (pair, z) in out[1..].chunks_mut(2).zip(&self.spec[1..]) {
+            pair[0] = -z.im;
+            if let Some(o) = pair.get_mut(1) {
                 odd += z.re;
-                out[2 * k] = odd;
+                *o = odd;
             }
         }
     }
