@@ -64,7 +64,12 @@ fn case_sets(case: &str, quick: bool) -> Vec<String> {
 /// their cost (a run is 1–2 million steps). Case II at s* = 0.7 is also
 /// run at the seed's Δt, the check that the larger step changes nothing
 /// beyond the stated tolerances. Δt = 3e-5 ms is at the stability edge and
-/// 4e-5 ms blows up at h = 0.125 µm (explicit membrane forces).
+/// 4e-5 ms blows up at h = 0.125 µm (explicit membrane forces). The springs
+/// set that limit: at 4e-5 ms the seed's membrane blows up at step 148, and
+/// so it does with the area stiffness ks or the bending kb cut tenfold
+/// (steps 133 and 66), while with the spring kl cut tenfold it runs 3000
+/// steps unharmed. A semi-implicit area penalty would not lengthen the step;
+/// implicit springs would need the fluid and membrane solved together.
 const FULL_DT: f64 = 2e-5;
 
 /// The seed's Δt [ms].
