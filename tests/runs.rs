@@ -204,20 +204,25 @@ fn a_solver_that_does_not_converge_fails_the_run_naming_the_step() {
         "fluid: FreeDraining(drag: 1.0),",
         "fluid: NavierStokes(density: 1.0, viscosity: 0.012),",
     );
-    let (r, o) = run_scenario("diverged", &text, &[]);
+    fails_in_one_line(
+        "diverged",
+        &text,
+        "NavierStokesStep did not converge at step 0: 2 iterations",
+        "did not converge",
+    );
+}
+
+/// Runs `text`, which must fail (exit 1) with one line on stderr containing
+/// `message`, and leave summary.json's status containing `status`.
+fn fails_in_one_line(name: &str, text: &str, message: &str, status: &str) {
+    let (r, o) = run_scenario(name, text, &[]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "stderr: {err}");
-    assert!(
-        err.contains("NavierStokesStep did not converge at step 0: 2 iterations"),
-        "stderr: {err}"
-    );
+    assert!(err.contains(message), "stderr: {err}");
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     let summary = read_json(&o.join("summary.json"));
-    let status = summary["status"].to_string();
-    assert!(
-        status.contains("did not converge"),
-        "summary status {status}"
-    );
+    let got = summary["status"].to_string();
+    assert!(got.contains(status), "summary status {got}");
 }
 
 /// A flow that has blown up needs ever more advection sub-steps (their count
@@ -233,19 +238,11 @@ fn a_step_needing_too_many_advection_substeps_fails_naming_the_speed() {
             "systems: [NavierStokesStep(max_advection_substeps: 3)],\n    time: (dt: 0.2, max_steps: 3),",
         );
     assert!(text.contains("max_advection_substeps: 3"));
-    let (r, o) = run_scenario("substeps", &text, &[]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(1), "stderr: {err}");
-    assert!(
-        err.contains("NavierStokesStep at step 0: the flow's largest speed, 1.375e-3 m/s, needs 4 advection sub-steps"),
-        "stderr: {err}"
-    );
-    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
-    let summary = read_json(&o.join("summary.json"));
-    assert!(
-        summary["status"]
-            .to_string()
-            .contains("max_advection_substeps = 3")
+    fails_in_one_line(
+        "substeps",
+        &text,
+        "NavierStokesStep at step 0: the flow's largest speed, 1.375e-3 m/s, needs 4 advection sub-steps",
+        "max_advection_substeps = 3",
     );
 }
 
