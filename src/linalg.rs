@@ -29,28 +29,56 @@ pub fn solve_dense<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> [f6
     std::array::from_fn(|i| if a[i][i] != 0.0 { b[i] / a[i][i] } else { 0.0 })
 }
 
-/// Factors the symmetric positive definite n × n matrix `a` (row-major;
-/// only its lower triangle is read) in place into its Cholesky factor L,
-/// lower triangular with A = L Lᵀ (the upper triangle is left as it was).
+/// Row i of a packed lower triangle: (offset, length i + 1). The packed
+/// form holds rows 0..n of the lower triangle, one after the other,
+/// n (n + 1) / 2 values: half the memory of the full matrix, which is what
+/// the factor's solves are bound by once it outgrows the caches.
+fn packed_row(i: usize) -> std::ops::Range<usize> {
+    let start = i * (i + 1) / 2;
+    start..start + i + 1
+}
+
+/// The length n (n + 1) / 2 of an n × n packed lower triangle.
+pub fn packed_len(n: usize) -> usize {
+    n * (n + 1) / 2
+}
+
+/// Index of (i, j), j ≤ i, in a packed lower triangle.
+pub fn packed_index(i: usize, j: usize) -> usize {
+    debug_assert!(j <= i);
+    i * (i + 1) / 2 + j
+}
+
+/// Factors the symmetric positive definite n × n matrix whose lower
+/// triangle `a` holds, packed by rows ([`packed_index`]), in place into its
+/// Cholesky factor L, lower triangular with A = L Lᵀ, packed the same way.
 /// Fails, leaving `a` spoiled, when a pivot is not positive beyond
 /// round-off, i.e. `a` is not (numerically) positive definite.
 pub fn cholesky(a: &mut [f64], n: usize) -> Result<(), NotPositiveDefinite> {
-    assert_eq!(a.len(), n * n, "cholesky: the matrix is not n × n");
-    let largest = (0..n).map(|i| a[i * n + i]).fold(0.0_f64, f64::max);
+    assert_eq!(
+        a.len(),
+        packed_len(n),
+        "cholesky: not a packed n × n lower triangle"
+    );
+    let largest = (0..n)
+        .map(|i| a[packed_index(i, i)])
+        .fold(0.0_f64, f64::max);
     for j in 0..n {
-        let row_j = &mut a[j * n..j * n + n];
-        let d = row_j[j] - row_j[..j].iter().map(|x| x * x).sum::<f64>();
+        let row_j = &mut a[packed_row(j)];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if !(d > 1e-13 * largest) {
             return Err(NotPositiveDefinite { pivot: j });
         }
         let d = d.sqrt();
         row_j[j] = d;
         // L_ij = (A_ij − Σ_{k<j} L_ik L_jk) / L_jj for the rows below
-        let (head, tail) = a.split_at_mut((j + 1) * n);
-        let row_j = &head[j * n..j * n + j];
-        for row_i in tail.chunks_exact_mut(n) {
-            let s: f64 = row_i[..j].iter().zip(row_j).map(|(x, y)| x * y).sum();
-            row_i[j] = (row_i[j] - s) / d;
+        let (head, tail) = a.split_at_mut(packed_row(j).end);
+        let row_j = &head[packed_row(j)][..j];
+        let mut rest = tail;
+        for i in j + 1..n {
+            let (row_i, more) = rest.split_at_mut(i + 1);
+            row_i[j] = (row_i[j] - dot(&row_i[..j], row_j)) / d;
+            rest = more;
         }
     }
     Ok(())
@@ -62,9 +90,15 @@ pub struct NotPositiveDefinite {
     pub pivot: usize,
 }
 
-/// Solves L Lᵀ x = b in place for the factor `l` of [`cholesky`], with a
-/// vector right-hand side per unknown (both components share the matrix).
+/// Solves L Lᵀ x = b in place for the packed factor `l` of [`cholesky`],
+/// with a vector right-hand side per unknown (both components share the
+/// matrix).
 pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [DVec2]) {
+    assert_eq!(
+        l.len(),
+        packed_len(n),
+        "cholesky_solve: not an n × n factor"
+    );
     assert_eq!(
         b.len(),
         n,
@@ -72,14 +106,14 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [DVec2]) {
     );
     // L y = b, row by row
     for i in 0..n {
-        let row = &l[i * n..i * n + i];
-        let s: DVec2 = row.iter().zip(&b[..i]).map(|(x, y)| *y * *x).sum();
-        b[i] = (b[i] - s) / l[i * n + i];
+        let row = &l[packed_row(i)];
+        let s = dot_vec(&row[..i], &b[..i]);
+        b[i] = (b[i] - s) / row[i];
     }
     // Lᵀ x = y, by columns of Lᵀ (rows of L), so the reads stay contiguous
     for i in (0..n).rev() {
-        let row = &l[i * n..i * n + i];
-        b[i] /= l[i * n + i];
+        let (row, diag) = l[packed_row(i)].split_at(i);
+        b[i] /= diag[0];
         let xi = b[i];
         for (bk, x) in b[..i].iter_mut().zip(row) {
             *bk -= xi * *x;
@@ -87,38 +121,100 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [DVec2]) {
     }
 }
 
+/// Lanes of the dot products: independent partial sums, so that the
+/// additions pipeline and vectorise instead of waiting on one another (a
+/// single running sum is bound by the latency of each addition). The order
+/// of the additions is fixed, so the result does not depend on anything but
+/// the operands.
+const LANES: usize = 8;
+
+/// Σ a_k b_k, summed in [`LANES`] interleaved partial sums.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    let mut acc = [0.0; LANES];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..LANES {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    pairwise(acc) + tail
+}
+
+/// Σ a_k b_k for vector b_k, summed like [`dot`].
+fn dot_vec(a: &[f64], b: &[DVec2]) -> DVec2 {
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: DVec2 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| *y * *x)
+        .sum();
+    let (mut ax, mut ay) = ([0.0; LANES], [0.0; LANES]);
+    for (x, y) in ca.zip(cb) {
+        for k in 0..LANES {
+            ax[k] += x[k] * y[k].x;
+            ay[k] += x[k] * y[k].y;
+        }
+    }
+    DVec2::new(pairwise(ax), pairwise(ay)) + tail
+}
+
+/// The lanes' sum, as a balanced tree.
+fn pairwise(v: [f64; LANES]) -> f64 {
+    ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// A = Bᵀ B + I for a fixed B is symmetric positive definite with
+    /// eigenvalues in [1, ‖A‖∞], so its condition number κ ≤ ‖A‖∞; Cholesky
+    /// is backward stable, and x is recovered to 10 n ε κ |x|. n = 7 takes
+    /// only the dot products' tails, n = 37 their lanes and tails.
     #[test]
     fn cholesky_solves_a_positive_definite_system_and_refuses_an_indefinite_one() {
-        // A = Bᵀ B + I for a fixed B: symmetric positive definite
-        let n = 7;
-        let bm: Vec<f64> = (0..n * n)
-            .map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0)
-            .collect();
-        let mut a = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                a[i * n + j] = (0..n).map(|k| bm[k * n + i] * bm[k * n + j]).sum::<f64>()
-                    + if i == j { 1.0 } else { 0.0 };
+        for n in [7, 37] {
+            let bm: Vec<f64> = (0..n * n)
+                .map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0)
+                .collect();
+            let mut a = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] = (0..n).map(|k| bm[k * n + i] * bm[k * n + j]).sum::<f64>()
+                        + if i == j { 1.0 } else { 0.0 };
+                }
             }
+            let x: Vec<DVec2> = (0..n)
+                .map(|k| DVec2::new(k as f64 - 3.0, 0.5 * k as f64))
+                .collect();
+            let mut b: Vec<DVec2> = (0..n)
+                .map(|i| (0..n).map(|j| x[j] * a[i * n + j]).sum())
+                .collect();
+            let mut l: Vec<f64> = (0..n)
+                .flat_map(|i| a[i * n..i * n + i + 1].to_vec())
+                .collect();
+            cholesky(&mut l, n).unwrap();
+            cholesky_solve(&l, n, &mut b);
+            let scale = x.iter().fold(0.0_f64, |m, v| m.max(v.length()));
+            let kappa = (0..n)
+                .map(|i| a[i * n..(i + 1) * n].iter().map(|v| v.abs()).sum::<f64>())
+                .fold(0.0_f64, f64::max);
+            let tol = 10.0 * n as f64 * f64::EPSILON * kappa * scale;
+            let err = b
+                .iter()
+                .zip(&x)
+                .fold(0.0_f64, |m, (got, want)| m.max((*got - *want).length()));
+            println!("n = {n}: max error {err:.2e}, tolerance {tol:.2e} (kappa <= {kappa:.0})");
+            assert!(err < tol, "n = {n}: error {err:e} against {tol:e}");
         }
-        let x: Vec<DVec2> = (0..n)
-            .map(|k| DVec2::new(k as f64 - 3.0, 0.5 * k as f64))
-            .collect();
-        let mut b: Vec<DVec2> = (0..n)
-            .map(|i| (0..n).map(|j| x[j] * a[i * n + j]).sum())
-            .collect();
-        let mut l = a.clone();
-        cholesky(&mut l, n).unwrap();
-        cholesky_solve(&l, n, &mut b);
-        for (got, want) in b.iter().zip(&x) {
-            // A's eigenvalues lie in [1, ~200]: 1e-12 is a few hundred ulps
-            assert!((*got - *want).length() < 1e-12, "{got} against {want}");
-        }
-        let mut indefinite = vec![1.0, 2.0, 2.0, 1.0]; // eigenvalues 3 and −1
+        let mut indefinite = vec![1.0, 2.0, 1.0]; // [[1, 2], [2, 1]]: eigenvalues 3 and −1
         assert_eq!(
             cholesky(&mut indefinite, 2),
             Err(NotPositiveDefinite { pivot: 1 })

@@ -59,7 +59,8 @@
 //! | circle a = 0.25, h = 1/128 | 100 | 71.3 (22.5 s) | 11.5 (76.3 s) |
 //!
 //! The last row (3 160 points, `Green` forced for the measurement) is the
-//! limit of the dense block: an 80 MB factor, whose two triangular solves
+//! limit of the dense block: an 80 MB factor (stored full then; packed, as
+//! now, 40 MB), whose two triangular solves
 //! each iteration cost more than the iterations saved (and the
 //! factorisation about 10 s). In `validate jeffery_circle` (h = 1/128, 300
 //! steps; `Local` in an earlier session, `Green` in this one) the two break
@@ -89,7 +90,7 @@ use serde::{Deserialize, Serialize};
 
 use super::mesh::Mesh;
 use crate::components::RigidParticle;
-use crate::linalg::{cholesky, cholesky_solve};
+use crate::linalg::{cholesky, cholesky_solve, packed_index, packed_len};
 
 /// `Green` serves bodies of at most this many collocation points (`Local`
 /// the larger ones): beyond about a thousand, the dense factor's two
@@ -254,7 +255,7 @@ impl RigidBody {
         gram_rows(mesh, &self.stencil, &|_| m + 4.0 * s, -s)
     }
 
-    /// The Cholesky factor of S₀ = C G Cᵀ on [`RigidBody::green`]'s
+    /// The Cholesky factor (packed, [`crate::linalg::cholesky`]) of S₀ = C G Cᵀ on [`RigidBody::green`]'s
     /// geometry (the `Green` preconditioner, module docs), with `column` =
     /// H⁻¹ e_c on the whole grid (c = its centre node, zero on Dirichlet
     /// nodes); `None` when S₀ is not positive definite.
@@ -310,7 +311,7 @@ impl RigidBody {
         let at = |a: (i64, i64), b: (i64, i64)| {
             kernel[((a.1 - b.1 + span) * width + a.0 - b.0 + span) as usize]
         };
-        let mut s0 = vec![0.0; n * n];
+        let mut s0 = vec![0.0; packed_len(n)];
         for k in 0..n {
             for l in 0..=k {
                 let mut v = 0.0;
@@ -319,7 +320,7 @@ impl RigidBody {
                         v += wa * wb * at(*a, *b);
                     }
                 }
-                s0[k * n + l] = v;
+                s0[packed_index(k, l)] = v;
             }
         }
         cholesky(&mut s0, n).ok()?;
@@ -332,7 +333,11 @@ impl RigidBody {
     /// added by the Woodbury formula.
     pub fn green_block(&self, factor: std::sync::Arc<Vec<f64>>, dt: f64) -> GreenBlock {
         let n = self.points.len();
-        assert_eq!(factor.len(), n * n, "a Green factor of another geometry");
+        assert_eq!(
+            factor.len(),
+            packed_len(n),
+            "a Green factor of another geometry"
+        );
         // S⁻¹ = S₀⁻¹ − Y (D⁻¹ + Rᵀ Y)⁻¹ Yᵀ, Y = S₀⁻¹ R
         let modes = self.rigid_modes();
         let mut y = modes.clone();
@@ -541,7 +546,7 @@ impl RigidBody {
 #[derive(Clone, Debug)]
 pub struct GreenBlock {
     n: usize,
-    /// The Cholesky factor of S₀ = C G Cᵀ.
+    /// The Cholesky factor of S₀ = C G Cᵀ, packed ([`crate::linalg::cholesky`]).
     factor: std::sync::Arc<Vec<f64>>,
     /// The rigid modes R at the points (x, y translation and rotation).
     modes: [Vec<DVec2>; 3],
