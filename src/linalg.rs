@@ -32,8 +32,7 @@ pub fn solve_dense<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> [f6
 /// The positions of row i (its i + 1 values) in a packed lower triangle.
 /// The packed form holds rows 0..n of the lower triangle one after the
 /// other, n (n + 1) / 2 values: half the memory of the full matrix (a
-/// thousand-point body's factor is 4 MB instead of 8, the size of this
-/// machine's L2 caches).
+/// thousand-point body's factor is 4 MB instead of 8).
 fn packed_row(i: usize) -> std::ops::Range<usize> {
     let start = i * (i + 1) / 2;
     start..start + i + 1
