@@ -110,15 +110,15 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
         };
         let row = analyse(phi, model, &dir, &sim)?;
         eprintln!(
-            "compound_vesicle_poiseuille phi = {phi}, {}: disk at {:.3} um ({:.3}-{:.3} over the last 2 ms), membrane centroid at {:.3} um after {:.2} ms (centre line 5 um; within 0.5 um at {}), heading {:.2} deg",
+            "compound_vesicle_poiseuille phi = {phi}, {}, after {:.2} ms (centre line 5 um): disk at {:.3} um ({:.3}-{:.3} over the last 2 ms; first within 0.5 um of the centre line at {}), membrane centroid at {:.3} um, disk heading {:.2} deg",
             model.label(),
+            row.t_end * 1e3,
             row.particle_y,
             row.late.0,
             row.late.1,
-            row.cell_y,
-            row.t_end * 1e3,
             row.t_centre
                 .map_or("never".into(), |t| format!("{:.2} ms", t * 1e3)),
+            row.cell_y,
             row.heading
         );
         rows.push(row);
