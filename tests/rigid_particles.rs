@@ -251,7 +251,7 @@ fn fluid_moves_rigidly_at_the_collocation_points() {
 /// no membrane node enters the particle and the particle stays inside the
 /// membrane. A smoke test of the coupled pipeline: 100 steps are 2.5e-3
 /// strain units, so the membrane moves little; the long runs that test the
-/// repulsion under tank-treading belong to `validate` (not built yet).
+/// repulsion under tank-treading are `cellflow validate compound_vesicle_shear`.
 #[test]
 fn compound_vesicle_keeps_its_particle_inside() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
