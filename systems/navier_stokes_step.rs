@@ -168,13 +168,8 @@ impl System for NavierStokesStep {
                 ),
             });
         }
-        let q = self.advection.advect(
-            mesh,
-            &mut res.fluid.velocity,
-            &self.frozen,
-            self.dt,
-            self.cfl,
-        );
+        self.advection
+            .advect(mesh, &mut res.fluid.velocity, &self.frozen, self.dt, q);
         res.counters
             .record("NavierStokesStep.advection_substeps", q as f64);
         self.solve

@@ -275,7 +275,8 @@ fn wave_like_advection_converges_at_second_order() {
             .map(|k| DVec2::new((2.0 * PI * pos(k).1).sin(), 0.5))
             .collect();
         let mut u: Vec<DVec2> = (0..mesh.len()).map(|k| u0(pos(k).0, pos(k).1)).collect();
-        let q = Advection::default().advect(&mesh, &mut u, &v, t, 0.5);
+        let (q, _) = Advection::substeps(&mesh, &v, t, 0.5);
+        Advection::default().advect(&mesh, &mut u, &v, t, q);
         let mut e = 0.0_f64;
         for (k, uk) in u.iter().enumerate() {
             let (x, y) = pos(k);

@@ -55,19 +55,13 @@ impl Advection {
         (q.max(1), vmax)
     }
 
-    /// Advects `u` by the frozen velocity `v` over `dt`; returns the number of
-    /// sub-steps Q (0 when V vanishes).
-    pub fn advect(
-        &mut self,
-        mesh: &Mesh,
-        u: &mut [DVec2],
-        v: &[DVec2],
-        dt: f64,
-        cfl: f64,
-    ) -> usize {
-        let (q, _) = Self::substeps(mesh, v, dt, cfl);
+    /// Advects `u` by the frozen velocity `v` over `dt` in `q` sub-steps, the
+    /// count [`substeps`](Self::substeps) gives for the CFL number wanted
+    /// (the caller computes it once, to check it and to record it; nothing
+    /// is done when `q` is 0, V vanishing).
+    pub fn advect(&mut self, mesh: &Mesh, u: &mut [DVec2], v: &[DVec2], dt: f64, q: usize) {
         if q == 0 {
-            return 0;
+            return;
         }
         let tau = dt / q as f64;
         self.inv_mass.resize(mesh.len(), 0.0);
@@ -122,7 +116,6 @@ impl Advection {
             std::mem::swap(&mut self.cur, &mut self.next);
         }
         u.copy_from_slice(&self.cur);
-        q
     }
 
     /// Per triangle: V at the centroid and V·∇u with u = `self.cur`.
