@@ -34,7 +34,11 @@ pub struct Advection {
     next: Vec<DVec2>,
     /// 1/m at moving nodes, 0 at held ones.
     inv_mass: Vec<f64>,
+    /// The mesh `inv_mass` was computed for (h, nodes, x ends, periodic y).
+    mass_key: Option<MeshKey>,
 }
+
+type MeshKey = (f64, [usize; 2], XBoundary, bool);
 
 impl Advection {
     /// (Q, |V|max): the sub-steps [`advect`](Self::advect) takes over `dt`,
@@ -64,36 +68,42 @@ impl Advection {
             return;
         }
         let tau = dt / q as f64;
-        self.inv_mass.resize(mesh.len(), 0.0);
-        let nx = mesh.nodes[0];
-        let do_nothing = mesh.boundary.x == XBoundary::DoNothingLeft;
-        self.inv_mass
-            .par_chunks_mut(nx)
-            .with_min_len(rows_per_task(nx))
-            .enumerate()
-            .for_each(|(j, row)| {
-                for (i, o) in row.iter_mut().enumerate() {
-                    let held = mesh.is_dirichlet(i, j)
-                        || (do_nothing && i == 0 && v[mesh.idx(i, j)].x > 0.0);
-                    *o = if held { 0.0 } else { 1.0 / mesh.mass(i, j) };
-                }
-            });
-        self.prev.clear();
-        self.prev.extend_from_slice(u);
-        self.cur.clear();
-        self.cur.extend_from_slice(u);
-        self.next.resize(u.len(), DVec2::ZERO);
+        self.held_nodes(mesh, v);
         self.acc.resize(u.len(), DVec2::ZERO);
         let area = 0.5 * mesh.h * mesh.h;
         let inv_h = 1.0 / mesh.h;
-        for step in 0..q {
-            self.slopes(mesh, v);
-            // acc = −τ² K u^q (and, on the first sub-step, half of it plus −τ C u⁰)
-            let (ck, cc) = if step == 0 {
+        // acc = −τ² K u^q (and, on the first sub-step, half of it plus −τ C u⁰)
+        let coefficients = |step: usize| {
+            if step == 0 {
                 (-0.5 * tau * tau * area * inv_h, -tau * area / 3.0)
             } else {
                 (-tau * tau * area * inv_h, 0.0)
-            };
+            }
+        };
+        if q == 1 {
+            // the first sub-step alone, u¹ = u⁰ + M⁻¹ acc, in place: the
+            // arithmetic of the general loop without its copies
+            let (ck, cc) = coefficients(0);
+            Self::slopes(&mut self.tri, mesh, v, u);
+            mesh.gather(&self.tri, &mut self.acc, |acc: &mut DVec2, [vt, st], g| {
+                *acc += *st * (ck * vt.dot(g) + cc);
+            });
+            u.par_iter_mut()
+                .with_min_len(PAR_ELEMS)
+                .zip(&self.acc)
+                .zip(&self.inv_mass)
+                .for_each(|((c, a), m)| *c = *c + *a * *m);
+            return;
+        }
+        // u^{q−1} is first read at sub-step 1, after the swap below: `prev`
+        // needs no start value
+        self.prev.resize(u.len(), DVec2::ZERO);
+        self.cur.clear();
+        self.cur.extend_from_slice(u);
+        self.next.resize(u.len(), DVec2::ZERO);
+        for step in 0..q {
+            Self::slopes(&mut self.tri, mesh, v, &self.cur);
+            let (ck, cc) = coefficients(step);
             mesh.gather(&self.tri, &mut self.acc, |acc: &mut DVec2, [vt, st], g| {
                 *acc += *st * (ck * vt.dot(g) + cc);
             });
@@ -118,12 +128,42 @@ impl Advection {
         u.copy_from_slice(&self.cur);
     }
 
-    /// Per triangle: V at the centroid and V·∇u with u = `self.cur`.
-    fn slopes(&mut self, mesh: &Mesh, v: &[DVec2]) {
+    /// `inv_mass`: 1/m at the moving nodes, 0 at the held ones (Dirichlet
+    /// nodes, and on a do-nothing end the inflow nodes, V·n < 0). Only that
+    /// end's column depends on V: the rest is kept from the last call on the
+    /// same mesh.
+    fn held_nodes(&mut self, mesh: &Mesh, v: &[DVec2]) {
+        let nx = mesh.nodes[0];
+        let do_nothing = mesh.boundary.x == XBoundary::DoNothingLeft;
+        let inv = |i: usize, j: usize| {
+            let held = mesh.is_dirichlet(i, j) || (do_nothing && i == 0 && v[mesh.idx(i, j)].x > 0.0);
+            if held { 0.0 } else { 1.0 / mesh.mass(i, j) }
+        };
+        let key = (mesh.h, mesh.nodes, mesh.boundary.x, mesh.boundary.periodic_y);
+        if self.mass_key != Some(key) {
+            self.inv_mass.resize(mesh.len(), 0.0);
+            self.inv_mass
+                .par_chunks_mut(nx)
+                .with_min_len(rows_per_task(nx))
+                .enumerate()
+                .for_each(|(j, row)| {
+                    for (i, o) in row.iter_mut().enumerate() {
+                        *o = inv(i, j);
+                    }
+                });
+            self.mass_key = Some(key);
+        } else if do_nothing {
+            for (j, row) in self.inv_mass.chunks_mut(nx).enumerate() {
+                row[0] = inv(0, j);
+            }
+        }
+    }
+
+    /// Per triangle: V at the centroid and V·∇u.
+    fn slopes(tri: &mut Vec<[DVec2; 2]>, mesh: &Mesh, v: &[DVec2], u: &[DVec2]) {
         let inv_h = 1.0 / mesh.h;
         let third = 1.0 / 3.0;
-        let u = &self.cur;
-        mesh.per_triangle(&mut self.tri, |[a, b, c, d]| {
+        mesh.per_triangle(tri, |[a, b, c, d]| {
             let vl = (v[a] + v[b] + v[c]) * third;
             let vu = (v[a] + v[c] + v[d]) * third;
             [

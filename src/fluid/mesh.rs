@@ -214,21 +214,31 @@ impl Mesh {
         f: impl Fn([usize; 4]) -> [T; 2] + Sync,
     ) {
         let [cx, cy] = self.cells;
-        let [nx, ny] = self.nodes;
         out.resize(2 * cx * cy, T::default());
         out.par_chunks_mut(2 * cx)
             .with_min_len(rows_per_task(2 * cx))
             .enumerate()
             .for_each(|(sj, row)| {
-                // a square's far corner wraps only on a periodic seam
-                let (r0, r1) = (sj * nx, if sj + 1 == ny { 0 } else { (sj + 1) * nx });
-                for si in 0..cx {
-                    let i1 = if si + 1 == nx { 0 } else { si + 1 };
-                    let [l, u] = f([r0 + si, r0 + i1, r1 + i1, r1 + si]);
+                self.squares_of_row(sj, |si, corners| {
+                    let [l, u] = f(corners);
                     row[2 * si] = l;
                     row[2 * si + 1] = u;
-                }
+                })
             });
+    }
+
+    /// Calls `f(si, corners)` for each square of row `sj`, in order, with
+    /// the node indices [A(i,j), B(i+1,j), C(i+1,j+1), D(i,j+1)].
+    #[inline]
+    fn squares_of_row(&self, sj: usize, mut f: impl FnMut(usize, [usize; 4])) {
+        let cx = self.cells[0];
+        let [nx, ny] = self.nodes;
+        // a square's far corner wraps only on a periodic seam
+        let (r0, r1) = (sj * nx, if sj + 1 == ny { 0 } else { (sj + 1) * nx });
+        for si in 0..cx {
+            let i1 = if si + 1 == nx { 0 } else { si + 1 };
+            f(si, [r0 + si, r0 + i1, r1 + i1, r1 + si]);
+        }
     }
 
     /// Gathers per-triangle values onto the fine nodes, in parallel by rows:
@@ -562,15 +572,20 @@ impl Mesh {
         });
     }
 
-    /// ‖∇u‖² = Σ_T |T| |∇u_T|² over both components [m²/s²]. `tri` is scratch.
-    pub fn gradient_norm_sq(&self, u: &[DVec2], tri: &mut Vec<f64>) -> f64 {
-        // |T| |∇u|² = (h²/2) |Δ|²/h² = |Δ|²/2 with Δ the nodal differences
-        self.per_triangle(tri, |[a, b, c, d]| {
-            [
-                0.5 * ((u[b] - u[a]).length_squared() + (u[c] - u[b]).length_squared()),
-                0.5 * ((u[c] - u[d]).length_squared() + (u[d] - u[a]).length_squared()),
-            ]
-        });
-        tri.iter().sum()
+    /// ‖∇u‖² = Σ_T |T| |∇u_T|² over both components [m²/s²], summed in
+    /// one fixed order (square by square, lower then upper triangle): the
+    /// same for any thread count.
+    pub fn gradient_norm_sq(&self, u: &[DVec2]) -> f64 {
+        // |T| |∇u|² = (h²/2) |Δ|²/h² = |Δ|²/2 with Δ the nodal differences.
+        // One pass without a per-triangle buffer: the sum is sequential
+        // anyway, and it starts from −0, as `Iterator::sum` does.
+        let mut sum = -0.0;
+        for sj in 0..self.cells[1] {
+            self.squares_of_row(sj, |_, [a, b, c, d]| {
+                sum += 0.5 * ((u[b] - u[a]).length_squared() + (u[c] - u[b]).length_squared());
+                sum += 0.5 * ((u[c] - u[d]).length_squared() + (u[d] - u[a]).length_squared());
+            });
+        }
+        sum
     }
 }

@@ -93,7 +93,6 @@ pub struct StokesSolver {
     pz: Vec<f64>,
     /// The pressure of the previous solve (for the linear extrapolation guess).
     p_prev: Vec<f64>,
-    tri: Vec<f64>,
     fine: Vec<f64>,
     inv_coarse_mass: Vec<f64>,
     /// H⁻¹ e_c on the whole grid, for the `Green` multiplier preconditioner.
@@ -140,7 +139,6 @@ impl StokesSolver {
             sw: vec![0.0; nc],
             pz: Vec::new(),
             p_prev: Vec::new(),
-            tri: Vec::new(),
             fine: Vec::new(),
             inv_coarse_mass,
             column: Vec::new(),
@@ -278,7 +276,7 @@ impl StokesSolver {
             m.max(b.velocity.length() + b.omega.abs() * b.reach())
         });
         let entry = (!bodies.is_empty())
-            .then(|| flow_scales(mesh, u, body_speed, &mut self.tri))
+            .then(|| flow_scales(mesh, u, body_speed))
             .filter(|(grad, speed)| *grad > 0.0 || *speed > 0.0);
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
         let (m, s) = (alpha * mesh.h * mesh.h, nu);
@@ -324,7 +322,7 @@ impl StokesSolver {
             blocks.push(BodyBlock::new(b, u, precond));
         }
 
-        let (grad, speed) = flow_scales(mesh, u, body_speed, &mut self.tri);
+        let (grad, speed) = flow_scales(mesh, u, body_speed);
         let (grad, speed) = match entry {
             Some((g, v)) => (grad.min(g), speed.min(v)),
             None => (grad, speed),
@@ -519,9 +517,9 @@ impl StokesSolver {
 
 /// (‖∇u‖, the largest of |u| and `body_speed`): the scales the one-shot
 /// solve's residuals are measured against.
-fn flow_scales(mesh: &Mesh, u: &[DVec2], body_speed: f64, tri: &mut Vec<f64>) -> (f64, f64) {
+fn flow_scales(mesh: &Mesh, u: &[DVec2], body_speed: f64) -> (f64, f64) {
     let speed = u.iter().fold(body_speed, |m, x| m.max(x.length()));
-    (mesh.gradient_norm_sq(u, tri).sqrt(), speed)
+    (mesh.gradient_norm_sq(u).sqrt(), speed)
 }
 
 /// Solves `(αM + νA) u = rhs` at the velocity unknowns, one component at a
