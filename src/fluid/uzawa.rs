@@ -533,17 +533,33 @@ pub fn solve_velocity(
 ) {
     let (start, n, _) = mesh.velocity_unknowns();
     comp.resize(n[0] * n[1], 0.0);
-    for c in 0..2 {
+    // the component is picked by a closure, monomorphised per component,
+    // not by index: `DVec2[c]` checks c at every node and keeps the copies
+    // from vectorising
+    fn gather(
+        mesh: &Mesh,
+        (start, n): ([usize; 2], [usize; 2]),
+        rhs: &[DVec2],
+        comp: &mut [f64],
+        pick: impl Fn(&DVec2) -> f64 + Sync,
+    ) {
         comp.par_chunks_mut(n[0])
             .with_min_len(rows_per_task(n[0]))
             .enumerate()
             .for_each(|(j, row)| {
                 let first = mesh.idx(start[0], start[1] + j);
                 for (o, v) in row.iter_mut().zip(&rhs[first..first + n[0]]) {
-                    *o = v[c];
+                    *o = pick(v);
                 }
             });
-        solver.solve(comp);
+    }
+    fn scatter(
+        mesh: &Mesh,
+        (start, n): ([usize; 2], [usize; 2]),
+        comp: &[f64],
+        u: &mut [DVec2],
+        put: impl Fn(&mut DVec2, f64) + Sync,
+    ) {
         u.par_chunks_mut(mesh.nodes[0])
             .with_min_len(rows_per_task(mesh.nodes[0]))
             .enumerate()
@@ -552,10 +568,17 @@ pub fn solve_velocity(
             .for_each(|(j, row)| {
                 let src = &comp[(j - start[1]) * n[0]..(j - start[1] + 1) * n[0]];
                 for (o, v) in row[start[0]..start[0] + n[0]].iter_mut().zip(src) {
-                    o[c] = *v;
+                    put(o, *v);
                 }
             });
     }
+    let at = (start, n);
+    gather(mesh, at, rhs, comp, |v| v.x);
+    solver.solve(comp);
+    scatter(mesh, at, comp, u, |o, v| o.x = v);
+    gather(mesh, at, rhs, comp, |v| v.y);
+    solver.solve(comp);
+    scatter(mesh, at, comp, u, |o, v| o.y = v);
 }
 
 /// `column` = H⁻¹ e_c on the whole grid, H = αM + νA the velocity operator
