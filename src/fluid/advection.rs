@@ -92,7 +92,7 @@ impl Advection {
                 .with_min_len(PAR_ELEMS)
                 .zip(&self.acc)
                 .zip(&self.inv_mass)
-                .for_each(|((c, a), m)| *c = *c + *a * *m);
+                .for_each(|((c, a), m)| *c += *a * *m);
             return;
         }
         // u^{q−1} is first read at sub-step 1, after the swap below: `prev`
@@ -136,10 +136,16 @@ impl Advection {
         let nx = mesh.nodes[0];
         let do_nothing = mesh.boundary.x == XBoundary::DoNothingLeft;
         let inv = |i: usize, j: usize| {
-            let held = mesh.is_dirichlet(i, j) || (do_nothing && i == 0 && v[mesh.idx(i, j)].x > 0.0);
+            let held =
+                mesh.is_dirichlet(i, j) || (do_nothing && i == 0 && v[mesh.idx(i, j)].x > 0.0);
             if held { 0.0 } else { 1.0 / mesh.mass(i, j) }
         };
-        let key = (mesh.h, mesh.nodes, mesh.boundary.x, mesh.boundary.periodic_y);
+        let key = (
+            mesh.h,
+            mesh.nodes,
+            mesh.boundary.x,
+            mesh.boundary.periodic_y,
+        );
         if self.mass_key != Some(key) {
             self.inv_mass.resize(mesh.len(), 0.0);
             self.inv_mass
