@@ -213,6 +213,8 @@ pub fn jeffery_theta(t: f64) -> f64 {
 
 /// What one ellipse run gives.
 struct EllipseRow {
+    /// The periodic length L of the channel.
+    length: f64,
     h: f64,
     orbit: Orbit,
     /// |ω|max and |ω|min of the fit of ω(θ) (see [`fit_omega`]).
@@ -244,28 +246,59 @@ const HALF_ORBIT: f64 = 8.5;
 /// [`HALF_ORBIT`] in steps of `jeffery_ellipse.ron` (Δt = 1e-3).
 const HALF_ORBIT_STEPS: u64 = 8500;
 
-/// The ellipse 0.1 × 0.05 from θ0 = π/4, at h = 1/128 through one orbit and
-/// at h = 1/192 through half an orbit ([`HALF_ORBIT`]: with the `Green`
-/// multiplier preconditioner about 0.5 s a step, 118 Uzawa iterations over
-/// the first 100 steps; 5 s and 330 with `Local`); the h = 1/128 run is also measured over its
-/// first half, like for like. `--quick`: 1/32 and 1/64, half an orbit. Each
-/// run is a run folder under the output folder, checkpointed: rerunning the
-/// validation continues unfinished runs instead of starting over.
+/// The ellipse 0.1 × 0.05 from θ0 = π/4 in the seed's periodic length
+/// L = 2, at h = 1/128 through one orbit and at h = 1/192 through half an
+/// orbit ([`HALF_ORBIT`]: with the `Green` multiplier preconditioner about
+/// 0.5 s a step, 118 Uzawa iterations over the first 100 steps; 5 s and 330
+/// with `Local`), the h = 1/128 run also measured over its first half, like
+/// for like; and in L = 4 at 1/64 and 1/128 through half an orbit (folders
+/// `L4_h64`, `L4_h128`): with L = 2 = H the periodic images turn the
+/// ellipse faster as it lies along the flow (|ω|min), as they slow the
+/// circle, and the reference has none. `--quick`: L = 2 at 1/32 and 1/64
+/// and L = 4 at 1/32, half an orbit. Each run is a run folder under the
+/// output folder, checkpointed: rerunning the validation continues
+/// unfinished runs instead of starting over.
 pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
-    // (h, whether the run covers half an orbit)
-    let (runs, stop): (&[(f64, bool)], f64) = if opts.quick {
-        (&[(1.0 / 32.0, true), (1.0 / 64.0, true)], HALF_ORBIT)
+    // (periodic length L, h, whether the run covers half an orbit)
+    let runs: &[(f64, f64, bool)] = if opts.quick {
+        &[
+            (2.0, 1.0 / 32.0, true),
+            (2.0, 1.0 / 64.0, true),
+            (4.0, 1.0 / 32.0, true),
+        ]
     } else {
-        (&[(1.0 / 128.0, false), (1.0 / 192.0, true)], 16.0)
+        &[
+            (2.0, 1.0 / 128.0, false),
+            (2.0, 1.0 / 192.0, true),
+            (4.0, 1.0 / 64.0, true),
+            (4.0, 1.0 / 128.0, true),
+        ]
     };
     let (mut rows, mut plotted) = (Vec::new(), Vec::new());
-    for &(h, half) in runs {
-        let dir = opts.out.join(format!("h{:.0}", 1.0 / h));
-        // Debug formatting writes 16.0 as `16.0`, as the override was typed when
-        // the h = 1/128 run of the validation was started by hand; the
-        // half-orbit run at 1/192 keeps that scenario and ends at a step limit
-        let sets = vec![format!("domain.h={h:?}"), format!("time.stop={stop:?}")];
-        let limit = (half && !opts.quick).then_some(HALF_ORBIT_STEPS);
+    for &(length, h, half) in runs {
+        let (dir, sets, limit) = if length == 2.0 {
+            // the scenario's own domain. Debug formatting writes 16.0 as
+            // `16.0`, as the override was typed when the h = 1/128 run of
+            // the validation was started by hand; the half-orbit run at
+            // 1/192 keeps that scenario and ends at a step limit
+            let stop = if opts.quick { HALF_ORBIT } else { 16.0 };
+            let sets = vec![format!("domain.h={h:?}"), format!("time.stop={stop:?}")];
+            let limit = (half && !opts.quick).then_some(HALF_ORBIT_STEPS);
+            (opts.out.join(format!("h{:.0}", 1.0 / h)), sets, limit)
+        } else {
+            // the overrides of the runs first made by hand (VALIDATION.md),
+            // whose folders this validation continues or reads back; no
+            // frames (the L = 2 runs show the same orbit)
+            let sets = vec![
+                format!("domain.h={h:?}"),
+                format!("domain.size=({length:?}, 2.0)"),
+                format!("bodies[0].centre=({:?}, 1.0)", length / 2.0),
+                format!("time.stop={HALF_ORBIT:?}"),
+                "outputs.png=None".to_string(),
+            ];
+            let dir = opts.out.join(format!("L{length:.0}_h{:.0}", 1.0 / h));
+            (dir, sets, None)
+        };
         let t0 = Instant::now();
         let Some(sim) = run_folder_to(opts, &dir, "jeffery_ellipse", &sets, limit, registry)?
         else {
@@ -281,9 +314,9 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         .collect();
         let seconds = t0.elapsed().as_secs_f64();
         let orbit = if half { Orbit::Half } else { Orbit::Full };
-        let row = ellipse_row(h, &sim, history.clone(), seconds, orbit);
+        let row = ellipse_row((length, h), &sim, history.clone(), seconds, orbit);
         eprintln!(
-            "jeffery_ellipse h = 1/{:.0}: |omega| max {:.5}, min {:.5} (fit; raw {:.5}, {:.5}), period {}, {:.0} iterations/step",
+            "jeffery_ellipse L = {length}, h = 1/{:.0}: |omega| max {:.5}, min {:.5} (fit; raw {:.5}, {:.5}), period {}, {:.0} iterations/step",
             1.0 / h,
             row.max_omega,
             row.min_omega,
@@ -296,7 +329,7 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         rows.push(row);
         if !half {
             let first: Vec<_> = history.into_iter().filter(|s| s.0 <= HALF_ORBIT).collect();
-            let mut first_half = ellipse_row(h, &sim, first, seconds, Orbit::FirstHalf);
+            let mut first_half = ellipse_row((length, h), &sim, first, seconds, Orbit::FirstHalf);
             first_half.steps = HALF_ORBIT_STEPS.min(sim.res.clock.step);
             rows.push(first_half);
         }
@@ -378,7 +411,7 @@ pub fn fitted_extremes(samples: &[(f64, f64)]) -> (f64, f64, f64) {
 }
 
 fn ellipse_row(
-    h: f64,
+    (length, h): (f64, f64),
     sim: &Simulation,
     history: Vec<(f64, f64, f64)>,
     seconds: f64,
@@ -411,6 +444,7 @@ fn ellipse_row(
             .then(|| (t0 + (t1 - t0) * (a - target) / (a - b)) * std::f64::consts::TAU / turn)
     });
     EllipseRow {
+        length,
         h,
         orbit,
         max_omega,
@@ -442,9 +476,11 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
              centred ellipse is symmetric under the half turn, so the second half repeats the first).\n\
              |ω|max and |ω|min are those of a least-squares fit of ω(θ) by 1, cos 2θ, sin 2θ, cos 4θ, sin 4θ: as the\n\
              body turns over the fixed grid, ω jitters about the smooth orbit (rms about the fit: `noise`), and the\n\
-             raw extremes (in brackets) carry that noise.\n\n"
+             raw extremes (in brackets) carry that noise. L is the channel's periodic length: the seed's 2 (= H),\n\
+             and 4, where the ellipse's periodic images are twice as far (the reference has none).\n\n"
         ),
         &[
+            ("L", "length"),
             ("h", "h"),
             ("orbit", "orbit"),
             ("steps", "steps"),
@@ -467,6 +503,7 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
             None => ("not reached".into(), "–".into()),
         };
         t.row(&[
+            cell(r.length, r.length),
             cell(format!("1/{:.0}", 1.0 / r.h), r.h),
             cell(r.orbit.label(), r.orbit.label()),
             cell(r.steps, r.steps),
@@ -532,13 +569,17 @@ fn plot_ellipse(path: &Path, rows: &[&EllipseRow]) -> Result<(), String> {
         .map_err(e)?
         .label("Jeffery, unbounded")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-    let colors = [RED, BLUE, GREEN];
+    let colors = [RED, BLUE, GREEN, MAGENTA, CYAN];
     for (k, r) in rows.iter().enumerate() {
         let c = colors[k % colors.len()];
         chart
             .draw_series(LineSeries::new(r.history.iter().map(|s| (s.0, s.1)), c))
             .map_err(e)?
-            .label(format!("cellflow, h = 1/{:.0}", 1.0 / r.h))
+            .label(format!(
+                "cellflow, L = {}, h = 1/{:.0}",
+                r.length,
+                1.0 / r.h
+            ))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
     }
     super::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
