@@ -179,3 +179,56 @@ impl Advection {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fluid::boundary::{Boundary, Flow};
+
+    /// The held-node mask is kept between calls, and on a do-nothing end
+    /// only its column is redone: a velocity whose inflow part of that end
+    /// changes from call to call must advect exactly as with a fresh
+    /// `Advection` each time (bit for bit: the same arithmetic), in one
+    /// sub-step and in several.
+    #[test]
+    fn the_kept_held_node_mask_follows_a_do_nothing_end() {
+        let b = Boundary {
+            x: XBoundary::DoNothingLeft,
+            periodic_y: false,
+            flow: Flow::Rest,
+            body_force: DVec2::ZERO,
+        };
+        let mesh = Mesh::new(1.0 / 16.0, [16, 8], b);
+        let field = |k: usize, s: f64| {
+            let (i, j) = ((k % mesh.nodes[0]) as f64, (k / mesh.nodes[0]) as f64);
+            DVec2::new((0.7 * j + s).sin() + 0.1 * i, (0.3 * i - s).cos())
+        };
+        let mut kept = Advection::default();
+        let mut counts = Vec::new();
+        for (call, s) in [0.0, 1.5, 3.0, 4.5].into_iter().enumerate() {
+            // the sign of v.x on the left end flips with s
+            let v: Vec<DVec2> = (0..mesh.len()).map(|k| field(k, s)).collect();
+            let u0: Vec<DVec2> = (0..mesh.len()).map(|k| field(k, 2.0 * s + 0.4)).collect();
+            for dt in [0.004, 0.2] {
+                let (q, _) = Advection::substeps(&mesh, &v, dt, 0.5);
+                counts.push(q);
+                let (mut a, mut b) = (u0.clone(), u0.clone());
+                kept.advect(&mesh, &mut a, &v, dt, q);
+                Advection::default().advect(&mesh, &mut b, &v, dt, q);
+                assert!(
+                    a.iter()
+                        .zip(&b)
+                        .all(|(x, y)| x.x.to_bits() == y.x.to_bits()
+                            && x.y.to_bits() == y.y.to_bits()),
+                    "call {call}, dt = {dt} ({q} sub-steps): the kept mask advects differently"
+                );
+                assert!(a != u0, "call {call}, dt = {dt}: nothing moved");
+            }
+        }
+        // both paths: one sub-step in place, and the general loop
+        assert!(
+            counts.contains(&1) && counts.iter().any(|q| *q > 1),
+            "sub-steps {counts:?}"
+        );
+    }
+}
