@@ -97,6 +97,12 @@ pub struct StokesSolver {
     inv_coarse_mass: Vec<f64>,
     /// H⁻¹ e_c on the whole grid, for the `Green` multiplier preconditioner.
     column: Vec<f64>,
+    /// The Dirichlet nodes, and A g of their values g (zero elsewhere): the
+    /// lift of the boundary values into the right-hand side, with the bits
+    /// of the g it was computed from (None: not yet computed).
+    dirichlet: Vec<usize>,
+    lift: Vec<DVec2>,
+    lift_of: Option<Vec<[u64; 2]>>,
     /// Each body's (in order) last `Green` factorisation and the geometry
     /// it is of (`None` inside: that geometry's S₀ was not positive definite).
     green_cache: Vec<Option<GreenCached>>,
@@ -124,6 +130,9 @@ impl StokesSolver {
             })
             .collect();
         let (nf, nc) = (mesh.len(), mesh.coarse_len());
+        let dirichlet = (0..nf)
+            .filter(|&k| mesh.is_dirichlet(k % mesh.nodes[0], k / mesh.nodes[0]))
+            .collect();
         StokesSolver {
             alpha,
             nu,
@@ -142,6 +151,9 @@ impl StokesSolver {
             fine: Vec::new(),
             inv_coarse_mass,
             column: Vec::new(),
+            dirichlet,
+            lift: vec![DVec2::ZERO; nf],
+            lift_of: None,
             green_cache: Vec::new(),
             mesh,
         }
@@ -229,25 +241,39 @@ impl StokesSolver {
                     *o = (u[k] * alpha + f[k]) * mesh.mass(i, j);
                 }
             });
-        self.ubar
-            .par_chunks_mut(mesh.nodes[0])
-            .with_min_len(rows_per_task(mesh.nodes[0]))
-            .enumerate()
-            .for_each(|(j, row)| {
-                for (i, g) in row.iter_mut().enumerate() {
-                    *g = if mesh.is_dirichlet(i, j) {
-                        u[mesh.idx(i, j)]
-                    } else {
-                        DVec2::ZERO
-                    };
-                }
-            });
-        mesh.stiffness(&self.ubar, &mut self.grad);
+        // A g is kept while the Dirichlet values are the same to the bit
+        // (a steady boundary: walls, an undisturbed profile at the ends)
+        let bits = |v: DVec2| [v.x.to_bits(), v.y.to_bits()];
+        let same = self.lift_of.as_ref().is_some_and(|of| {
+            of.len() == self.dirichlet.len()
+                && self
+                    .dirichlet
+                    .iter()
+                    .zip(of)
+                    .all(|(&k, b)| bits(u[k]) == *b)
+        });
+        if !same {
+            self.ubar
+                .par_chunks_mut(mesh.nodes[0])
+                .with_min_len(rows_per_task(mesh.nodes[0]))
+                .enumerate()
+                .for_each(|(j, row)| {
+                    for (i, g) in row.iter_mut().enumerate() {
+                        *g = if mesh.is_dirichlet(i, j) {
+                            u[mesh.idx(i, j)]
+                        } else {
+                            DVec2::ZERO
+                        };
+                    }
+                });
+            mesh.stiffness(&self.ubar, &mut self.lift);
+            self.lift_of = Some(self.dirichlet.iter().map(|&k| bits(u[k])).collect());
+        }
         let nu = self.nu;
         self.rhs
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
-            .zip(&self.grad)
+            .zip(&self.lift)
             .for_each(|(r, a)| *r -= *a * nu);
 
         // u = H⁻¹ (F + Bᵀp + Cᵀλ); bodies move by their momentum balance
