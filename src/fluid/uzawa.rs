@@ -707,3 +707,57 @@ impl BodyBlock {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fluid::boundary::{Boundary, Flow, XBoundary};
+
+    /// The lift of the Dirichlet values is kept while they are the same to
+    /// the bit: a solver that solved with other wall and end values before
+    /// must solve exactly as a fresh one (bit for bit, the same arithmetic),
+    /// and keeping it with unchanged values must too.
+    #[test]
+    fn the_kept_dirichlet_lift_follows_the_boundary_values() {
+        let b = Boundary {
+            x: XBoundary::Dirichlet,
+            periodic_y: false,
+            flow: Flow::Rest,
+            body_force: DVec2::ZERO,
+        };
+        let mesh = Mesh::new(1.0 / 16.0, [24, 12], b);
+        let (alpha, nu) = (50.0, 1.0);
+        // no pressure extrapolation: the kept solver's history would differ
+        let settings = SolverSettings {
+            extrapolate: false,
+            ..SolverSettings::default()
+        };
+        let field = |s: f64| -> Vec<DVec2> {
+            (0..mesh.len())
+                .map(|k| {
+                    let (i, j) = ((k % mesh.nodes[0]) as f64, (k / mesh.nodes[0]) as f64);
+                    DVec2::new((0.3 * j + s).sin(), 0.2 * (0.5 * i - s).cos())
+                })
+                .collect()
+        };
+        let f = field(0.7);
+        let mut kept = StokesSolver::new(mesh.clone(), alpha, nu);
+        // the boundary values of s = 0, 1, 1 (unchanged), 2
+        for (call, s) in [0.0, 1.0, 1.0, 2.0].into_iter().enumerate() {
+            let u0 = field(s);
+            let (mut u1, mut p1) = (u0.clone(), vec![0.0; mesh.coarse_len()]);
+            let (mut u2, mut p2) = (u0.clone(), vec![0.0; mesh.coarse_len()]);
+            kept.solve(&mut u1, &mut p1, &f, &settings);
+            StokesSolver::new(mesh.clone(), alpha, nu).solve(&mut u2, &mut p2, &f, &settings);
+            let same = u1
+                .iter()
+                .zip(&u2)
+                .all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits())
+                && p1.iter().zip(&p2).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(
+                same,
+                "call {call} (s = {s}): the kept lift solves differently"
+            );
+        }
+    }
+}
