@@ -316,8 +316,17 @@ impl Settled {
             ),
             cell("", self.psi_lo),
             cell("", self.psi_hi),
-            cell(format!("{ref_psi:.2}"), ref_psi),
-            cell(format!("{:+.2}", self.psi - ref_psi), ""),
+            // no reference ψ (the nearly circular cell): a dash, not NaN
+            if ref_psi.is_nan() {
+                cell("–", ref_psi)
+            } else {
+                cell(format!("{ref_psi:.2}"), ref_psi)
+            },
+            if ref_psi.is_nan() {
+                cell("–", "")
+            } else {
+                cell(format!("{:+.2}", self.psi - ref_psi), "")
+            },
         ]
     }
 }

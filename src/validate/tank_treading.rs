@@ -141,8 +141,13 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         };
         let row = analyse(case, s, dt, &dir, &sim)?;
         let (rp, rv) = reference(s);
+        let rp = if rp.is_nan() {
+            "none".to_string()
+        } else {
+            format!("{rp:.2}")
+        };
         eprintln!(
-            "tank_treading case {case}, s* = {s}, dt = {dt:e} ms: psi = {:.2} deg [{:.2}, {:.2}] (reference {rp:.2}), v_tt = {:.3} (reference {rv:.3}), Ca = {:.2}, {:.1} strain units{}, max strain {:.2e}, {:.0} steps/s",
+            "tank_treading case {case}, s* = {s}, dt = {dt:e} ms: psi = {:.2} deg [{:.2}, {:.2}] (reference {rp}), v_tt = {:.3} (reference {rv:.3}), Ca = {:.2}, {:.1} strain units{}, max strain {:.2e}, {:.0} steps/s",
             row.settled.psi,
             row.settled.psi_lo,
             row.settled.psi_hi,
