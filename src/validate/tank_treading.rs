@@ -16,7 +16,10 @@
 //! `II_s0.70`), case II for s* = 0.6, 0.8, 0.9 and the nearly circular 0.99
 //! (which should turn like the rigid cylinder, v_tt/(γ̇R0/2) = 0.511),
 //! cases I and III at s* = 0.7, then cases I and III at the other s*. The
-//! plot shows the runs at Δt = 2e-5 ms, the seed-Δt run as a cross.
+//! plot shows the runs at Δt = 2e-5 ms, the seed-Δt run as a cross. Under
+//! the table: the Δt check and, for each s* that case II and another case
+//! have both finished, how closely the other case follows case II
+//! ([`case_agreement`]).
 //! `--quick` is the coarse tier of `tests/tank_treading.rs`: h = 0.25 µm, a
 //! 20 µm window, Δt = 4e-5 ms, 4 strain units, case II at s* = 0.7.
 
@@ -109,6 +112,8 @@ struct Row {
     min_wall_gap: f64,
     steps_per_second: f64,
     seconds: f64,
+    /// The run folder.
+    dir: std::path::PathBuf,
 }
 
 pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> {
@@ -190,6 +195,7 @@ fn analyse(
             .map_or(f64::NAN, |x| x.last),
         steps_per_second: sim.res.clock.step as f64 / sim.wall_seconds.max(1e-9),
         seconds: sim.wall_seconds,
+        dir: dir.to_path_buf(),
     })
 }
 
@@ -259,7 +265,65 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
             100.0 * (a.settled.vtt / b.settled.vtt - 1.0)
         ));
     }
+    for line in case_agreement(rows)? {
+        eprintln!("tank_treading: {line}");
+        t.md.push_str(&format!("\n{line}\n"));
+    }
     t.write(dir, "tank_treading")
+}
+
+/// Cases I and III against case II at the same s* and Δt: the largest
+/// differences of ψ and v_tt over the outputs the two runs share (the same
+/// times: every 1000 steps from step 0), and of their settled means.
+///
+/// The cases differ only at the window's ends, 36 µm or more from the
+/// cell. Along a channel a Stokes disturbance decays like e^(−4.21 x/H)
+/// (the slowest Papkovich–Fadle mode), so what an end does reaches the
+/// cell and comes back weakened by e^(−2 · 4.21 · 36/7) ≈ 1e-19: the three
+/// cases are one problem up to the fluid solver's tolerance, and should
+/// agree to 1e-6° and 1e-6 γ̇R0/2 (the bound `tests/tank_treading.rs`
+/// asserts on a coarse grid in a 40 µm window).
+fn case_agreement(rows: &[Row]) -> Result<Vec<String>, String> {
+    let mut lines = Vec::new();
+    for r in rows.iter().filter(|r| r.case != "II") {
+        let Some(base) = rows
+            .iter()
+            .find(|b| b.case == "II" && b.s == r.s && b.dt == r.dt)
+        else {
+            continue;
+        };
+        let cols = ["t", "angle", "tt_velocity"];
+        let read = |d: &Path| read_columns(&d.join("cells.csv"), Some(("cell", "0")), &cols);
+        let (a, b) = (read(&r.dir)?, read(&base.dir)?);
+        let shared: Vec<(&Vec<f64>, &Vec<f64>)> =
+            a.iter().zip(&b).take_while(|(x, y)| x[0] == y[0]).collect();
+        let worst = |k: usize| {
+            shared
+                .iter()
+                .map(|(x, y)| (x[k] - y[k]).abs())
+                .fold(0.0, f64::max)
+        };
+        // the history holds the same rows of cells.csv, as (strain, ψ)
+        let to = shared
+            .len()
+            .checked_sub(1)
+            .map_or(0.0, |i| r.settled.history[i].0);
+        lines.push(format!(
+            "Case {} against II, s* = {}, Δt = {:e} ms: over their {} shared outputs (to {:.2} strain units) \
+             max |Δψ| = {:.1e}°, max |Δv_tt| = {:.1e} γ̇R0/2; settled ψ differ by {:+.1e}°, v_tt by {:+.1e} \
+             (stated agreement: 1e-6° and 1e-6).",
+            r.case,
+            r.s,
+            r.dt,
+            shared.len(),
+            to,
+            worst(1).to_degrees(),
+            worst(2),
+            r.settled.psi - base.settled.psi,
+            r.settled.vtt - base.settled.vtt,
+        ));
+    }
+    Ok(lines)
 }
 
 /// ψ and v_tt against s* (Fig. 3.4) for each case beside the reference, and
@@ -368,4 +432,96 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         &series,
     )?;
     root.present().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A finished run's row: case `case` at s* = 0.7 in folder `dir`, with
+    /// settled ψ `psi` and v_tt `vtt` and a history of `outputs` samples.
+    fn row(case: &'static str, dir: &Path, psi: f64, vtt: f64, outputs: usize) -> Row {
+        Row {
+            case,
+            s: 0.7,
+            dt: FULL_DT,
+            ca: 0.25,
+            settled: Settled {
+                strain: 1.0,
+                steady: true,
+                from: 0.0,
+                psi,
+                psi_lo: psi,
+                psi_hi: psi,
+                vtt,
+                max_strain: 0.0,
+                history: (0..outputs).map(|i| (0.5 * i as f64, psi)).collect(),
+            },
+            area_error: 0.0,
+            min_wall_gap: 0.0,
+            steps_per_second: 1.0,
+            seconds: 1.0,
+            dir: dir.to_path_buf(),
+        }
+    }
+
+    /// The agreement of case III with case II is taken over the outputs at
+    /// the same times (up to the first that differs; another cell's rows
+    /// are left out), as the largest differences of ψ and v_tt, beside the
+    /// difference of the settled means; a case without a case-II run at its
+    /// s* and Δt gets no line.
+    #[test]
+    fn case_agreement_compares_the_shared_outputs_with_case_two() {
+        let root = std::env::temp_dir().join(format!("cellflow-tt-agree-{}", std::process::id()));
+        let (two, three) = (root.join("II"), root.join("III"));
+        let write = |dir: &Path, rows: &[(f64, u32, f64, f64)]| {
+            std::fs::create_dir_all(dir).unwrap();
+            let mut text = String::from("t,cell,angle,tt_velocity\n");
+            for (t, c, a, v) in rows {
+                text.push_str(&format!("{t},{c},{a},{v}\n"));
+            }
+            std::fs::write(dir.join("cells.csv"), text).unwrap();
+        };
+        write(
+            &two,
+            &[
+                (0.0, 0, 0.0, -0.6),
+                (0.0, 1, 9.0, 9.0),
+                (1.0, 0, 0.1, -0.55),
+                (2.0, 0, 0.2, -0.5),
+                (3.0, 0, 0.3, -0.5),
+            ],
+        );
+        write(
+            &three,
+            &[
+                (0.0, 0, 0.0, -0.6),
+                (1.0, 0, 0.101, -0.55),
+                (2.0, 0, 0.198, -0.5001),
+                (2.5, 0, 5.0, 5.0),
+            ],
+        );
+        let rows = [
+            row("II", &two, 11.0, 0.5, 4),
+            row("III", &three, 11.5, 0.49, 4),
+        ];
+        let lines = case_agreement(&rows).unwrap();
+        std::fs::remove_dir_all(&root).unwrap();
+        // three shared outputs, to t = 2 (strain 1.0 in the history); the
+        // largest differences are 0.002 rad at t = 2 and 1e-4 there
+        assert_eq!(
+            lines,
+            [format!(
+                "Case III against II, s* = 0.7, Δt = 2e-5 ms: over their 3 shared outputs (to 1.00 strain units) \
+                 max |Δψ| = {:.1e}°, max |Δv_tt| = 1.0e-4 γ̇R0/2; settled ψ differ by +5.0e-1°, v_tt by -1.0e-2 \
+                 (stated agreement: 1e-6° and 1e-6).",
+                0.002_f64.to_degrees()
+            )]
+        );
+        // no case-II run at the other case's s*: no line, no file read
+        let mut other = row("III", &root.join("gone"), 11.0, 0.5, 4);
+        other.s = 0.8;
+        let lone = [row("II", &root.join("gone"), 11.0, 0.5, 4), other];
+        assert!(case_agreement(&lone).unwrap().is_empty());
+    }
 }
