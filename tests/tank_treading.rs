@@ -2,7 +2,9 @@
 //! 0.7) tank-treading in shear between walls, 2R0/H = 0.8, boundary case II
 //! (Dirichlet ends), on a grid twice as coarse (h = 0.25 µm) in a 20 µm
 //! window, Δt = 4e-5 ms (half its stable limit there: 8e-5 runs, 1.6e-4
-//! blows up), for 3 strain units.
+//! blows up), for 3 strain units; and on the same grid, the seed's three
+//! boundary cases against each other over the first eighth of a strain
+//! unit.
 
 use cellflow::prelude::*;
 
