@@ -334,7 +334,9 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     let (top, bottom) = root.split_vertically(450);
     let (left, right) = top.split_horizontally(700);
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-    let cases = [("I", RED), ("II", BLUE), ("III", GREEN)];
+    // the cases agree to far below a dot's size: drawn in turn, each smaller
+    // than the last, so that coinciding dots show as rings
+    let cases = [("I", RED, 7), ("II", BLUE, 5), ("III", GREEN, 3)];
     let panels: [(&_, &str, std::ops::Range<f64>, &str, usize); 2] = [
         (
             &left,
@@ -373,7 +375,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                 .label("rigid cylinder")
                 .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
         }
-        for (case, c) in cases {
+        for (case, c, size) in cases {
             let mine: Vec<&Row> = rows
                 .iter()
                 .filter(|r| r.case == case && r.dt == rows[0].dt)
@@ -395,11 +397,11 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             chart
                 .draw_series(
                     mine.iter()
-                        .map(|r| Circle::new((r.s, value(r)), 4, c.filled())),
+                        .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
                 )
                 .map_err(e)?
                 .label(format!("cellflow case {case}"))
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+                .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
         }
         // the runs at another Δt (the seed's): crosses
         let other: Vec<&Row> = rows.iter().filter(|r| r.dt != rows[0].dt).collect();
@@ -426,7 +428,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         .collect();
     super::histories(
         &bottom,
-        "ψ over time",
+        "ψ over time (the boundary cases at one s* lie on one line)",
         0.0..40.0,
         ("strain γ̇t", "ψ [deg]"),
         &series,
