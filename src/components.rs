@@ -17,28 +17,28 @@ pub struct ParticleId(pub u32);
 /// Elastic constants of a membrane, SI (energies per unit thickness, so N).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Material {
-    /// k_l [N], eq. 3.2.6
+    /// k_l \[N\], eq. 3.2.6
     pub stretch_stiffness: f64,
-    /// k_b [N], eq. 3.2.7
+    /// k_b \[N\], eq. 3.2.7
     pub bending_stiffness: f64,
-    /// k_s [N], eq. 3.2.9
+    /// k_s \[N\], eq. 3.2.9
     pub area_stiffness: f64,
 }
 
 /// A closed membrane: N nodes counter-clockwise, a spring between consecutive nodes.
 #[derive(Clone, Debug)]
 pub struct Membrane {
-    /// Node positions [m], lab frame.
+    /// Node positions \[m\], lab frame.
     pub positions: Vec<DVec2>,
     /// Node velocities [m/s], set by the velocity stage (interpolation or drag).
     pub velocities: Vec<DVec2>,
     /// Force accumulators [N/m]: zeroed by `ClearForces`, added to by force systems.
     pub forces: Vec<DVec2>,
-    /// l0 [m]: one rest length for every spring, the side of the initial N-gon.
+    /// l0 \[m\]: one rest length for every spring, the side of the initial N-gon.
     pub rest_length: f64,
-    /// se [m²]: the target enclosed area, s*·πR0².
+    /// se \[m²\]: the target enclosed area, s*·πR0².
     pub target_area: f64,
-    /// R0 [m]: radius of the initial circle.
+    /// R0 \[m\]: radius of the initial circle.
     pub radius: f64,
     pub material: Material,
 }
@@ -214,9 +214,9 @@ pub struct RigidParticle {
     pub shape: ParticleShape,
     /// The shape for distance queries (body frame).
     pub collider: Collider,
-    /// G [m]
+    /// G \[m\]
     pub centre: DVec2,
-    /// θ [rad]
+    /// θ \[rad\]
     pub angle: f64,
     /// V [m/s]
     pub velocity: DVec2,
@@ -226,7 +226,7 @@ pub struct RigidParticle {
     pub density: f64,
     /// Fr [N/m]: non-hydrodynamic force (repulsion reactions), zeroed each step.
     pub force: DVec2,
-    /// Tr [N]: its torque about G, counter-clockwise positive.
+    /// Tr \[N\]: its torque about G, counter-clockwise positive.
     pub torque: f64,
 }
 
@@ -261,7 +261,7 @@ impl RigidParticle {
 pub enum Follow {
     /// The centroid of a cell (SPEC §9: a single cell in a long channel).
     Cell(CellId),
-    /// A flat interface moving right at `speed` [m/s], at `start` [m] (lab
+    /// A flat interface moving right at `speed` \[m/s\], at `start` \[m\] (lab
     /// frame) at t = 0.
     Interface { speed: f64, start: f64 },
 }
@@ -273,6 +273,6 @@ pub enum Follow {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct DomainShifter {
     pub follow: Follow,
-    /// x of the followed position minus the window's left edge at t = 0 [m].
+    /// x of the followed position minus the window's left edge at t = 0 \[m\].
     pub anchor: f64,
 }

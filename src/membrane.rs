@@ -209,7 +209,7 @@ pub fn rest_length(n: usize, radius: f64) -> f64 {
 /// A generated rest shape and how it was obtained.
 #[derive(Clone, Debug, Serialize)]
 pub struct RestShape {
-    /// Node positions about the centroid, long axis along x [m].
+    /// Node positions about the centroid, long axis along x \[m\].
     #[serde(skip)]
     pub nodes: Vec<DVec2>,
     pub rest_length: f64,
@@ -355,9 +355,9 @@ impl ShapeCache {
 pub struct CellDiagnostics {
     pub cx: f64,
     pub cy: f64,
-    /// Principal-axis inclination [rad], (−π/2, π/2].
+    /// Principal-axis inclination \[rad\], (−π/2, π/2].
     pub angle: f64,
-    /// The seed's farthest-node inclination [rad].
+    /// The seed's farthest-node inclination \[rad\].
     pub angle_far: f64,
     /// Tank-treading velocity: [m/s], or scaled by γ̇R0/2 when a shear rate is defined.
     pub tt_velocity: f64,

@@ -11,26 +11,26 @@ use crate::fluid::FluidGrid;
 /// Simulated time.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Clock {
-    /// t [s]
+    /// t \[s\]
     pub time: f64,
     /// Steps taken.
     pub step: u64,
-    /// Δt [s]
+    /// Δt \[s\]
     pub dt: f64,
 }
 
 /// The computational window: a rectangle `[origin, origin + size]` on a grid of spacing h.
 #[derive(Clone, Debug, Serialize)]
 pub struct Domain {
-    /// L × H [m]
+    /// L × H \[m\]
     pub size: DVec2,
-    /// h [m]: the fine (velocity) grid spacing.
+    /// h \[m\]: the fine (velocity) grid spacing.
     pub h: f64,
     /// Grid cells per direction (size / h).
     pub cells: [usize; 2],
     /// Periodic in x, in y.
     pub periodic: [bool; 2],
-    /// Lower-left corner in the lab frame [m]; moves when the window shifts.
+    /// Lower-left corner in the lab frame \[m\]; moves when the window shifts.
     pub origin: DVec2,
     /// Columns the window has shifted by.
     pub shifts: u64,

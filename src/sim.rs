@@ -47,7 +47,7 @@ pub struct Simulation {
     pub res: Resources,
     pub pipeline: Pipeline,
     pub setup: Setup,
-    /// Wall time spent in `step` [s].
+    /// Wall time spent in `step` \[s\].
     pub wall_seconds: f64,
 }
 

@@ -3,13 +3,13 @@
 //! Γ_s = k_s/2 · ((s − se)/se)², s by the shoelace formula,
 //! ∂s/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1}) (SPEC §3, eq. 3.2.9).
 //!
-//! The total energy of all cells is recorded in the counter `energy.area` [N].
+//! The total energy of all cells is recorded in the counter `energy.area` \[N\].
 //!
 //! Reads: Membrane.positions, target_area, material. Writes: Membrane.forces (+=).
 
 use crate::prelude::*;
 
-/// Adds −∂Γ_s/∂r to `forces` and returns Γ_s [N].
+/// Adds −∂Γ_s/∂r to `forces` and returns Γ_s \[N\].
 pub fn area_penalty(
     positions: &[DVec2],
     target_area: f64,

@@ -4,7 +4,7 @@
 //! a = r_i − r_{i−1} and b = r_{i+1} − r_i, with
 //! tan(θ/2) = (a×b)/(|a||b| + a·b) (SPEC §3, eq. 3.2.7).
 //!
-//! The total energy of all cells is recorded in the counter `energy.bending` [N].
+//! The total energy of all cells is recorded in the counter `energy.bending` \[N\].
 //!
 //! Reads: Membrane.positions, material. Writes: Membrane.forces (+=).
 
@@ -15,7 +15,7 @@ fn cross(a: DVec2, b: DVec2) -> f64 {
     a.x * b.y - a.y * b.x
 }
 
-/// Adds −∂E_b/∂r to `forces` and returns E_b [N].
+/// Adds −∂E_b/∂r to `forces` and returns E_b \[N\].
 pub fn bending_force(positions: &[DVec2], stiffness: f64, forces: &mut [DVec2]) -> f64 {
     let n = positions.len();
     let mut energy = 0.0;

@@ -24,7 +24,7 @@
 //! scales u.
 //!
 //! Columns per width, e.g. for 4 µm: `phi_4um, nu_ratio_4um, k_ratio_4um,
-//! u_4um` (u [m/s] is left NaN at t = 0), after `x_interface` [m].
+//! u_4um` (u \[m/s\] is left NaN at t = 0), after `x_interface` \[m\].
 //!
 //! Reads: Membrane positions, the domain, the clock, Params. Writes: the
 //! `interface` series.
@@ -35,13 +35,13 @@ use crate::prelude::*;
 #[derive(Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Hematocrit {
-    /// Sample widths w behind the interface [m].
+    /// Sample widths w behind the interface \[m\].
     pub widths: Vec<f64>,
     /// φm, the maximum hematocrit of ν_eff = ν/(1 − φ/φm)².
     pub max_hematocrit: f64,
     /// σ [N/m] of Washburn's coefficient a.
     pub surface_tension: f64,
-    /// θc [rad] of Washburn's coefficient a.
+    /// θc \[rad\] of Washburn's coefficient a.
     pub contact_angle: f64,
 }
 

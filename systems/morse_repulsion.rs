@@ -37,14 +37,14 @@ use parry::shape::{Segment, SegmentPointLocation};
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MorseRepulsion {
-    /// k_r [force]: the well depth (seed: 1e-9).
+    /// k_r \[force\]: the well depth (seed: 1e-9).
     #[serde(alias = "kr")]
     pub strength: f64,
     /// β [1/length]: the steepness. The seed writes the exponent without β,
     /// in micrometres: β = 1/µm is the default.
     #[serde(alias = "beta")]
     pub steepness: f64,
-    /// d0 [length]: the range; 0 (the default) means 2h.
+    /// d0 \[length\]: the range; 0 (the default) means 2h.
     #[serde(alias = "d0")]
     pub range: f64,
     /// Repel nodes from the walls.

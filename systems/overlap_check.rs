@@ -7,7 +7,7 @@
 //!   worst over the run, 0 when nothing ever overlapped);
 //! - `OverlapCheck.nodes_beyond_ends`, when x is not periodic: the nodes
 //!   outside the window's ends (past an interface that bounds it, say);
-//! - `OverlapCheck.min_particle_gap`, `.min_wall_gap` [m]: the smallest
+//! - `OverlapCheck.min_particle_gap`, `.min_wall_gap` \[m\]: the smallest
 //!   signed distance of any node from a particle's surface and from a wall
 //!   so far (`last`; negative inside), absent without particles or walls.
 //!

@@ -2,13 +2,13 @@
 //!
 //! E_l = k_l/2 · Σ_i ((l_i − l0)/l0)², l_i = |r_{i+1} − r_i| (SPEC §3, eq. 3.2.6).
 //!
-//! The total energy of all cells is recorded in the counter `energy.spring` [N].
+//! The total energy of all cells is recorded in the counter `energy.spring` \[N\].
 //!
 //! Reads: Membrane.positions, rest_length, material. Writes: Membrane.forces (+=).
 
 use crate::prelude::*;
 
-/// Adds −∂E_l/∂r to `forces` and returns E_l [N].
+/// Adds −∂E_l/∂r to `forces` and returns E_l \[N\].
 pub fn spring_force(
     positions: &[DVec2],
     rest_length: f64,

@@ -22,15 +22,15 @@ use crate::prelude::*;
 #[derive(Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SteadyState {
-    /// Window length [s]; 0 means one strain unit, 1/γ̇.
+    /// Window length \[s\]; 0 means one strain unit, 1/γ̇.
     pub window: f64,
     /// How many consecutive window means must agree.
     pub windows: usize,
-    /// Largest spread of the window means of ψ [rad].
+    /// Largest spread of the window means of ψ \[rad\].
     pub angle_tolerance: f64,
     /// Largest spread of the window means of v_tt, relative to their mean magnitude.
     pub velocity_tolerance: f64,
-    /// Do not stop before this time [s] (the start-up transient).
+    /// Do not stop before this time \[s\] (the start-up transient).
     pub min_time: f64,
     #[serde(skip)]
     length: f64,

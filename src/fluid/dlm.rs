@@ -52,10 +52,10 @@
 //! | case | steps | `Local` | `Green` |
 //! |---|---|---|---|
 //! | ellipse, h = 1/64 | 300 | 36.1 (5.6 s) [36.5] | 8.7 (1.9 s) [9.1] |
-//! | ellipse, h = 1/128 | 100 | 227 (50 s) [232] | 34.6 (9.5 s) [35.8] |
+//! | ellipse, h = 1/128 | 100 | 227 (50 s) \[232\] | 34.6 (9.5 s) \[35.8\] |
 //! | ellipse, h = 1/192 | 100 | 330 | 118 (74 s) |
 //! | circle a = 0.15, h = 1/128 | 200 | 22.7 (14.6 s) [25.3] | 3.0 (5.7 s) [25.3: over the cap below, so `Local`] |
-//! | compound vesicle, Poiseuille | 200 | 87 (30 s) [107] | 37 (17 s) [47.5] |
+//! | compound vesicle, Poiseuille | 200 | 87 (30 s) \[107\] | 37 (17 s) \[47.5\] |
 //! | circle a = 0.25, h = 1/128 | 100 | 71.3 (22.5 s) | 11.5 (76.3 s) |
 //!
 //! The last row (3 160 points, `Green` forced for the measurement) is the
@@ -114,7 +114,7 @@ pub enum MultiplierPreconditioner {
 /// One rigid body in a (quasi-)Stokes solve.
 #[derive(Clone, Debug)]
 pub struct RigidBody {
-    /// G [m]
+    /// G \[m\]
     pub centre: DVec2,
     /// Mp = ρs |P| [kg/m]
     pub mass: f64,
@@ -125,10 +125,10 @@ pub struct RigidBody {
     /// ωⁿ on entry, ωⁿ⁺¹ on return [rad/s].
     pub omega: f64,
     /// The non-hydrodynamic force (repulsion; (1 − ρf/ρs) Mp g for a heavy
-    /// particle) [N/m] and its torque about G [N].
+    /// particle) \[N/m\] and its torque about G \[N\].
     pub force: DVec2,
     pub torque: f64,
-    /// Collocation points x_k [m].
+    /// Collocation points x_k \[m\].
     pub points: Vec<DVec2>,
     /// λ_k [N/m]: the force each point applies to the fluid.
     pub lambda: Vec<DVec2>,

@@ -14,7 +14,7 @@ pub struct FluidGrid {
     pub velocity: Vec<DVec2>,
     /// f [N/m³]: the force density spread onto the nodes.
     pub force: Vec<DVec2>,
-    /// p [Pa] at the coarse nodes (empty without a fluid solve).
+    /// p \[Pa\] at the coarse nodes (empty without a fluid solve).
     pub pressure: Vec<f64>,
     /// Coarse nodes stored per direction ([0, 0] without a fluid solve).
     pub pressure_nodes: [usize; 2],

@@ -60,7 +60,7 @@ fn step_up(i: usize, n: usize, periodic: bool) -> Option<usize> {
 /// The grid, its boundary conditions and the FE operators on it.
 #[derive(Clone, Debug)]
 pub struct Mesh {
-    /// h [m]: the fine (velocity) spacing.
+    /// h \[m\]: the fine (velocity) spacing.
     pub h: f64,
     /// Fine grid cells per direction (both even).
     pub cells: [usize; 2],
@@ -150,7 +150,7 @@ impl Mesh {
         }
     }
 
-    /// Lumped mass of fine node (i, j) [m²].
+    /// Lumped mass of fine node (i, j) \[m²\].
     #[inline]
     pub fn mass(&self, i: usize, j: usize) -> f64 {
         let p = self.periodic();
@@ -160,7 +160,7 @@ impl Mesh {
             * Self::weight(j, self.cells[1], p[1])
     }
 
-    /// Lumped pressure mass of coarse node (I, J) [m²].
+    /// Lumped pressure mass of coarse node (I, J) \[m²\].
     #[inline]
     pub fn coarse_mass(&self, i: usize, j: usize) -> f64 {
         let p = self.periodic();
@@ -331,7 +331,7 @@ impl Mesh {
         self.restrict(fine, out);
     }
 
-    /// Bᵀ q: the fine-node vectors ∫ q ∇·φ_a [m], the gradient term of the
+    /// Bᵀ q: the fine-node vectors ∫ q ∇·φ_a \[m\], the gradient term of the
     /// momentum equation. `fine` is scratch.
     ///
     /// With Q the fine values of q (prolonged), at a node with all six

@@ -1,6 +1,6 @@
 //! The grid-fluid resource and its finite-element solvers (SPEC §6, §7, Appendix A).
 //!
-//! - [`grid`]: the resource — velocity and force density on the fine grid
+//! - `grid`: the resource — velocity and force density on the fine grid
 //!   T_h (row-major, `j * nx + i`; a periodic direction stores its seam
 //!   once, a walled one both boundary nodes), pressure on T_2h.
 //! - [`boundary`]: boundary conditions and the undisturbed flow.

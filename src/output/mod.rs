@@ -60,7 +60,7 @@ pub trait Writer {
     }
 }
 
-/// Wall time between checkpoints when the scenario sets no schedule [s].
+/// Wall time between checkpoints when the scenario sets no schedule \[s\].
 pub const CHECKPOINT_WALL_SECONDS: f64 = 600.0;
 
 struct Scheduled {

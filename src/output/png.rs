@@ -99,7 +99,7 @@ pub fn scale_bar_length(span: f64) -> f64 {
         .unwrap_or(p)
 }
 
-/// Formats a length [m] with a readable unit.
+/// Formats a length \[m\] with a readable unit.
 pub fn format_length(x: f64) -> String {
     if x >= 1e-3 {
         format!("{} mm", x * 1e3)

@@ -24,11 +24,11 @@ pub struct RunStatus {
     /// process holds the folder's `run.lock`.
     pub status: String,
     pub steps: u64,
-    /// [s]
+    /// \[s\]
     pub time: f64,
-    /// The scenario's stop time [s], if any.
+    /// The scenario's stop time \[s\], if any.
     pub stop: Option<f64>,
-    /// Wall time spent stepping, over all of the run's processes [s].
+    /// Wall time spent stepping, over all of the run's processes \[s\].
     pub wall_time: f64,
     pub steps_per_second: f64,
     /// Seconds since summary.json (or manifest.json) was last written.

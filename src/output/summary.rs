@@ -70,9 +70,9 @@ pub struct Summary<'a> {
     pub scenario: &'a str,
     pub status: &'a Status,
     pub steps: u64,
-    /// [s]
+    /// \[s\]
     pub simulated_time: f64,
-    /// Wall time spent stepping [s].
+    /// Wall time spent stepping \[s\].
     pub wall_time: f64,
     pub steps_per_second: f64,
     pub timing: Vec<TimingRow>,

@@ -78,7 +78,7 @@ impl FluidModel {
 pub struct CellSetup {
     pub material_name: String,
     pub material: Material,
-    /// R0 [m]
+    /// R0 \[m\]
     pub radius: f64,
     pub nodes: usize,
     pub swelling_ratio: f64,
@@ -86,7 +86,7 @@ pub struct CellSetup {
     pub angle: f64,
     /// How the rest shape was generated.
     pub rest_shape: RestShape,
-    /// Node positions in the lab frame [m].
+    /// Node positions in the lab frame \[m\].
     #[serde(skip)]
     pub positions: Vec<DVec2>,
 }
@@ -110,9 +110,9 @@ pub enum Body {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum Schedule {
     Steps(u64),
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     Time(f64),
-    /// At these simulated times [s], ascending: the step ending at or
+    /// At these simulated times \[s\], ascending: the step ending at or
     /// first after each.
     Times(Vec<f64>),
 }
@@ -149,9 +149,9 @@ pub struct OutputsSetup {
 
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct TimeSetup {
-    /// Δt [s]
+    /// Δt \[s\]
     pub dt: f64,
-    /// Stop time [s].
+    /// Stop time \[s\].
     pub stop: Option<f64>,
     pub max_steps: Option<u64>,
 }
@@ -192,7 +192,7 @@ pub struct Setup {
     pub time: TimeSetup,
     pub outputs: OutputsSetup,
     pub nan_check: bool,
-    /// Stability estimates: name → largest stable Δt [s].
+    /// Stability estimates: name → largest stable Δt \[s\].
     pub stability: BTreeMap<String, f64>,
 }
 

@@ -1,7 +1,7 @@
 //! The scenario file format, as written (file units). See `scenarios/README.md`.
 //!
 //! Every struct rejects unknown fields. Values carry the file's units; they are
-//! converted to SI once, in [`super::resolve`].
+//! converted to SI once, in `super::resolve`.
 
 use std::collections::BTreeMap;
 
@@ -55,14 +55,14 @@ pub struct ScenarioFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSpec {
-    /// L × H [length]
+    /// L × H \[length\]
     pub size: DVec2,
-    /// Grid spacing h [length]; L/h and H/h must be whole numbers.
+    /// Grid spacing h \[length\]; L/h and H/h must be whole numbers.
     pub h: f64,
     /// Periodic in (x, y); a non-periodic direction has walls.
     #[serde(default)]
     pub periodic: (bool, bool),
-    /// Lower-left corner [length].
+    /// Lower-left corner \[length\].
     #[serde(default)]
     pub origin: DVec2,
 }
@@ -90,12 +90,12 @@ pub enum FluidSpec {
     /// No fluid solve: each membrane node moves at its force divided by `drag`
     /// (overdamped, free-draining dynamics). The grid stays at rest.
     FreeDraining {
-        /// γ [viscosity]: drag per unit length, node velocity = force / γ.
+        /// γ \[viscosity\]: drag per unit length, node velocity = force / γ.
         drag: f64,
     },
     /// Steady Stokes each step (SPEC §7a without particles): −µΔu + ∇p = f, ∇·u = 0.
     Stokes {
-        /// µ [viscosity]
+        /// µ \[viscosity\]
         #[serde(alias = "mu")]
         viscosity: f64,
         #[serde(default)]
@@ -108,10 +108,10 @@ pub enum FluidSpec {
     /// Navier–Stokes by the Lie scheme of SPEC §7b: advection (wave-like
     /// equation method), then a quasi-Stokes problem.
     NavierStokes {
-        /// ρ [density]
+        /// ρ \[density\]
         #[serde(alias = "rho")]
         density: f64,
-        /// µ [viscosity]
+        /// µ \[viscosity\]
         #[serde(alias = "mu")]
         viscosity: f64,
         #[serde(default)]
@@ -133,26 +133,26 @@ pub enum FlowSpec {
     Rest,
     /// u = γ̇ (y − H/2): walls at ∓γ̇H/2.
     Shear {
-        /// γ̇ [rate]
+        /// γ̇ \[rate\]
         rate: f64,
     },
     /// u = 4U y(H − y)/H², walls at rest; driven by a body force 8µU/H² when
     /// x is periodic, by the Dirichlet ends otherwise.
     Poiseuille {
-        /// U [velocity], the centre-line speed.
+        /// U \[velocity\], the centre-line speed.
         centre_speed: f64,
     },
     /// u = U everywhere, the walls sliding at U: a plug flow that carries
     /// bodies without deforming them (tests of the moving window).
     Uniform {
-        /// U [velocity]
+        /// U \[velocity\]
         speed: f64,
     },
     /// A flat interface advancing at U: the right end moves the fluid at U,
     /// the walls are at rest (seed §3.3.2, with `left: DoNothing` and
     /// `window: FollowInterface`).
     Interface {
-        /// U [velocity]
+        /// U \[velocity\]
         speed: f64,
     },
 }
@@ -179,17 +179,17 @@ pub enum InitialSpec {
     Rest,
 }
 
-/// Membrane elastic constants [force]; the defaults are the seed's (SPEC §2).
+/// Membrane elastic constants \[force\]; the defaults are the seed's (SPEC §2).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
-    /// k_l [force], eq. 3.2.6
+    /// k_l \[force\], eq. 3.2.6
     #[serde(alias = "kl", default = "MaterialSpec::kl")]
     pub stretch_stiffness: f64,
-    /// k_b [force], eq. 3.2.7
+    /// k_b \[force\], eq. 3.2.7
     #[serde(alias = "kb", default = "MaterialSpec::kb")]
     pub bending_stiffness: f64,
-    /// k_s [force], eq. 3.2.9
+    /// k_s \[force\], eq. 3.2.9
     #[serde(alias = "ks", default = "MaterialSpec::ks")]
     pub area_stiffness: f64,
 }
@@ -239,7 +239,7 @@ pub enum BodySpec {
     Cell {
         /// A key of `materials`.
         material: String,
-        /// R0 [length]
+        /// R0 \[length\]
         radius: f64,
         /// N, the number of nodes (and springs).
         #[serde(default = "default_nodes")]
@@ -247,9 +247,9 @@ pub enum BodySpec {
         /// s* = se / (π R0²), in (0, 1].
         #[serde(alias = "s_star", default = "one")]
         swelling_ratio: f64,
-        /// Centroid [length].
+        /// Centroid \[length\].
         centre: DVec2,
-        /// Rotation of the rest shape [rad].
+        /// Rotation of the rest shape \[rad\].
         #[serde(default)]
         angle: f64,
         /// Initial deformation: the rest shape scaled by (sx, sy) along its
@@ -263,7 +263,7 @@ pub enum BodySpec {
     CompoundVesicle {
         /// A key of `materials`.
         material: String,
-        /// R0 [length]
+        /// R0 \[length\]
         radius: f64,
         #[serde(default = "default_nodes")]
         nodes: usize,
@@ -272,12 +272,12 @@ pub enum BodySpec {
         /// φ = particle area / enclosed area, in (0, 0.9).
         #[serde(alias = "phi")]
         filling_fraction: f64,
-        /// Centre of the vesicle and of its particle [length].
+        /// Centre of the vesicle and of its particle \[length\].
         centre: DVec2,
-        /// Rotation of the membrane's rest shape [rad].
+        /// Rotation of the membrane's rest shape \[rad\].
         #[serde(default)]
         angle: f64,
-        /// ρs [density] of the particle; 1000 kg/m³ when absent.
+        /// ρs \[density\] of the particle; 1000 kg/m³ when absent.
         #[serde(default)]
         particle_density: Option<f64>,
     },
@@ -289,13 +289,13 @@ pub enum BodySpec {
     /// placement on every machine.
     CellArray {
         material: String,
-        /// R0 [length]
+        /// R0 \[length\]
         radius: f64,
         #[serde(default = "default_nodes")]
         nodes: usize,
         #[serde(alias = "s_star", default = "one")]
         swelling_ratio: f64,
-        /// Lower-left and upper-right corners [length].
+        /// Lower-left and upper-right corners \[length\].
         region: (DVec2, DVec2),
         rows: usize,
         columns: usize,
@@ -305,7 +305,7 @@ pub enum BodySpec {
         /// Fraction of each slot's free margin a centre may move by, in [0, 1] (default 0.5).
         #[serde(default = "half")]
         jitter: f64,
-        /// Largest rotation of a cell [rad] (default 0.2).
+        /// Largest rotation of a cell \[rad\] (default 0.2).
         #[serde(default = "angle_jitter")]
         angle_jitter: f64,
         /// Seed of the draws (SplitMix64).
@@ -315,18 +315,18 @@ pub enum BodySpec {
     /// A rigid particle.
     Particle {
         shape: ShapeSpec,
-        /// G [length]
+        /// G \[length\]
         centre: DVec2,
-        /// θ [rad]
+        /// θ \[rad\]
         #[serde(default)]
         angle: f64,
-        /// ρs [density]; 1000 kg/m³ (water, plasma) when absent.
+        /// ρs \[density\]; 1000 kg/m³ (water, plasma) when absent.
         #[serde(default)]
         density: Option<f64>,
     },
 }
 
-/// A rigid particle's shape [length].
+/// A rigid particle's shape \[length\].
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum ShapeSpec {
@@ -338,9 +338,9 @@ pub enum ShapeSpec {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
-    /// Δt [time]
+    /// Δt \[time\]
     pub dt: f64,
-    /// Simulated time to stop at [time].
+    /// Simulated time to stop at \[time\].
     #[serde(default)]
     pub stop: Option<f64>,
     /// Steps to stop after.
@@ -352,9 +352,9 @@ pub struct TimeSpec {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 pub enum Every {
     Steps(u64),
-    /// Simulated time [time].
+    /// Simulated time \[time\].
     Time(f64),
-    /// At these simulated times [time], ascending (a frame at each of a
+    /// At these simulated times \[time\], ascending (a frame at each of a
     /// paper's figure times, say).
     Times(Vec<f64>),
 }

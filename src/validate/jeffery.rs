@@ -399,7 +399,7 @@ fn eval_fourier(c: &[f64; 5], th: f64) -> f64 {
     fourier(th).iter().zip(c).map(|(b, c)| b * c).sum()
 }
 
-/// The largest and smallest |ω| of the fit of ω(θ) to `samples` ([`fit_omega`],
+/// The largest and smallest |ω| of the fit of ω(θ) to `samples` (`fit_omega`,
 /// over a period of θ sampled 3600 times) and the rms of the samples about it.
 pub fn fitted_extremes(samples: &[(f64, f64)]) -> (f64, f64, f64) {
     let (c, noise) = fit_omega(samples);
