@@ -32,6 +32,15 @@
 //! });
 //! ```
 
+// `!(x > 0.0)` rejects NaN as well as the non-positive, on purpose, in the
+// checks of input and settings; the numerical kernels index their arrays as
+// the formulas do (the tridiagonal and FFT sweeps, the small dense solve).
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::nonminimal_bool,
+    clippy::needless_range_loop
+)]
+
 /// The source this binary was built from: the git commit, `-dirty` with
 /// uncommitted changes, or `unknown` (see `build.rs`). Run folders record
 /// it in manifest.json, with the build of each resume.

@@ -223,16 +223,15 @@ fn run(
     quiet: bool,
     registry: &Registry,
 ) -> ExitCode {
-    if let Some(n) = threads {
-        if n == 0
+    if let Some(n) = threads
+        && (n == 0
             || rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build_global()
-                .is_err()
-        {
-            eprintln!("error: --threads {n}: expected a thread count of at least 1");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+                .is_err())
+    {
+        eprintln!("error: --threads {n}: expected a thread count of at least 1");
+        return ExitCode::from(EXIT_BAD_INPUT);
     }
     let threads = rayon::current_num_threads();
     let (mut sim, mut outputs, dir) = match from {

@@ -207,10 +207,10 @@ impl Simulation {
         interrupt: &AtomicBool,
         observer: &mut dyn Observer,
     ) -> Result<Status, SimError> {
-        if let Some(o) = outputs.as_deref_mut() {
-            if !o.is_resumed() {
-                o.sample(self, true)?;
-            }
+        if let Some(o) = outputs.as_deref_mut()
+            && !o.is_resumed()
+        {
+            o.sample(self, true)?;
         }
         let mut status = Status::Done;
         while self.res.clock.step < total_steps {

@@ -129,7 +129,7 @@ impl System for OverlapCheck {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        if (ctx.res.clock.step + 1) % self.every != 0 {
+        if !(ctx.res.clock.step + 1).is_multiple_of(self.every) {
             return Ok(());
         }
         let particles: Vec<RigidParticle> = super::particles_mut(ctx.world)

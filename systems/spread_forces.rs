@@ -31,7 +31,7 @@ impl System for SpreadForces {
             .world
             .query_mut::<(&CellId, &Membrane)>()
             .into_iter()
-            .map(|(id, m)| (*id, &*m))
+            .map(|(id, m)| (*id, m))
             .collect();
         cells.sort_by_key(|(id, _)| *id);
         let (domain, grid) = (&ctx.res.domain, &ctx.res.fluid);

@@ -153,7 +153,7 @@ impl Quarter {
             let (a, b) = (x[k], x[n - k]);
             spec[k] = Complex::new(0.5 * (a * c + b * s), 0.5 * (a * s - b * c));
         }
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             // real in exact arithmetic (a = b, c = s)
             spec[n / 2].im = 0.0;
         }
@@ -537,7 +537,7 @@ impl Scratch {
                 Vec::new(),
             ),
             Transform::Sine(f, _) => (
-                vec![Complex::default(); (n + 1) / 2 + 1],
+                vec![Complex::default(); n.div_ceil(2) + 1],
                 vec![Complex::default(); f.get_scratch_len()],
                 vec![0.0; n + 1],
             ),
@@ -587,9 +587,10 @@ impl Scratch {
             *lo = sym + anti;
             *hi = sym - anti;
         }
-        if big % 2 == 0 {
+        if big.is_multiple_of(2) {
+            // j = N/2 pairs with itself: the antisymmetric part ½ (x_j − x_j) is 0
             let a = x[m];
-            upper[0] = w[m] * (a + a) - 0.5 * (a - a);
+            upper[0] = w[m] * (a + a);
         }
         f.process_with_scratch(y, &mut self.spec, &mut self.scratch)
             .expect("FFT buffer sizes are fixed at construction");
@@ -648,7 +649,7 @@ impl Scratch {
                     *z = Complex::new(c[2 * k], c[2 * k + 1]);
                 }
                 self.spec[0].im = 0.0;
-                if n % 2 == 0 {
+                if n.is_multiple_of(2) {
                     self.spec[n / 2].im = 0.0;
                 }
                 i.process_with_scratch(&mut self.spec, row, &mut self.scratch)

@@ -296,8 +296,12 @@ impl Mesh {
     ///
     /// The fine-node sums D_a = Σ_{T∋a} |T| (∇·u)_T / 3 are one stencil pass:
     /// at a node with all six triangles
+    ///
+    /// ```text
     /// D = (h/6) [2(u_{i+1,j} − u_{i−1,j}) + u_{i+1,j+1} − u_{i,j+1} + u_{i,j−1} − u_{i−1,j−1}]
     ///   + (h/6) [2(v_{i,j+1} − v_{i,j−1}) + v_{i+1,j+1} − v_{i+1,j} + v_{i−1,j} − v_{i−1,j−1}],
+    /// ```
+    ///
     /// elsewhere triangle by triangle; then the restriction to the coarse nodes.
     pub fn divergence(&self, u: &[DVec2], out: &mut [f64], fine: &mut Vec<f64>) {
         let h6 = self.h / 6.0;

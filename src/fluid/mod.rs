@@ -96,13 +96,13 @@ impl FluidSolve {
     pub fn follow_window(&mut self, domain: &crate::resources::Domain) -> usize {
         let columns = (domain.shifts - self.seen_shifts) as usize;
         self.seen_shifts = domain.shifts;
-        if columns > 0 {
-            if let Some(solver) = self.solver.as_mut() {
-                let coarse = solver.mesh.coarse;
-                let mut p = solver.pressure_history().to_vec();
-                shift_coarse_columns(&mut p, coarse, columns / 2);
-                solver.set_pressure_history(p);
-            }
+        if columns > 0
+            && let Some(solver) = self.solver.as_mut()
+        {
+            let coarse = solver.mesh.coarse;
+            let mut p = solver.pressure_history().to_vec();
+            shift_coarse_columns(&mut p, coarse, columns / 2);
+            solver.set_pressure_history(p);
         }
         columns
     }

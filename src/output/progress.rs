@@ -53,7 +53,7 @@ impl Observer for Progress {
         let c = &sim.res.clock;
         let rate = self.rate(c.step);
         if let Some(b) = &self.bar {
-            if c.step % 16 == 0 || c.step == total {
+            if c.step.is_multiple_of(16) || c.step == total {
                 b.set_position(c.step);
                 b.set_message(format!("t = {:.4e} s  {:.0} steps/s", c.time, rate));
             }

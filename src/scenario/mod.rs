@@ -122,7 +122,7 @@ impl Schedule {
     /// `dt` being the step.
     pub fn due(&self, step: u64, time: f64, dt: f64) -> bool {
         match *self {
-            Schedule::Steps(n) => step % n == 0,
+            Schedule::Steps(n) => step.is_multiple_of(n),
             // due when a multiple of `every` lies in (t − dt, t]
             Schedule::Time(every) => {
                 let k = (time / every + 1e-9).floor();
@@ -1257,7 +1257,8 @@ fn build_pipeline(
 ) -> Result<Pipeline, ScenarioError> {
     let sp = root().key("systems");
     // (name, params text, byte offset of the params text in the document)
-    let mut entries: Vec<(String, String, Option<(usize, FieldPath)>)> = Vec::new();
+    type Entry = (String, String, Option<(usize, FieldPath)>);
+    let mut entries: Vec<Entry> = Vec::new();
     if use_defaults {
         for name in default_systems(fluid) {
             entries.push((name.to_string(), "()".into(), None));

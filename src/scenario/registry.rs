@@ -149,10 +149,10 @@ fn defaults_of<T: Configurable>() -> String {
 fn scale(v: &mut serde_json::Value, f: f64) {
     match v {
         serde_json::Value::Number(n) => {
-            if let Some(x) = n.as_f64() {
-                if let Some(y) = serde_json::Number::from_f64(x * f) {
-                    *n = y;
-                }
+            if let Some(x) = n.as_f64()
+                && let Some(y) = serde_json::Number::from_f64(x * f)
+            {
+                *n = y;
             }
         }
         serde_json::Value::Array(a) => a.iter_mut().for_each(|x| scale(x, f)),
