@@ -89,8 +89,9 @@ enum Command {
         #[arg(long)]
         quick: bool,
         /// Run only this run folder of the case (e.g. II_s0.70); the others
-        /// that have ended are still tabulated. Lets several processes share
-        /// a case's runs.
+        /// that have ended are still tabulated, before the run starts. Lets
+        /// several processes share a case's runs. A name that is not one of
+        /// the case's folders is an error that lists them.
         #[arg(long, value_name = "FOLDER")]
         only: Option<String>,
         /// Worker threads [default: all cores].
@@ -166,18 +167,18 @@ fn main() -> ExitCode {
                     .num_threads(n)
                     .build_global();
             }
-            let opts = cellflow::validate::Options {
-                out: out.unwrap_or_else(|| {
-                    PathBuf::from("out/validate").join(if quick {
-                        format!("{case}-quick")
-                    } else {
-                        case.clone()
-                    })
-                }),
-                quick,
-                only,
-                interrupt: &INTERRUPT,
-            };
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("out/validate").join(if quick {
+                    format!("{case}-quick")
+                } else {
+                    case.clone()
+                })
+            });
+            let opts = cellflow::validate::Options::new(out, quick, only, &INTERRUPT);
+            if let Err(e) = cellflow::validate::check_only(&case, &opts, &registry) {
+                eprintln!("error: validate {case}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
             handle_ctrl_c();
             match cellflow::validate::run(&case, &opts, &registry) {
                 Ok(()) => {

@@ -267,6 +267,44 @@ fn validate_rejects_an_unknown_case() {
     }
 }
 
+/// `--only` names one of the case's run folders: another name is bad input
+/// (exit 2) that lists them, and nothing is run.
+#[test]
+fn validate_only_names_a_run_folder_of_the_case() {
+    let dir = temp_dir("validate_only");
+    let out = dir.to_str().unwrap();
+    let r = cellflow(&[
+        "validate",
+        "tank_treading",
+        "--quick",
+        "--only",
+        "nosuch",
+        "--out",
+        out,
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "stderr: {err}");
+    assert!(
+        err.contains("--only nosuch: case `tank_treading` --quick has no run folder of that name; its folders: II_s0.70"),
+        "stderr: {err}"
+    );
+    assert!(!dir.join("II_s0.70").exists(), "a run folder was made");
+    let r = cellflow(&[
+        "validate",
+        "jeffery_circle",
+        "--only",
+        "nosuch",
+        "--out",
+        out,
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "stderr: {err}");
+    assert!(
+        err.contains("case `jeffery_circle` has no run folders"),
+        "stderr: {err}"
+    );
+}
+
 /// `SteadyState` ends a run once the window means of every cell's
 /// inclination and tank-treading velocity agree: a cell barely moving over
 /// 2e-3 ms of a sheared channel is steady within 5° after its first three

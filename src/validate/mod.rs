@@ -108,11 +108,79 @@ pub struct Options {
     /// Set (by Ctrl-C) to stop the running run after its current step, with
     /// a checkpoint; the validation then ends with an error saying so.
     pub interrupt: &'static AtomicBool,
+    /// Run nothing: only read back the runs that have ended (the first
+    /// pass of [`check_only`]).
+    peek: bool,
+    /// The run folders the case went through, in order.
+    folders: std::cell::RefCell<Vec<String>>,
+}
+
+impl Options {
+    /// Options that run the case (all of it, or the folder `only`).
+    pub fn new(
+        out: PathBuf,
+        quick: bool,
+        only: Option<String>,
+        interrupt: &'static AtomicBool,
+    ) -> Self {
+        Options {
+            out,
+            quick,
+            only,
+            interrupt,
+            peek: false,
+            folders: Default::default(),
+        }
+    }
+}
+
+/// With `--only FOLDER`: a first pass over `case` that runs nothing, so
+/// that the table and plot list every run that has ended before FOLDER's
+/// run (hours, perhaps) begins, and an error naming the case's run folders
+/// if FOLDER is not one of them. Without `--only`, nothing.
+pub fn check_only(case: &str, opts: &Options, registry: &Registry) -> Result<(), String> {
+    let Some(only) = &opts.only else {
+        return Ok(());
+    };
+    if !CASES.contains(&case) {
+        return run(case, opts, registry);
+    }
+    let peek = Options {
+        peek: true,
+        ..Options::new(
+            opts.out.clone(),
+            opts.quick,
+            opts.only.clone(),
+            opts.interrupt,
+        )
+    };
+    run(case, &peek, registry)?;
+    let folders = peek.folders.into_inner();
+    if folders.contains(only) {
+        return Ok(());
+    }
+    Err(if folders.is_empty() {
+        format!("--only {only}: case `{case}` has no run folders")
+    } else {
+        format!(
+            "--only {only}: case `{case}`{} has no run folder of that name; its folders: {}",
+            if opts.quick { " --quick" } else { "" },
+            folders.join(", ")
+        )
+    })
 }
 
 /// Runs `case`, printing a line per run; the table and plot go to `opts.out`.
 pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String> {
     std::fs::create_dir_all(&opts.out).map_err(|e| format!("{}: {e}", opts.out.display()))?;
+    if case == "jeffery_circle" && opts.only.is_some() {
+        // its runs are minutes, in memory, with no folders to choose from
+        return if opts.peek {
+            Ok(())
+        } else {
+            Err("jeffery_circle has no run folders".into())
+        };
+    }
     match case {
         "jeffery_circle" => jeffery::circle(opts, registry),
         "jeffery_ellipse" => jeffery::ellipse(opts, registry),
@@ -507,12 +575,13 @@ fn run_folder_to(
             .ok()
             .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
             .is_some_and(|v| v["status"] == "done" || v["status"].get("stopped").is_some());
+    let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
+    opts.folders.borrow_mut().extend(folder.clone());
     if ended {
         let (sim, _) = crate::checkpoint::restore(dir, registry)?;
         return Ok(Some(sim));
     }
-    let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
-    if opts.only.is_some() && opts.only != folder {
+    if opts.peek || (opts.only.is_some() && opts.only != folder) {
         return Ok(None);
     }
     let (mut sim, mut outputs) = if resumable {
