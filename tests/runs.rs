@@ -273,35 +273,21 @@ fn validate_rejects_an_unknown_case() {
 fn validate_only_names_a_run_folder_of_the_case() {
     let dir = temp_dir("validate_only");
     let out = dir.to_str().unwrap();
-    let r = cellflow(&[
-        "validate",
-        "tank_treading",
-        "--quick",
-        "--only",
-        "nosuch",
-        "--out",
-        out,
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "stderr: {err}");
-    assert!(
-        err.contains("--only nosuch: case `tank_treading` --quick has no run folder of that name; its folders: II_s0.70"),
-        "stderr: {err}"
+    let refused = |case: &[&str], says: &str| {
+        let args = [case, &["--only", "nosuch", "--out", out]].concat();
+        let r = cellflow(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "stderr: {err}");
+        assert!(err.contains(says), "stderr: {err}");
+    };
+    refused(
+        &["validate", "tank_treading", "--quick"],
+        "--only nosuch: case `tank_treading` --quick has no run folder of that name; its folders: II_s0.70",
     );
     assert!(!dir.join("II_s0.70").exists(), "a run folder was made");
-    let r = cellflow(&[
-        "validate",
-        "jeffery_circle",
-        "--only",
-        "nosuch",
-        "--out",
-        out,
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "stderr: {err}");
-    assert!(
-        err.contains("case `jeffery_circle` has no run folders"),
-        "stderr: {err}"
+    refused(
+        &["validate", "jeffery_circle"],
+        "--only nosuch: case `jeffery_circle` has no run folders",
     );
 }
 
