@@ -170,7 +170,7 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
         };
         let row = analyse(spec.name, spec.against, &dir, &sim)?;
         let l8 = row.last.last().copied().unwrap_or([f64::NAN; 3]);
-        eprintln!(
+        opts.say(format_args!(
             "capillary {}: {:.2} ms, phi_8um {:.3}, nu_eff/nu {:.2}, K/K0 {:.3}, slug {} -> {} cells, max strain {:.2e}, overlaps {:?} in {} checks, {:.0} steps/s",
             row.name,
             row.t_end * 1e3,
@@ -183,7 +183,7 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
             row.overlap,
             row.checks,
             row.steps as f64 / row.seconds.max(1e-9),
-        );
+        ));
         rows.push(row);
         write_tables(&opts.out, &rows)?;
     }

@@ -77,7 +77,7 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
             };
             let row = analyse(s, phi, &dir, &sim)?;
             let r = reference(s, phi);
-            eprintln!(
+            opts.say(format_args!(
                 "compound_vesicle_shear s* = {s}, phi = {phi}: psi = {:.2} deg [{:.2}, {:.2}] (reference {:.2} at Ca = 10), v_tt = {:.3}, Omega/Gs = {:.3}, Ca = {:.1}, {:.1} strain units{}",
                 row.settled.psi,
                 row.settled.psi_lo,
@@ -88,7 +88,7 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
                 row.ca,
                 row.settled.strain,
                 if row.settled.steady { " (steady)" } else { "" }
-            );
+            ));
             rows.push(row);
             write_tables(&opts.out, &rows)?;
         }

@@ -99,7 +99,7 @@ pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
                         .map_or(0.0, |c| c.mean()),
                     seconds: t0.elapsed().as_secs_f64(),
                 };
-                eprintln!(
+                opts.say(format_args!(
                     "jeffery_circle L = {length}, h = 1/{:.0}, a = {a}: |omega|/(Gs/2) = {:.5} (reference {:.5}, {:+.2} %), {:.1} iterations/step, {:.0} s",
                     1.0 / h,
                     row.omega,
@@ -107,7 +107,7 @@ pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
                     100.0 * (row.omega / row.reference - 1.0),
                     row.iterations,
                     row.seconds
-                );
+                ));
                 rows.push(row);
                 write_circle_tables(&opts.out, &rows, window)?;
             }
@@ -315,7 +315,7 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         let seconds = t0.elapsed().as_secs_f64();
         let orbit = if half { Orbit::Half } else { Orbit::Full };
         let row = ellipse_row((length, h), &sim, history.clone(), seconds, orbit);
-        eprintln!(
+        opts.say(format_args!(
             "jeffery_ellipse L = {length}, h = 1/{:.0}: |omega| max {:.5}, min {:.5} (fit; raw {:.5}, {:.5}), period {}, {:.0} iterations/step",
             1.0 / h,
             row.max_omega,
@@ -325,7 +325,7 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
             row.period
                 .map_or("not reached".into(), |p| format!("{p:.4}")),
             row.iterations
-        );
+        ));
         rows.push(row);
         if !half {
             let first: Vec<_> = history.into_iter().filter(|s| s.0 <= HALF_ORBIT).collect();

@@ -132,6 +132,15 @@ impl Options {
             folders: Default::default(),
         }
     }
+
+    /// Prints a validation's line (a run's result, an agreement) to stderr;
+    /// the first pass of [`check_only`] says nothing, so that each line is
+    /// printed once.
+    pub fn say(&self, line: std::fmt::Arguments) {
+        if !self.peek {
+            eprintln!("{line}");
+        }
+    }
 }
 
 /// With `--only FOLDER`: a first pass over `case` that runs nothing, so

@@ -109,7 +109,7 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
             continue;
         };
         let row = analyse(phi, model, &dir, &sim)?;
-        eprintln!(
+        opts.say(format_args!(
             "compound_vesicle_poiseuille phi = {phi}, {}, after {:.2} ms (centre line 5 um): disk at {:.3} um ({:.3}-{:.3} over the last 2 ms; first within 0.5 um of the centre line at {}), membrane centroid at {:.3} um, disk heading {:.2} deg",
             model.label(),
             row.t_end * 1e3,
@@ -120,7 +120,7 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
                 .map_or("never".into(), |t| format!("{:.2} ms", t * 1e3)),
             row.cell_y,
             row.heading
-        );
+        ));
         rows.push(row);
         write_tables(&opts.out, &rows)?;
     }

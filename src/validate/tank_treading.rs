@@ -151,7 +151,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         } else {
             format!("{rp:.2}")
         };
-        eprintln!(
+        opts.say(format_args!(
             "tank_treading case {case}, s* = {s}, dt = {dt:e} ms: psi = {:.2} deg [{:.2}, {:.2}] (reference {rp}), v_tt = {:.3} (reference {rv:.3}), Ca = {:.2}, {:.1} strain units{}, max strain {:.2e}, {:.0} steps/s",
             row.settled.psi,
             row.settled.psi_lo,
@@ -162,9 +162,12 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
             if row.settled.steady { " (steady)" } else { "" },
             row.settled.max_strain,
             row.steps_per_second,
-        );
+        ));
         rows.push(row);
         write_table(&opts.out, &rows)?;
+    }
+    for line in case_agreement(&rows)? {
+        opts.say(format_args!("tank_treading: {line}"));
     }
     plot(&opts.out.join("tank_treading.png"), &rows)
 }
@@ -266,7 +269,6 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
         ));
     }
     for line in case_agreement(rows)? {
-        eprintln!("tank_treading: {line}");
         t.md.push_str(&format!("\n{line}\n"));
     }
     t.write(dir, "tank_treading")
