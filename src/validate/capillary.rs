@@ -185,7 +185,7 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
             row.steps as f64 / row.seconds.max(1e-9),
         ));
         rows.push(row);
-        write_tables(&opts.out, &rows)?;
+        opts.tabulate(|| write_tables(&opts.out, &rows))?;
     }
     if rows.is_empty() {
         return Ok(());

@@ -90,7 +90,7 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
                 if row.settled.steady { " (steady)" } else { "" }
             ));
             rows.push(row);
-            write_tables(&opts.out, &rows)?;
+            opts.tabulate(|| write_tables(&opts.out, &rows))?;
         }
     }
     plot(&opts.out.join("compound_vesicle_shear.png"), &rows)

@@ -334,7 +334,7 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
             rows.push(first_half);
         }
         plotted.push(rows.len() - 1 - usize::from(!half));
-        write_ellipse_tables(&opts.out, &rows)?;
+        opts.tabulate(|| write_ellipse_tables(&opts.out, &rows))?;
     }
     let plotted: Vec<&EllipseRow> = plotted.into_iter().map(|k| &rows[k]).collect();
     plot_ellipse(&opts.out.join("jeffery_ellipse.png"), &plotted)

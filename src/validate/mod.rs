@@ -113,6 +113,8 @@ pub struct Options {
     peek: bool,
     /// The run folders the case went through, in order.
     folders: std::cell::RefCell<Vec<String>>,
+    /// Whether the case has reached the folder `only` (see [`Options::tabulate`]).
+    reached_only: std::cell::Cell<bool>,
 }
 
 impl Options {
@@ -130,6 +132,21 @@ impl Options {
             interrupt,
             peek: false,
             folders: Default::default(),
+            reached_only: Default::default(),
+        }
+    }
+
+    /// Writes a case's tables with `write`, after each of its rows,
+    /// so that an interrupted validation leaves the rows it has. With
+    /// `--only`, the run's pass writes nothing before it has reached the
+    /// folder `only`: the rows up to there are only the ended runs before it
+    /// in the order, and the first pass of [`check_only`] has already
+    /// tabulated every ended run, those after it too.
+    pub fn tabulate(&self, write: impl FnOnce() -> Result<(), String>) -> Result<(), String> {
+        if self.peek || self.only.is_none() || self.reached_only.get() {
+            write()
+        } else {
+            Ok(())
         }
     }
 
@@ -586,6 +603,9 @@ fn run_folder_to(
             .is_some_and(|v| v["status"] == "done" || v["status"].get("stopped").is_some());
     let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
     opts.folders.borrow_mut().extend(folder.clone());
+    if opts.only.is_some() && opts.only == folder {
+        opts.reached_only.set(true);
+    }
     if ended {
         let (sim, _) = crate::checkpoint::restore(dir, registry)?;
         return Ok(Some(sim));

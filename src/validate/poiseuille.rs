@@ -122,7 +122,7 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
             row.heading
         ));
         rows.push(row);
-        write_tables(&opts.out, &rows)?;
+        opts.tabulate(|| write_tables(&opts.out, &rows))?;
     }
     plot(&opts.out.join("compound_vesicle_poiseuille.png"), &rows)
 }

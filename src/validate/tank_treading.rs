@@ -164,7 +164,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
             row.steps_per_second,
         ));
         rows.push(row);
-        write_table(&opts.out, &rows)?;
+        opts.tabulate(|| write_table(&opts.out, &rows))?;
     }
     for line in case_agreement(&rows)? {
         opts.say(format_args!("tank_treading: {line}"));
