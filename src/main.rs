@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
@@ -112,16 +112,19 @@ enum Command {
 static INTERRUPT: AtomicBool = AtomicBool::new(false);
 
 /// First Ctrl-C: stop after the current step with every output intact (and
-/// a checkpoint). A second one exits at once.
+/// a checkpoint). A second one, a second or more after the first, exits at
+/// once; one sooner is the same interrupt delivered twice (`timeout -s INT`
+/// signals the process and then its process group), not a second request.
 fn handle_ctrl_c() {
+    static FIRST: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
     let _ = ctrlc::set_handler(|| {
         INTERRUPT.store(true, Ordering::SeqCst);
-        if SIGNALS.fetch_add(1, Ordering::SeqCst) >= 1 {
+        let first = *FIRST.get_or_init(std::time::Instant::now);
+        if first.elapsed() >= std::time::Duration::from_secs(1) {
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
     });
 }
-static SIGNALS: AtomicUsize = AtomicUsize::new(0);
 
 fn main() -> ExitCode {
     let cli = Cli::parse();

@@ -122,15 +122,44 @@ fn csv_outputs_are_identical_for_one_and_two_threads() {
 
 #[test]
 fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
+    let text =
+        scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 100000000").replace("Steps(5)", "Steps(1)");
+    interrupt_and_check("interrupt", &text, 300, None);
+}
+
+/// `timeout -s INT` signals the process and then its process group: the
+/// same interrupt can arrive twice, moments apart, and must stop the run as
+/// one Ctrl-C does (a true second Ctrl-C, a second or more later, exits at
+/// once, leaving the last checkpoint). Here the two come 50 ms apart,
+/// during a step of a 1000 × 500 Navier–Stokes grid (0.7 s on the 2-core
+/// machine beside two runs; one 14 times faster would end it within the gap),
+/// so the second arrives while the first is being honoured. Tried with the
+/// handler that took any second signal for a second Ctrl-C, the run exits
+/// at once and its summary still says `running`.
+#[test]
+fn an_interrupt_delivered_twice_stops_the_run_as_one_does() {
+    let text = scenario(THREE_CELLS, "", "dt: 1e-5, max_steps: 100000000")
+        .replace("h: 0.25", "h: 0.02")
+        .replace(
+            "FreeDraining(drag: 1.0)",
+            "NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0))",
+        )
+        .replace("Steps(5)", "Steps(1)");
+    let gap = std::time::Duration::from_millis(50);
+    // the header and the first two samples (steps 0 and 1) of the three cells
+    interrupt_and_check("interrupt_twice", &text, 1 + 3 * 2, Some(gap));
+}
+
+/// Runs scenario `text`, sends SIGINT once cells.csv has `lines` lines (and
+/// again `again` later), and checks the clean stop: exit 130, summary
+/// `interrupted`, every row complete, the last sample (of the three cells)
+/// at the last step.
+fn interrupt_and_check(name: &str, text: &str, lines: usize, again: Option<std::time::Duration>) {
     use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
-    let dir = temp_dir("interrupt");
+    let dir = temp_dir(name);
     let f = dir.join("s.ron");
-    std::fs::write(
-        &f,
-        scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 100000000").replace("Steps(5)", "Steps(1)"),
-    )
-    .unwrap();
+    std::fs::write(&f, text).unwrap();
     let o = dir.join("out");
     let mut child = Command::new(env!("CARGO_BIN_EXE_cellflow"))
         .args([
@@ -145,18 +174,25 @@ fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
         .unwrap();
     let csv = o.join("cells.csv");
     let t0 = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 300 {
+    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < lines {
         assert!(
             t0.elapsed() < Duration::from_secs(60),
             "the run did not start"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    let kill = || {
+        let sent = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+    };
+    kill();
+    if let Some(gap) = again {
+        std::thread::sleep(gap);
+        kill();
+    }
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     let summary: serde_json::Value =
