@@ -113,8 +113,6 @@ pub struct Options {
     peek: bool,
     /// The run folders the case went through, in order.
     folders: std::cell::RefCell<Vec<String>>,
-    /// Whether the case has reached the folder `only` (see [`Options::tabulate`]).
-    reached_only: std::cell::Cell<bool>,
 }
 
 impl Options {
@@ -132,7 +130,6 @@ impl Options {
             interrupt,
             peek: false,
             folders: Default::default(),
-            reached_only: Default::default(),
         }
     }
 
@@ -143,7 +140,8 @@ impl Options {
     /// in the order, and the first pass of [`check_only`] has already
     /// tabulated every ended run, those after it too.
     pub fn tabulate(&self, write: impl FnOnce() -> Result<(), String>) -> Result<(), String> {
-        if self.peek || self.only.is_none() || self.reached_only.get() {
+        let reached = |only: &String| self.folders.borrow().contains(only);
+        if self.peek || self.only.as_ref().is_none_or(reached) {
             write()
         } else {
             Ok(())
@@ -603,9 +601,6 @@ fn run_folder_to(
             .is_some_and(|v| v["status"] == "done" || v["status"].get("stopped").is_some());
     let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
     opts.folders.borrow_mut().extend(folder.clone());
-    if opts.only.is_some() && opts.only == folder {
-        opts.reached_only.set(true);
-    }
     if ended {
         let (sim, _) = crate::checkpoint::restore(dir, registry)?;
         return Ok(Some(sim));
