@@ -31,16 +31,40 @@ pub fn scenario_hash(setup: &crate::scenario::Setup) -> String {
 
 /// Writes `bytes` to `path` atomically: a sibling temporary file renamed over it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    {
+    replace_atomic(path, |tmp| {
         use std::io::Write;
-        let mut f = std::fs::File::create(&tmp)?;
+        let mut f = std::fs::File::create(tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        f.sync_all()
+    })
+}
+
+/// Replaces `path` atomically: `write` fills a sibling temporary file, which
+/// is then renamed over `path`; on error the temporary is removed and `path`
+/// is left as it was.
+///
+/// The temporary's name is unique to this process and call, so that writers
+/// of the same file (two `validate --only` runs of one case both rewrite its
+/// table) each rename their own, and it keeps `path`'s extension, from which
+/// a plot backend picks its image format.
+pub fn replace_atomic<E: From<io::Error>>(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static CALLS: AtomicU64 = AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, Ordering::Relaxed);
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let mut name = format!(".{stem}.{}-{call}.tmp", std::process::id());
+    if let Some(ext) = path.extension() {
+        name = format!("{name}.{}", ext.to_string_lossy());
     }
-    std::fs::rename(&tmp, path)
+    let tmp = path.with_file_name(name);
+    let written = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(E::from));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// A frame or time-series writer.
@@ -292,5 +316,50 @@ impl Outputs {
         let s = Summary::of(sim, status);
         let json = serde_json::to_vec_pretty(&s).map_err(io::Error::other)?;
         write_atomic(&self.dir.join("summary.json"), &json)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Writers racing on one file (as two `validate --only` runs of a case
+    /// rewrite its table) must each succeed and leave one writer's whole
+    /// text. With one temporary name for all, a writer's rename finds its
+    /// temporary already renamed by another and fails (ENOENT), or renames
+    /// a file another is still writing.
+    #[test]
+    fn racing_atomic_writes_each_succeed_and_leave_a_whole_file() {
+        let dir = std::env::temp_dir().join(format!("cellflow-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("table.md");
+        let texts: Vec<String> = (0..4).map(|k| format!("{k}").repeat(100_000)).collect();
+        let failures: usize = std::thread::scope(|s| {
+            let handles: Vec<_> = texts
+                .iter()
+                .map(|text| {
+                    let path = &path;
+                    s.spawn(move || {
+                        (0..200)
+                            .filter(|_| write_atomic(path, text.as_bytes()).is_err())
+                            .count()
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).sum()
+        });
+        let left = std::fs::read_to_string(&path).unwrap();
+        let strays: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.path() != path)
+            .collect();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(failures, 0, "atomic writes failed while racing");
+        assert!(
+            texts.contains(&left),
+            "the file is not one writer's whole text"
+        );
+        assert!(strays.is_empty(), "temporaries left behind: {strays:?}");
     }
 }

@@ -51,9 +51,9 @@ impl PngWriter {
 impl Writer for PngWriter {
     fn write(&mut self, sim: &Simulation) -> Result<(), SimError> {
         let path = self.dir.join(format!("frame_{:06}.png", self.frame));
-        let tmp = self.dir.join(format!(".frame_{:06}.tmp.png", self.frame));
-        draw_frame(sim, &tmp, self.width, self.highlight).map_err(SimError::Output)?;
-        std::fs::rename(&tmp, &path)?;
+        super::replace_atomic(&path, |tmp| {
+            draw_frame(sim, tmp, self.width, self.highlight).map_err(SimError::Output)
+        })?;
         self.frame += 1;
         Ok(())
     }
@@ -278,8 +278,9 @@ pub fn write_rest_shapes(dir: &Path, setup: &crate::scenario::Setup) -> std::io:
     for (k, c) in cells.enumerate() {
         let nodes = &c.rest_shape.nodes;
         let dims = crate::membrane::dimensions(nodes, 0.0);
-        draw_rest_shape(&dir.join(format!("rest_shape_{k}.png")), nodes, &dims, c)
-            .map_err(std::io::Error::other)?;
+        super::replace_atomic(&dir.join(format!("rest_shape_{k}.png")), |tmp| {
+            draw_rest_shape(tmp, nodes, &dims, c).map_err(std::io::Error::other)
+        })?;
         reports.push(RestShapeReport {
             cell: k,
             swelling_ratio: c.swelling_ratio,

@@ -190,7 +190,7 @@ pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
     if rows.is_empty() {
         return Ok(());
     }
-    plot(&opts.out.join("capillary.png"), &rows)
+    super::save_plot(&opts.out.join("capillary.png"), |path| plot(path, &rows))
 }
 
 fn analyse(

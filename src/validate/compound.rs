@@ -93,7 +93,9 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
             opts.tabulate(|| write_tables(&opts.out, &rows))?;
         }
     }
-    plot(&opts.out.join("compound_vesicle_shear.png"), &rows)
+    super::save_plot(&opts.out.join("compound_vesicle_shear.png"), |path| {
+        plot(path, &rows)
+    })
 }
 
 fn analyse(s: f64, phi: f64, dir: &Path, sim: &Simulation) -> Result<Row, String> {

@@ -113,7 +113,9 @@ pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
             }
         }
     }
-    plot_circle(&opts.out.join("jeffery_circle.png"), &rows)
+    super::save_plot(&opts.out.join("jeffery_circle.png"), |path| {
+        plot_circle(path, &rows)
+    })
 }
 
 fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<(), String> {
@@ -337,7 +339,9 @@ pub fn ellipse(opts: &Options, registry: &Registry) -> Result<(), String> {
         opts.tabulate(|| write_ellipse_tables(&opts.out, &rows))?;
     }
     let plotted: Vec<&EllipseRow> = plotted.into_iter().map(|k| &rows[k]).collect();
-    plot_ellipse(&opts.out.join("jeffery_ellipse.png"), &plotted)
+    super::save_plot(&opts.out.join("jeffery_ellipse.png"), |path| {
+        plot_ellipse(path, &plotted)
+    })
 }
 
 /// What part of an orbit an ellipse row measures.

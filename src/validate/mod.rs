@@ -315,11 +315,20 @@ impl Table {
 
     /// `dir/name.md` and `dir/name.csv`, atomically.
     fn write(&self, dir: &Path, name: &str) -> Result<(), String> {
-        crate::output::write_atomic(&dir.join(format!("{name}.md")), self.md.as_bytes())
-            .map_err(|e| e.to_string())?;
-        crate::output::write_atomic(&dir.join(format!("{name}.csv")), self.csv.as_bytes())
-            .map_err(|e| e.to_string())
+        for (ext, text) in [("md", &self.md), ("csv", &self.csv)] {
+            let path = dir.join(format!("{name}.{ext}"));
+            crate::output::write_atomic(&path, text.as_bytes())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        Ok(())
     }
+}
+
+/// Draws a plot into `path` atomically ([`crate::output::replace_atomic`]):
+/// `draw` renders into the file it is given. Errors name `path`.
+fn save_plot(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    crate::output::replace_atomic(path, |tmp| draw(tmp).map_err(std::io::Error::other))
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The mean, smallest and largest of `values` (NaN for none).

@@ -124,7 +124,9 @@ pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
         rows.push(row);
         opts.tabulate(|| write_tables(&opts.out, &rows))?;
     }
-    plot(&opts.out.join("compound_vesicle_poiseuille.png"), &rows)
+    super::save_plot(&opts.out.join("compound_vesicle_poiseuille.png"), |path| {
+        plot(path, &rows)
+    })
 }
 
 fn analyse(phi: f64, model: Model, dir: &Path, sim: &Simulation) -> Result<Row, String> {

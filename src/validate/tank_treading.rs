@@ -169,7 +169,9 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
     for line in case_agreement(&rows)? {
         opts.say(format_args!("tank_treading: {line}"));
     }
-    plot(&opts.out.join("tank_treading.png"), &rows)
+    super::save_plot(&opts.out.join("tank_treading.png"), |path| {
+        plot(path, &rows)
+    })
 }
 
 fn analyse(
