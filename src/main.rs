@@ -120,7 +120,7 @@ fn handle_ctrl_c() {
     let _ = ctrlc::set_handler(|| {
         INTERRUPT.store(true, Ordering::SeqCst);
         let first = *FIRST.get_or_init(std::time::Instant::now);
-        if first.elapsed() >= std::time::Duration::from_secs(1) {
+        if first.elapsed() >= Duration::from_secs(1) {
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
     });
