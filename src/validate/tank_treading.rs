@@ -166,7 +166,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         rows.push(row);
         opts.tabulate(|| write_table(&opts.out, &rows))?;
     }
-    for line in case_agreement(&rows)? {
+    for line in dt_check(&rows)?.into_iter().chain(case_agreement(&rows)?) {
         opts.say(format_args!("tank_treading: {line}"));
     }
     super::save_plot(&opts.out.join("tank_treading.png"), |path| {
@@ -255,25 +255,77 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
         ]);
         t.row(&cells);
     }
-    // the Δt check: the same case at the seed's Δt and at the full runs'
+    for line in dt_check(rows)?.into_iter().chain(case_agreement(rows)?) {
+        t.md.push_str(&format!("\n{line}\n"));
+    }
+    t.write(dir, "tank_treading")
+}
+
+/// The Δt check: case II at s* = 0.7 at the full runs' Δt against the
+/// seed's, over their shared times and settled (once both have ended).
+fn dt_check(rows: &[Row]) -> Result<Option<String>, String> {
     let find = |dt: f64| {
         rows.iter()
             .find(|r| r.case == "II" && (r.s - 0.7).abs() < 1e-9 && r.dt == dt)
     };
-    if let (Some(a), Some(b)) = (find(FULL_DT), find(SEED_DT)) {
-        t.md.push_str(&format!(
-            "\nΔt check, case II, s* = 0.7: ψ(Δt = {:e}) − ψ(Δt = {:e}) = {:+.1e}°, v_tt ratio − 1 = {:+.1e} % \
-             (tolerances ±3°, ±10 % against the reference).\n",
-            a.dt,
-            b.dt,
-            a.settled.psi - b.settled.psi,
-            100.0 * (a.settled.vtt / b.settled.vtt - 1.0)
-        ));
+    let (Some(a), Some(b)) = (find(FULL_DT), find(SEED_DT)) else {
+        return Ok(None);
+    };
+    let f = follow(a, b)?;
+    Ok(Some(format!(
+        "Δt check, case II, s* = 0.7, Δt = {:e} against {:e} ms: over their {} shared times (to {:.2} strain units) \
+         max |Δψ| = {:.1e}°, max |Δv_tt| = {:.1e} γ̇R0/2; settled ψ differ by {:+.1e}°, v_tt by {:+.1e} % \
+         (tolerances ±3°, ±10 % against the reference).",
+        a.dt,
+        b.dt,
+        f.shared,
+        f.to,
+        f.psi,
+        f.vtt,
+        a.settled.psi - b.settled.psi,
+        100.0 * (a.settled.vtt / b.settled.vtt - 1.0)
+    )))
+}
+
+/// How closely one run follows another: over the outputs at the same times
+/// (cell 0's rows of cells.csv, times matched to a tenth of the smaller Δt),
+/// how many there are, the strain of the last, and the largest |Δψ| [deg]
+/// and |Δv_tt| [γ̇R0/2].
+struct Followed {
+    shared: usize,
+    to: f64,
+    psi: f64,
+    vtt: f64,
+}
+
+/// How closely run `a` follows run `b` ([`Followed`]).
+fn follow(a: &Row, b: &Row) -> Result<Followed, String> {
+    let cols = ["t", "angle", "tt_velocity"];
+    let read = |d: &Path| read_columns(&d.join("cells.csv"), Some(("cell", "0")), &cols);
+    let (xs, ys) = (read(&a.dir)?, read(&b.dir)?);
+    // Δt in ms, t in s
+    let tol = 0.1e-3 * a.dt.min(b.dt);
+    let mut f = Followed {
+        shared: 0,
+        to: 0.0,
+        psi: 0.0,
+        vtt: 0.0,
+    };
+    let mut j = 0;
+    for (i, x) in xs.iter().enumerate() {
+        while ys.get(j).is_some_and(|y| y[0] < x[0] - tol) {
+            j += 1;
+        }
+        let Some(y) = ys.get(j) else { break };
+        if (y[0] - x[0]).abs() <= tol {
+            f.shared += 1;
+            // the history holds the same rows of cells.csv, as (strain, ψ)
+            f.to = a.settled.history.get(i).map_or(f.to, |h| h.0);
+            f.psi = f.psi.max((x[1] - y[1]).abs().to_degrees());
+            f.vtt = f.vtt.max((x[2] - y[2]).abs());
+        }
     }
-    for line in case_agreement(rows)? {
-        t.md.push_str(&format!("\n{line}\n"));
-    }
-    t.write(dir, "tank_treading")
+    Ok(f)
 }
 
 /// Cases I and III against case II at the same s* and Δt: the largest
@@ -296,22 +348,7 @@ fn case_agreement(rows: &[Row]) -> Result<Vec<String>, String> {
         else {
             continue;
         };
-        let cols = ["t", "angle", "tt_velocity"];
-        let read = |d: &Path| read_columns(&d.join("cells.csv"), Some(("cell", "0")), &cols);
-        let (a, b) = (read(&r.dir)?, read(&base.dir)?);
-        let shared: Vec<(&Vec<f64>, &Vec<f64>)> =
-            a.iter().zip(&b).take_while(|(x, y)| x[0] == y[0]).collect();
-        let worst = |k: usize| {
-            shared
-                .iter()
-                .map(|(x, y)| (x[k] - y[k]).abs())
-                .fold(0.0, f64::max)
-        };
-        // the history holds the same rows of cells.csv, as (strain, ψ)
-        let to = shared
-            .len()
-            .checked_sub(1)
-            .map_or(0.0, |i| r.settled.history[i].0);
+        let f = follow(r, base)?;
         lines.push(format!(
             "Case {} against II, s* = {}, Δt = {:e} ms: over their {} shared outputs (to {:.2} strain units) \
              max |Δψ| = {:.1e}°, max |Δv_tt| = {:.1e} γ̇R0/2; settled ψ differ by {:+.1e}°, v_tt by {:+.1e} \
@@ -319,10 +356,10 @@ fn case_agreement(rows: &[Row]) -> Result<Vec<String>, String> {
             r.case,
             r.s,
             r.dt,
-            shared.len(),
-            to,
-            worst(1).to_degrees(),
-            worst(2),
+            f.shared,
+            f.to,
+            f.psi,
+            f.vtt,
             r.settled.psi - base.settled.psi,
             r.settled.vtt - base.settled.vtt,
         ));
@@ -471,24 +508,25 @@ mod tests {
         }
     }
 
+    /// `dir/cells.csv` with rows (t, cell, angle, tt_velocity).
+    fn write_cells(dir: &Path, rows: &[(f64, u32, f64, f64)]) {
+        std::fs::create_dir_all(dir).unwrap();
+        let mut text = String::from("t,cell,angle,tt_velocity\n");
+        for (t, c, a, v) in rows {
+            text.push_str(&format!("{t},{c},{a},{v}\n"));
+        }
+        std::fs::write(dir.join("cells.csv"), text).unwrap();
+    }
+
     /// The agreement of case III with case II is taken over the outputs at
-    /// the same times (up to the first that differs; another cell's rows
-    /// are left out), as the largest differences of ψ and v_tt, beside the
+    /// the same times (another cell's rows are left out), as the largest differences of ψ and v_tt, beside the
     /// difference of the settled means; a case without a case-II run at its
     /// s* and Δt gets no line.
     #[test]
     fn case_agreement_compares_the_shared_outputs_with_case_two() {
         let root = std::env::temp_dir().join(format!("cellflow-tt-agree-{}", std::process::id()));
         let (two, three) = (root.join("II"), root.join("III"));
-        let write = |dir: &Path, rows: &[(f64, u32, f64, f64)]| {
-            std::fs::create_dir_all(dir).unwrap();
-            let mut text = String::from("t,cell,angle,tt_velocity\n");
-            for (t, c, a, v) in rows {
-                text.push_str(&format!("{t},{c},{a},{v}\n"));
-            }
-            std::fs::write(dir.join("cells.csv"), text).unwrap();
-        };
-        write(
+        write_cells(
             &two,
             &[
                 (0.0, 0, 0.0, -0.6),
@@ -498,7 +536,7 @@ mod tests {
                 (3.0, 0, 0.3, -0.5),
             ],
         );
-        write(
+        write_cells(
             &three,
             &[
                 (0.0, 0, 0.0, -0.6),
@@ -529,5 +567,41 @@ mod tests {
         other.s = 0.8;
         let lone = [row("II", &root.join("gone"), 11.0, 0.5, 4), other];
         assert!(case_agreement(&lone).unwrap().is_empty());
+    }
+
+    /// Runs at different Δt (the Δt check) are matched by time, to a tenth
+    /// of the smaller Δt: the seed-Δt run's outputs every 1e-5 s against the
+    /// full run's every 2e-5 s share every other one, whatever the round-off
+    /// in the written times; the ones between are not compared.
+    #[test]
+    fn runs_at_different_time_steps_are_compared_at_their_shared_times() {
+        let root = std::env::temp_dir().join(format!("cellflow-tt-follow-{}", std::process::id()));
+        let (full, seed) = (root.join("full"), root.join("seed"));
+        let full_rows: Vec<_> = (0..5)
+            .map(|k| (k as f64 * 2e-5, 0, 0.1 * k as f64, -0.5))
+            .collect();
+        let seed_rows: Vec<_> = (0..9)
+            .map(|k| {
+                let t = k as f64 * 1e-5 * (1.0 + 1e-12);
+                match k {
+                    // shared with the full run at t = 4e-5 s: off by 0.003 rad
+                    4 => (t, 0, 0.2 + 0.003, -0.5),
+                    // shared at 6e-5 s: v_tt off by 2e-4
+                    6 => (t, 0, 0.3, -0.5002),
+                    _ if k % 2 == 0 => (t, 0, 0.1 * (k / 2) as f64, -0.5),
+                    // between the full run's outputs: far off, never compared
+                    _ => (t, 0, 7.0, 7.0),
+                }
+            })
+            .collect();
+        write_cells(&full, &full_rows);
+        write_cells(&seed, &seed_rows);
+        let mut b = row("II", &seed, 11.0, 0.5, 9);
+        b.dt = SEED_DT;
+        let f = follow(&row("II", &full, 11.0, 0.5, 5), &b).unwrap();
+        std::fs::remove_dir_all(&root).unwrap();
+        assert_eq!((f.shared, f.to), (5, 2.0));
+        assert!((f.psi - 0.003_f64.to_degrees()).abs() < 1e-12, "{}", f.psi);
+        assert!((f.vtt - 2e-4).abs() < 1e-12, "{}", f.vtt);
     }
 }
