@@ -18,7 +18,7 @@ impl SystemBench {
     fn new(name: &str, cells: usize) -> Self {
         let mut sim = common::simulation(&common::scenario(cells, false, ""));
         let registry = Registry::builtin();
-        let units = cellflow::scenario::units::Units::SI;
+        let units = cellflow::units::Units::SI;
         let system = registry
             .get(name)
             .unwrap()

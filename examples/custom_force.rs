@@ -36,8 +36,12 @@ impl System for BodyForce {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES
+    fn reads(&self) -> Access {
+        Access::NOTHING
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_FORCES
     }
 }
 
@@ -61,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let file = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "examples/custom_force.ron".into());
-    let mut sim = Simulation::from_file(Path::new(&file), &[], &registry())?;
+    let mut sim = cellflow::scenario::simulation(Path::new(&file), &[], &registry())?;
     let start: Vec<DVec2> = {
         let mut v = Vec::new();
         sim.for_each_cell(|_, m| v.push(centroid(&m.positions)));

@@ -9,6 +9,31 @@
 //! fluid and the other exactly-one things are [`Resources`], and named
 //! [`System`]s run in a fixed, timed [`Pipeline`].
 //!
+//! # Layers
+//!
+//! The modules are in layers, bottom up; an import only points down the
+//! list, and no two files import each other in a cycle (`tests/layers.rs`
+//! reads the source and holds it to both):
+//!
+//! 1. **numerics** — [`linalg`], [`fluid`] (meshes, the fast elliptic
+//!    solver, Uzawa, DLM, advection), [`ib`] (kernel, spread, interpolate),
+//!    [`membrane`] (geometry, force kernels, rest shapes), [`rigid`]
+//!    (shapes, a rigid body's motion). Slices in, slices out: nothing of
+//!    entities, files, scenarios or checkpoints.
+//! 2. **state** — plain data: [`state::State`] (what a run carries, no
+//!    I/O), [`components`], [`resources`], [`setup`] (the resolved problem),
+//!    [`units`], [`error`].
+//! 3. **engine** — [`pipeline`] (the [`System`] contract, [`pipeline::Access`]),
+//!    [`sim`], [`registry`], [`fluid_solve`] (the interface fluid systems
+//!    build on), [`query`], [`prelude`] (the API of a system).
+//! 4. **systems** — [`systems`]: the built-in systems on the prelude only,
+//!    the built-in registry and the default pipelines.
+//! 5. **files** — [`scenario`] (parse, resolve) and [`output`] (writers,
+//!    the checkpoint file). Only these and the front end touch the disk.
+//! 6. **front end** — `cli` (cargo feature `cli`, on by default): the
+//!    command line, setup printing, the validation harness. The engine
+//!    builds and tests without it (`cargo test --no-default-features --lib`).
+//!
 //! Load a scenario, step it, read the state:
 //!
 //! ```
@@ -46,46 +71,41 @@
 /// it in manifest.json, with the build of each resume.
 pub const BUILD: &str = env!("CELLFLOW_BUILD");
 
-pub mod checkpoint;
-pub mod components;
-pub mod error;
+// numerics: slices and meshes in, slices out
 pub mod fluid;
 pub mod ib;
 pub mod linalg;
 pub mod membrane;
-pub mod output;
-pub mod pipeline;
-pub mod resources;
-pub mod scenario;
-pub mod sim;
-pub mod validate;
+pub mod rigid;
 
+// state: plain data, the ECS components and resources
+pub mod components;
+pub mod error;
+pub mod resources;
+pub mod setup;
+pub mod state;
+pub mod units;
+
+// engine
+pub mod fluid_solve;
+pub mod pipeline;
+pub mod prelude;
+pub mod query;
+pub mod registry;
+pub mod sim;
+
+// the built-in systems, on the prelude only
 #[path = "../systems/mod.rs"]
 pub mod systems;
+
+// files in and out
+pub mod output;
+pub mod scenario;
+
+// the front end
+#[cfg(feature = "cli")]
+pub mod cli;
 
 pub use pipeline::{Pipeline, Stage, System};
 pub use resources::Resources;
 pub use sim::Simulation;
-
-/// Everything a system (built-in or user) needs.
-pub mod prelude {
-    pub use crate::checkpoint::State;
-    pub use crate::components::{
-        CellId, DomainShifter, Follow, Material, Membrane, ParticleId, ParticleShape, RigidParticle,
-    };
-    pub use crate::error::{ScenarioError, SimError};
-    pub use crate::fluid::FluidGrid;
-    pub use crate::membrane::{
-        CellDiagnostics, area_in_strip, aspect_ratio, centroid, perimeter, polygon_area,
-    };
-    pub use crate::pipeline::{Pipeline, Stage, StepCtx, System, Writes};
-    pub use crate::resources::{Clock, Domain, Params, Resources, Series};
-    pub use crate::scenario::registry::{Configurable, ParamDoc, Registry};
-    pub use crate::scenario::units::Dim;
-    pub use crate::sim::Simulation;
-    pub use glam::DVec2;
-    pub use hecs::{Entity, World};
-    pub use parry2d_f64 as parry;
-    pub use rayon::prelude::*;
-    pub use serde::{Deserialize, Serialize};
-}

@@ -49,29 +49,85 @@ impl fmt::Display for Stage {
     }
 }
 
-/// What a system writes, so the finite check after it looks only there.
+/// Parts of the state a system reads or writes ([`System::reads`],
+/// [`System::writes`]): the contract a test holds every built-in system to
+/// (run alone, it changes nothing outside `writes()`, and what it writes
+/// does not depend on anything outside `reads()`). The finite check after a
+/// system looks only at what it writes. The clock, `Params` and the
+/// membranes' rest data (rest length, target area, radius, material) are
+/// read-only for every system and not listed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Writes(u8);
+pub struct Access(u16);
 
-impl Writes {
-    pub const NOTHING: Writes = Writes(0);
-    /// Membrane positions, velocities or forces.
-    pub const MEMBRANES: Writes = Writes(1);
-    /// Rigid particle poses or velocities.
-    pub const PARTICLES: Writes = Writes(2);
-    /// Grid velocity or force density.
-    pub const FLUID: Writes = Writes(4);
-    pub const ALL: Writes = Writes(7);
+impl Access {
+    pub const NOTHING: Access = Access(0);
+    /// Membrane node positions.
+    pub const MEMBRANE_POSITIONS: Access = Access(1);
+    /// Membrane node velocities.
+    pub const MEMBRANE_VELOCITIES: Access = Access(1 << 1);
+    /// Membrane force accumulators.
+    pub const MEMBRANE_FORCES: Access = Access(1 << 2);
+    /// Rigid particle pose and velocities (centre, angle, V, ω).
+    pub const PARTICLE_MOTION: Access = Access(1 << 3);
+    /// Rigid particle loads (force and torque accumulators).
+    pub const PARTICLE_LOADS: Access = Access(1 << 4);
+    /// The grid velocity.
+    pub const FLUID_VELOCITY: Access = Access(1 << 5);
+    /// The grid pressure.
+    pub const FLUID_PRESSURE: Access = Access(1 << 6);
+    /// The grid force density.
+    pub const FLUID_FORCE: Access = Access(1 << 7);
+    /// The window: the domain's origin and shifts.
+    pub const DOMAIN: Access = Access(1 << 8);
+    /// Which bodies exist (spawned or despawned during the run).
+    pub const BODIES: Access = Access(1 << 9);
+    /// Counters, series and the stop request (diagnostics for the outputs).
+    pub const DIAGNOSTICS: Access = Access(1 << 10);
 
-    pub fn contains(self, other: Writes) -> bool {
+    /// Every membrane array.
+    pub const MEMBRANES: Access = Access(0b111);
+    /// Every particle field.
+    pub const PARTICLES: Access = Access(0b11 << 3);
+    /// Every grid field.
+    pub const FLUID: Access = Access(0b111 << 5);
+    pub const ALL: Access = Access((1 << 11) - 1);
+
+    /// Whether every part of `other` is in `self`.
+    pub fn contains(self, other: Access) -> bool {
         self.0 & other.0 == other.0
+    }
+
+    /// Whether `self` and `other` share a part.
+    pub fn intersects(self, other: Access) -> bool {
+        self.0 & other.0 != 0
+    }
+
+    /// The named parts, for messages.
+    pub fn names(self) -> Vec<&'static str> {
+        const NAMES: [&str; 11] = [
+            "membrane positions",
+            "membrane velocities",
+            "membrane forces",
+            "particle motion",
+            "particle loads",
+            "fluid velocity",
+            "fluid pressure",
+            "fluid force",
+            "domain",
+            "bodies",
+            "diagnostics",
+        ];
+        (0..11)
+            .filter(|k| self.0 & (1 << k) != 0)
+            .map(|k| NAMES[k])
+            .collect()
     }
 }
 
-impl std::ops::BitOr for Writes {
-    type Output = Writes;
-    fn bitor(self, o: Writes) -> Writes {
-        Writes(self.0 | o.0)
+impl std::ops::BitOr for Access {
+    type Output = Access;
+    fn bitor(self, o: Access) -> Access {
+        Access(self.0 | o.0)
     }
 }
 
@@ -99,7 +155,18 @@ impl<'a> StepCtx<'a> {
 
 /// One unit of work in the step.
 ///
-/// Force systems only add (`+=`) to force accumulators; `ClearForces` zeroes them.
+/// The contract:
+/// - `setup` runs once, after every body is spawned and the resources are
+///   built, before the first step and before `load_state`; it may build
+///   caches (factorisations) from them and refuse a setting that cannot run.
+/// - `run` runs once a step, in its stage, after every system of the
+///   stages before. It changes only what [`System::writes`] lists, and what
+///   it writes depends only on what [`System::reads`] lists (and on its own
+///   carried state). Force systems only add (`+=`) to force accumulators;
+///   `ClearForces` zeroes them.
+/// - `save_state` covers everything `run` keeps from one step to the next
+///   beside the world and the resources, so that a resumed run is bit for
+///   bit an uninterrupted one.
 pub trait System: Send {
     /// The name used in scenario files, timers and benches.
     fn name(&self) -> &'static str;
@@ -112,21 +179,28 @@ pub trait System: Send {
     /// One step's work.
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError>;
 
-    /// What `run` writes (checked for non-finite values after it runs).
-    fn writes(&self) -> Writes {
-        Writes::ALL
+    /// What `run` may read of the world and the resources. Its writes
+    /// must not depend on anything else (the default: everything).
+    fn reads(&self) -> Access {
+        Access::ALL
+    }
+
+    /// What `run` may change (checked for non-finite values after it
+    /// runs); it must change nothing else (the default: everything).
+    fn writes(&self) -> Access {
+        Access::ALL
     }
 
     /// What the system carries from one step to the next beside the world
     /// and the resources (warm starts, histories), for checkpoints. A system
     /// whose `run` depends on anything it kept from earlier steps must save
     /// it here, or a resumed run will differ from an uninterrupted one.
-    fn save_state(&self) -> crate::checkpoint::State {
-        crate::checkpoint::State::new()
+    fn save_state(&self) -> crate::state::State {
+        crate::state::State::new()
     }
 
     /// Restores what [`System::save_state`] saved (called after `setup`).
-    fn load_state(&mut self, _state: &crate::checkpoint::State) -> Result<(), String> {
+    fn load_state(&mut self, _state: &crate::state::State) -> Result<(), String> {
         Ok(())
     }
 }
@@ -255,8 +329,8 @@ impl Pipeline {
     }
 
     /// Every system's carried state and timing, keyed by its position and name.
-    pub fn save_state(&self) -> crate::checkpoint::State {
-        let mut s = crate::checkpoint::State::new();
+    pub fn save_state(&self) -> crate::state::State {
+        let mut s = crate::state::State::new();
         for (k, e) in self.entries.iter().enumerate() {
             let key = format!("{k}.{}", e.system.name());
             s.nest(&key, e.system.save_state());
@@ -271,7 +345,7 @@ impl Pipeline {
 
     /// Restores [`Pipeline::save_state`]; the pipeline must be the one saved
     /// (the same scenario).
-    pub fn load_state(&mut self, s: &crate::checkpoint::State) -> Result<(), String> {
+    pub fn load_state(&mut self, s: &crate::state::State) -> Result<(), String> {
         for (k, e) in self.entries.iter_mut().enumerate() {
             let key = format!("{k}.{}", e.system.name());
             e.system
@@ -333,7 +407,7 @@ impl fmt::Display for Pipeline {
 pub fn check_finite(
     world: &mut World,
     res: &Resources,
-    writes: Writes,
+    writes: Access,
     system: &str,
 ) -> Result<(), SimError> {
     let fail = |entity: String| SimError::NonFinite {
@@ -341,13 +415,19 @@ pub fn check_finite(
         entity,
         step: res.clock.step,
     };
-    if writes.contains(Writes::MEMBRANES) {
+    if writes.intersects(Access::MEMBRANES) {
+        let arrays = [
+            Access::MEMBRANE_POSITIONS,
+            Access::MEMBRANE_VELOCITIES,
+            Access::MEMBRANE_FORCES,
+        ]
+        .map(|a| writes.contains(a));
         for (id, m) in world.query_mut::<(&CellId, &Membrane)>() {
-            let s: f64 = m
-                .positions
-                .iter()
-                .chain(&m.velocities)
-                .chain(&m.forces)
+            let s: f64 = [&m.positions, &m.velocities, &m.forces]
+                .into_iter()
+                .zip(arrays)
+                .filter(|(_, on)| *on)
+                .flat_map(|(a, _)| a.iter())
                 .map(|v| v.x + v.y)
                 .sum();
             if !s.is_finite() {
@@ -355,7 +435,7 @@ pub fn check_finite(
             }
         }
     }
-    if writes.contains(Writes::PARTICLES) {
+    if writes.intersects(Access::PARTICLES) {
         for (id, p) in world.query_mut::<(&ParticleId, &RigidParticle)>() {
             let s = p.centre.x
                 + p.centre.y
@@ -368,7 +448,7 @@ pub fn check_finite(
             }
         }
     }
-    if writes.contains(Writes::FLUID) {
+    if writes.intersects(Access::FLUID_VELOCITY | Access::FLUID_FORCE) {
         // a NaN or an infinity anywhere makes the sum non-finite; four
         // partial sums instead of one chain of dependent adds
         let lanes = |f: &[DVec2]| {

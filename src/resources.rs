@@ -6,7 +6,10 @@ use std::collections::{BTreeMap, HashMap};
 use glam::DVec2;
 use serde::Serialize;
 
-use crate::fluid::FluidGrid;
+use crate::ib::Lattice;
+
+mod fluid_grid;
+pub use fluid_grid::FluidGrid;
 
 /// Simulated time.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
@@ -39,7 +42,17 @@ pub struct Domain {
 impl Domain {
     /// Nodes stored per direction (a periodic direction stores its seam once).
     pub fn nodes(&self) -> [usize; 2] {
-        [0, 1].map(|d| self.cells[d] + usize::from(!self.periodic[d]))
+        self.lattice().nodes()
+    }
+
+    /// The window's grid, for the IB transfer ([`crate::ib`]).
+    pub fn lattice(&self) -> Lattice {
+        Lattice {
+            origin: self.origin,
+            h: self.h,
+            cells: self.cells,
+            periodic: self.periodic,
+        }
     }
 
     /// Lab-frame position of grid node (i, j).

@@ -4,7 +4,6 @@
 //! the stop criteria, the output schedules, progress and interruption (the
 //! simulation).
 
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -12,14 +11,18 @@ use glam::DVec2;
 use hecs::World;
 use serde::Serialize;
 
-use crate::checkpoint::State;
 use crate::components::{CellId, DomainShifter, Membrane, ParticleId, RigidParticle};
-use crate::error::{ScenarioError, SimError};
-use crate::fluid::FluidGrid;
-use crate::output::Outputs;
+use crate::error::SimError;
 use crate::pipeline::Pipeline;
-use crate::resources::{Clock, Counter, Counters, Params, Resources, TypeMap};
-use crate::scenario::{self, Body, FluidModel, Loaded, Setup, registry::Registry};
+use crate::resources::{Clock, Counter, Counters, FluidGrid, Params, Resources, TypeMap};
+use crate::setup::{Body, FluidModel, Setup};
+use crate::state::State;
+
+/// A loaded scenario: its setup and its pipeline.
+pub struct Loaded {
+    pub setup: Setup,
+    pub pipeline: Pipeline,
+}
 
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -31,6 +34,17 @@ pub enum Status {
     /// A system ended the run before its stop time (the reason).
     Stopped(String),
     Failed(String),
+}
+
+/// A run's output writers ([`crate::output::Outputs`] is the built-in
+/// set): sampled after each step on their own schedules, finished once.
+pub trait OutputWriter {
+    /// Whether these outputs continue a run whose first sample is written.
+    fn is_resumed(&self) -> bool;
+    /// Writes what is due after the step just taken (everything when `all`).
+    fn sample(&mut self, sim: &Simulation, all: bool) -> Result<(), SimError>;
+    /// Writes the end of the run (`status`): summary, last checkpoint.
+    fn finish(&mut self, sim: &Simulation, status: &Status) -> Result<(), SimError>;
 }
 
 /// Told about each step (progress bars, loggers).
@@ -52,21 +66,6 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Loads a scenario file (with `--set` overrides) using `registry`.
-    pub fn from_file(
-        file: &Path,
-        sets: &[String],
-        registry: &Registry,
-    ) -> Result<Self, ScenarioError> {
-        let loaded = scenario::load(file, sets, registry)?;
-        Self::new(loaded).map_err(|e| ScenarioError::Invalid {
-            file: file.to_path_buf(),
-            location: crate::error::Location::Whole,
-            path: "systems".into(),
-            message: e.to_string(),
-        })
-    }
-
     /// Spawns the bodies and sets the systems up.
     pub fn new(loaded: Loaded) -> Result<Self, SimError> {
         let Loaded {
@@ -103,12 +102,11 @@ impl Simulation {
             }
         }
         if let Some(follow) = setup.window {
-            let x = crate::systems::advance_domain::followed_x(&follow, &world, 0.0).ok_or_else(
-                || SimError::Setup {
+            let x =
+                crate::query::followed_x(&follow, &world, 0.0).ok_or_else(|| SimError::Setup {
                     system: "AdvanceDomain".into(),
                     message: format!("the window follows {follow:?}, which does not exist"),
-                },
-            )?;
+                })?;
             world.spawn((DomainShifter {
                 follow,
                 anchor: x - setup.domain.origin.x,
@@ -203,7 +201,7 @@ impl Simulation {
     pub fn run(
         &mut self,
         total_steps: u64,
-        mut outputs: Option<&mut Outputs>,
+        mut outputs: Option<&mut dyn OutputWriter>,
         interrupt: &AtomicBool,
         observer: &mut dyn Observer,
     ) -> Result<Status, SimError> {
@@ -242,7 +240,7 @@ impl Simulation {
         Ok(status)
     }
 
-    /// The whole state of the run (see [`crate::checkpoint`]).
+    /// The whole state of the run (see [`crate::output::checkpoint`]).
     pub fn save_state(&self) -> State {
         let mut s = State::new();
         let r = &self.res;

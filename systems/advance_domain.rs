@@ -26,7 +26,6 @@
 //! Reads: the shifter, Membrane positions, RigidParticle poses, the clock.
 //! Writes: the fluid grid, the domain's origin and shifts; despawns bodies.
 
-use crate::components::{DomainShifter, Follow};
 use crate::prelude::*;
 
 /// Moves the window with the world's `DomainShifter`.
@@ -55,18 +54,6 @@ fn setup_error(message: &str) -> SimError {
     SimError::Setup {
         system: "AdvanceDomain".into(),
         message: message.into(),
-    }
-}
-
-/// The lab-frame x the shifter follows, at time `t`.
-pub fn followed_x(follow: &Follow, world: &World, t: f64) -> Option<f64> {
-    match *follow {
-        Follow::Cell(id) => world
-            .query::<(&CellId, &Membrane)>()
-            .iter()
-            .find(|(c, _)| **c == id)
-            .map(|(_, m)| centroid(&m.positions).x),
-        Follow::Interface { speed, start } => Some(start + speed * t),
     }
 }
 
@@ -115,8 +102,12 @@ impl System for AdvanceDomain {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::FLUID
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::PARTICLE_MOTION | Access::FLUID | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::FLUID | Access::DOMAIN | Access::BODIES | Access::DIAGNOSTICS
     }
 }
 

@@ -9,26 +9,6 @@
 
 use crate::prelude::*;
 
-/// Adds −∂Γ_s/∂r to `forces` and returns Γ_s \[N\].
-pub fn area_penalty(
-    positions: &[DVec2],
-    target_area: f64,
-    stiffness: f64,
-    forces: &mut [DVec2],
-) -> f64 {
-    let n = positions.len();
-    let s = polygon_area(positions);
-    let rel = (s - target_area) / target_area;
-    let k = stiffness * rel / target_area;
-    for i in 0..n {
-        let prev = positions[if i == 0 { n - 1 } else { i - 1 }];
-        let next = positions[if i + 1 == n { 0 } else { i + 1 }];
-        let ds = DVec2::new(next.y - prev.y, prev.x - next.x) * 0.5;
-        forces[i] -= ds * k;
-    }
-    0.5 * stiffness * rel * rel
-}
-
 /// Area penalty of every membrane, stiffness from its material.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -40,7 +20,7 @@ impl System for AreaPenalty {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let (n, energy) = super::par_membranes(ctx.world, |m| {
+        let (n, energy) = par_membranes(ctx.world, |m| {
             area_penalty(
                 &m.positions,
                 m.target_area,
@@ -53,8 +33,12 @@ impl System for AreaPenalty {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_FORCES | Access::DIAGNOSTICS
     }
 }
 

@@ -16,7 +16,7 @@ impl System for ClearForces {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let (n, _) = super::par_membranes(ctx.world, |m| {
+        let (n, _) = par_membranes(ctx.world, |m| {
             m.forces.fill(DVec2::ZERO);
             0.0
         });
@@ -29,8 +29,12 @@ impl System for ClearForces {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::NOTHING
+    fn reads(&self) -> Access {
+        Access::NOTHING
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_FORCES | Access::PARTICLE_LOADS | Access::FLUID_FORCE
     }
 }
 

@@ -29,7 +29,7 @@ impl System for FreeDrainingVelocity {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let inv = 1.0 / ctx.res.params.drag.unwrap_or(f64::NAN);
-        let (n, _) = super::par_membranes(ctx.world, |m| {
+        let (n, _) = par_membranes(ctx.world, |m| {
             for (v, f) in m.velocities.iter_mut().zip(&m.forces) {
                 *v = *f * inv;
             }
@@ -39,8 +39,12 @@ impl System for FreeDrainingVelocity {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_FORCES
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_VELOCITIES
     }
 }
 

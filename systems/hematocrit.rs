@@ -71,7 +71,7 @@ impl Hematocrit {
         let d = &res.domain;
         let x1 = d.origin.x + d.size.x;
         // in cell-id order, so the sums do not depend on storage order
-        let cells = super::cells_mut(world);
+        let cells = cells_mut(world);
         let nu = res.params.viscosity / res.params.density.max(f64::MIN_POSITIVE);
         let a = (self.surface_tension * d.size.y * self.contact_angle.cos()
             / (12.0 * res.params.density.max(f64::MIN_POSITIVE)))
@@ -156,8 +156,12 @@ impl System for Hematocrit {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::NOTHING
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::DIAGNOSTICS
     }
 }
 

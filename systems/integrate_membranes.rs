@@ -18,7 +18,7 @@ impl System for IntegrateMembranes {
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let dt = ctx.res.clock.dt;
-        let (n, _) = super::par_membranes(ctx.world, |m| {
+        let (n, _) = par_membranes(ctx.world, |m| {
             for (r, v) in m.positions.iter_mut().zip(&m.velocities) {
                 *r += *v * dt;
             }
@@ -28,8 +28,12 @@ impl System for IntegrateMembranes {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::MEMBRANE_VELOCITIES
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_POSITIONS
     }
 }
 

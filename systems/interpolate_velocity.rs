@@ -4,7 +4,6 @@
 //!
 //! Reads: FluidGrid.velocity, Membrane.positions, Domain. Writes: Membrane.velocities.
 
-use crate::ib::interpolate;
 use crate::prelude::*;
 
 /// Sets every membrane node's velocity from the grid.
@@ -18,23 +17,21 @@ impl System for InterpolateVelocity {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let (domain, grid) = (&ctx.res.domain, &ctx.res.fluid);
-        let (n, _) = super::par_membranes(ctx.world, |m| {
-            interpolate(
-                domain,
-                grid,
-                &grid.velocity,
-                &m.positions,
-                &mut m.velocities,
-            );
+        let (lattice, grid) = (ctx.res.domain.lattice(), &ctx.res.fluid);
+        let (n, _) = par_membranes(ctx.world, |m| {
+            interpolate(&lattice, &grid.velocity, &m.positions, &mut m.velocities);
             0.0
         });
         ctx.processed(n);
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::FLUID_VELOCITY | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_VELOCITIES
     }
 }
 

@@ -191,11 +191,11 @@ impl System for MorseRepulsion {
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let (kr, beta, d0) = (self.strength, self.steepness, self.d0);
         let domain = ctx.res.domain.clone();
-        let particles: Vec<RigidParticle> = super::particles_mut(ctx.world)
+        let particles: Vec<RigidParticle> = particles_mut(ctx.world)
             .into_iter()
             .map(|(_, p)| p.clone())
             .collect();
-        let mut cells = super::cells_mut(ctx.world);
+        let mut cells = cells_mut(ctx.world);
         let positions: Vec<&[DVec2]> = cells.iter().map(|(_, m)| m.positions.as_slice()).collect();
         let disks: Vec<(DVec2, f64)> = positions
             .iter()
@@ -305,10 +305,7 @@ impl System for MorseRepulsion {
         }
         drop(cells);
         if !particles.is_empty() {
-            for ((_, p), (f, t)) in super::particles_mut(ctx.world)
-                .iter_mut()
-                .zip(&on_particles)
-            {
+            for ((_, p), (f, t)) in particles_mut(ctx.world).iter_mut().zip(&on_particles) {
                 p.force += *f;
                 p.torque += *t;
             }
@@ -318,8 +315,12 @@ impl System for MorseRepulsion {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES | Writes::PARTICLES
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::PARTICLE_MOTION | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_FORCES | Access::PARTICLE_LOADS | Access::DIAGNOSTICS
     }
 }
 

@@ -25,9 +25,6 @@
 //! RigidParticle pose, velocities, force.
 //! Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
-use crate::fluid::advection::Advection;
-use crate::fluid::dlm::RigidBody;
-use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
 /// Navier–Stokes step of the grid fluid.
@@ -91,7 +88,7 @@ impl NavierStokesStep {
         let mesh = &solver.mesh;
         let mut worst: f64 = 0.0;
         let mut any = false;
-        for (_, p) in super::particles_mut(world) {
+        for (_, p) in particles_mut(world) {
             any = true;
             let accel = p.force / (p.density * p.shape.area());
             // step 5: to t + Δt/2
@@ -180,8 +177,15 @@ impl System for NavierStokesStep {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::FLUID | Writes::PARTICLES
+    fn reads(&self) -> Access {
+        Access::FLUID | Access::PARTICLES | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::FLUID_VELOCITY
+            | Access::FLUID_PRESSURE
+            | Access::PARTICLE_MOTION
+            | Access::DIAGNOSTICS
     }
 
     fn save_state(&self) -> State {

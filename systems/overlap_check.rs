@@ -132,11 +132,11 @@ impl System for OverlapCheck {
         if !(ctx.res.clock.step + 1).is_multiple_of(self.every) {
             return Ok(());
         }
-        let particles: Vec<RigidParticle> = super::particles_mut(ctx.world)
+        let particles: Vec<RigidParticle> = particles_mut(ctx.world)
             .into_iter()
             .map(|(_, p)| p.clone())
             .collect();
-        let cells = super::cells_mut(ctx.world);
+        let cells = cells_mut(ctx.world);
         let positions: Vec<&[DVec2]> = cells.iter().map(|(_, m)| m.positions.as_slice()).collect();
         let c = check(&positions, &particles, &ctx.res.domain);
         let n: usize = positions.iter().map(|p| p.len()).sum();
@@ -159,8 +159,12 @@ impl System for OverlapCheck {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::NOTHING
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::PARTICLE_MOTION | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::DIAGNOSTICS
     }
 
     fn save_state(&self) -> State {

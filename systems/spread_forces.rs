@@ -9,7 +9,6 @@
 //!
 //! Reads: Membrane.positions, forces; Domain. Writes: FluidGrid.force (+=).
 
-use crate::ib::spread_contributions;
 use crate::prelude::*;
 
 /// Spreads every membrane's node forces onto the grid.
@@ -34,14 +33,14 @@ impl System for SpreadForces {
             .map(|(id, m)| (*id, m))
             .collect();
         cells.sort_by_key(|(id, _)| *id);
-        let (domain, grid) = (&ctx.res.domain, &ctx.res.fluid);
+        let lattice = ctx.res.domain.lattice();
         self.contributions.resize_with(cells.len(), Vec::new);
         self.contributions
             .par_iter_mut()
             .zip(&cells)
             .for_each(|(out, (_, m))| {
                 out.clear();
-                spread_contributions(domain, grid, &m.positions, &m.forces, out);
+                spread_contributions(&lattice, &m.positions, &m.forces, out);
             });
         let force = &mut ctx.res.fluid.force;
         let mut nodes = 0;
@@ -55,8 +54,12 @@ impl System for SpreadForces {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::FLUID
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::MEMBRANE_FORCES | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::FLUID_FORCE
     }
 }
 

@@ -8,30 +8,6 @@
 
 use crate::prelude::*;
 
-/// Adds −∂E_l/∂r to `forces` and returns E_l \[N\].
-pub fn spring_force(
-    positions: &[DVec2],
-    rest_length: f64,
-    stiffness: f64,
-    forces: &mut [DVec2],
-) -> f64 {
-    let n = positions.len();
-    let inv_l0 = 1.0 / rest_length;
-    let mut energy = 0.0;
-    for i in 0..n {
-        let j = if i + 1 == n { 0 } else { i + 1 };
-        let d = positions[j] - positions[i];
-        let l = d.length();
-        let strain = (l - rest_length) * inv_l0;
-        energy += strain * strain;
-        // ∂E/∂r_j = k_l · strain/l0 · d/l
-        let g = d * (stiffness * strain * inv_l0 / l);
-        forces[i] += g;
-        forces[j] -= g;
-    }
-    0.5 * stiffness * energy
-}
-
 /// Stretching springs of every membrane, stiffness from its material.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -43,7 +19,7 @@ impl System for SpringForce {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
-        let (n, energy) = super::par_membranes(ctx.world, |m| {
+        let (n, energy) = par_membranes(ctx.world, |m| {
             spring_force(
                 &m.positions,
                 m.rest_length,
@@ -56,8 +32,12 @@ impl System for SpringForce {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::MEMBRANES
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS
+    }
+
+    fn writes(&self) -> Access {
+        Access::MEMBRANE_FORCES | Access::DIAGNOSTICS
     }
 }
 

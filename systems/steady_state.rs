@@ -127,7 +127,7 @@ impl System for SteadyState {
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let shear = ctx.res.params.shear_rate;
         let mut n = 0;
-        let cells = super::cells_mut(ctx.world);
+        let cells = cells_mut(ctx.world);
         if cells.len() != self.sums.len() {
             // first step, or a cell left the window: this window starts
             // afresh, and windows of other cell counts are not compared
@@ -171,8 +171,12 @@ impl System for SteadyState {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::NOTHING
+    fn reads(&self) -> Access {
+        Access::MEMBRANE_POSITIONS | Access::MEMBRANE_VELOCITIES
+    }
+
+    fn writes(&self) -> Access {
+        Access::DIAGNOSTICS
     }
 
     fn save_state(&self) -> State {

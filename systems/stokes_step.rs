@@ -16,8 +16,6 @@
 //! Reads: FluidGrid.force, boundary; Params.viscosity; RigidParticle force,
 //! torque. Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
-use crate::fluid::dlm::{LambdaGuess, MultiplierPreconditioner, RigidBody};
-use crate::fluid::{FluidSolve, SOLVER_PARAMS, SolverSettings};
 use crate::prelude::*;
 
 /// Steady Stokes solve of the grid fluid.
@@ -96,7 +94,7 @@ impl System for StokesStep {
         // particles: predict the pose with the last velocity (forward Euler),
         // then solve for the new velocities at the new pose
         let depth = self.collocation_depth;
-        let mut particles = super::particles_mut(ctx.world);
+        let mut particles = particles_mut(ctx.world);
         let mut bodies: Vec<RigidBody> = particles
             .iter_mut()
             .map(|(_, p)| {
@@ -124,15 +122,22 @@ impl System for StokesStep {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::FLUID | Writes::PARTICLES
+    fn reads(&self) -> Access {
+        Access::FLUID | Access::PARTICLES | Access::DOMAIN
+    }
+
+    fn writes(&self) -> Access {
+        Access::FLUID_VELOCITY
+            | Access::FLUID_PRESSURE
+            | Access::PARTICLE_MOTION
+            | Access::DIAGNOSTICS
     }
 
     fn save_state(&self) -> State {
         let mut s = self.solve.save_state();
         s.put("particles", vec![self.lambda.len() as f64]);
         for (k, g) in self.lambda.iter().enumerate() {
-            s.nest(&format!("lambda.{k}"), g.save());
+            s.nest(&format!("lambda.{k}"), save_lambda(g));
         }
         s
     }
@@ -141,7 +146,7 @@ impl System for StokesStep {
         self.solve.load_state(s)?;
         let n = s.get_len("particles", Some(1))?[0] as usize;
         self.lambda = (0..n)
-            .map(|k| LambdaGuess::load(&s.sub(&format!("lambda.{k}"))))
+            .map(|k| load_lambda(&s.sub(&format!("lambda.{k}"))))
             .collect::<Result<_, _>>()?;
         Ok(())
     }

@@ -11,9 +11,12 @@ use std::path::Path;
 #[test]
 fn body_force_from_ron_drifts_the_cell_at_force_over_drag() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/custom_force.ron");
-    let mut sim =
-        Simulation::from_file(&file, &["time.stop=1e-3".into()], &custom_force::registry())
-            .unwrap();
+    let mut sim = cellflow::scenario::simulation(
+        &file,
+        &["time.stop=1e-3".into()],
+        &custom_force::registry(),
+    )
+    .unwrap();
     assert!(sim.pipeline.contains("BodyForce"));
     let mut c0 = DVec2::ZERO;
     sim.for_each_cell(|_, m| c0 = centroid(&m.positions));
@@ -52,8 +55,8 @@ impl System for PoisonFluid {
         Ok(())
     }
 
-    fn writes(&self) -> Writes {
-        Writes::FLUID
+    fn writes(&self) -> Access {
+        Access::FLUID_FORCE
     }
 }
 

@@ -3,9 +3,9 @@
 mod common;
 use common::Rng;
 
-use cellflow::fluid::FluidGrid;
 use cellflow::ib::{interpolate, phi, spread, stencil};
 use cellflow::resources::Domain;
+use cellflow::resources::FluidGrid;
 use glam::DVec2;
 
 fn domain(periodic: [bool; 2]) -> Domain {
@@ -37,7 +37,7 @@ fn kernel_is_a_partition_of_unity_with_vanishing_first_moments() {
     let g = FluidGrid::at_rest(&d);
     let mut rng = Rng(1);
     for p in random_points(&mut rng, &d, 1000, 2.0 * d.h) {
-        let s = stencil(&d, &g, p);
+        let s = stencil(&d.lattice(), p);
         let sum: f64 = s.iter().map(|(_, w)| w).sum();
         assert!((sum - 1.0).abs() < 1e-14, "sum {sum}");
         let mut m1 = DVec2::ZERO;
@@ -81,9 +81,9 @@ fn spread_and_interpolate_are_adjoint_and_spreading_conserves_force() {
             .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
             .collect();
         let mut f = vec![DVec2::ZERO; g.len()];
-        spread(&d, &g, &pts, &forces, &mut f);
+        spread(&d.lattice(), &pts, &forces, &mut f);
         let mut uu = vec![DVec2::ZERO; pts.len()];
-        interpolate(&d, &g, &u, &pts, &mut uu);
+        interpolate(&d.lattice(), &u, &pts, &mut uu);
         let h2 = d.h * d.h;
         let lhs: f64 = f.iter().zip(&u).map(|(a, b)| h2 * a.dot(*b)).sum();
         let rhs: f64 = forces.iter().zip(&uu).map(|(a, b)| a.dot(*b)).sum();
@@ -116,7 +116,7 @@ fn near_a_wall_the_kernel_share_beyond_it_is_dropped() {
         assert!((1.0 - phi(s + 1.0) - phi(s + 2.0) - expected).abs() < 1e-15);
         let p = d.origin + DVec2::new(0.7, s * d.h);
         let mut f = vec![DVec2::ZERO; g.len()];
-        spread(&d, &g, &[p], &[DVec2::new(0.0, 1.0)], &mut f);
+        spread(&d.lattice(), &[p], &[DVec2::new(0.0, 1.0)], &mut f);
         let share: f64 = f.iter().map(|v| v.y).sum::<f64>() * d.h * d.h;
         println!("distance {s} h from the wall: share reaching the grid {share:.6}");
         assert!(

@@ -91,7 +91,7 @@ fn ellipse_follows_the_confined_jeffery_orbit() {
         }
         last = (t, th);
     }
-    let (hi, lo, noise) = cellflow::validate::fitted_extremes(&samples);
+    let (hi, lo, noise) = cellflow::cli::validate::fitted_extremes(&samples);
     let period = 2.0 * half_period.expect("the ellipse turned by pi");
     let e = |x: f64, r: f64| x / r - 1.0;
     eprintln!(

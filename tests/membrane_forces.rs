@@ -4,10 +4,8 @@
 mod common;
 use common::Rng;
 
+use cellflow::membrane::{area_penalty, bending_force, spring_force};
 use cellflow::membrane::{regular_polygon, rest_length};
-use cellflow::systems::area_penalty::area_penalty;
-use cellflow::systems::bending_force::bending_force;
-use cellflow::systems::spring_force::spring_force;
 use glam::DVec2;
 
 type Energy = fn(&[DVec2], &mut [DVec2]) -> f64;

@@ -249,8 +249,8 @@ fn closest_point_on_an_ellipse_is_exact() {
 #[test]
 fn dimensioned_parameters_convert_only_when_given() {
     let registry = Registry::builtin();
-    let seed = cellflow::scenario::units::Units::resolve(&cellflow::scenario::units::UnitsSpec {
-        base: cellflow::scenario::units::UnitPreset::Seed,
+    let seed = cellflow::units::Units::resolve(&cellflow::units::UnitsSpec {
+        base: cellflow::units::UnitPreset::Seed,
         ..Default::default()
     })
     .unwrap();

@@ -8,8 +8,9 @@ use common::*;
 
 use std::path::Path;
 
-use cellflow::fluid::{Boundary, Flow, FluidGrid, XBoundary};
+use cellflow::fluid::{Boundary, Flow, XBoundary};
 use cellflow::prelude::*;
+use cellflow::resources::FluidGrid;
 
 /// A stokes scenario in a channel 10 µm high with one cell (s* = 0.7,
 /// R0 = 2 µm, 50 nodes, centre `(x, 4 µm)`), µ = 1 g/(cm s), h = 0.25 µm,

@@ -295,7 +295,7 @@ fn validate_rejects_an_unknown_case() {
         "stderr: {err}"
     );
     let help = String::from_utf8_lossy(&cellflow(&["validate", "--help"]).stdout).to_string();
-    for case in cellflow::validate::CASES {
+    for case in cellflow::cli::validate::CASES {
         assert!(
             help.contains(case),
             "validate --help does not name {case}: {help}"

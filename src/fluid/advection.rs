@@ -18,7 +18,7 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::mesh::{PAR_ELEMS, rows_per_task};
+use super::parallel::{PAR_ELEMS, rows_per_task};
 
 use super::boundary::XBoundary;
 use super::mesh::Mesh;

@@ -5,14 +5,12 @@
 //! x_k forces the fluid velocity there to the rigid motion V + ω (x_k − G)^⊥.
 //! The collocation points are the fine grid nodes inside the particle deeper
 //! than `depth`·h below its boundary, plus points on the boundary about h
-//! apart. The seed takes depth = ½; nodes that close to the boundary points
-//! make nearly dependent constraints, and depth = 1 (the default of
-//! `StokesStep`) cuts the one-shot iterations by 35–65 % with the same
-//! result once the particle is resolved: on the seed's circle (a = 0.15,
-//! 40 steps from rest) ω differs by 4e-4 relative at h = 1/64 (mean
-//! iterations 61 → 39 at tolerance 1e-5; −0.003 % and −0.045 % from the
-//! exact value), and by 0.71 % at h = 1/32 (212 → 72 at 1e-6), where depth 1
-//! lands nearer the exact value (+0.01 % against −0.70 %). The collocation value of a velocity is its P1 interpolant at x_k
+//! apart. The seed takes depth = ½;
+//! nodes that close to the boundary points make nearly dependent
+//! constraints, and depth = 1 (the default of `StokesStep`) cuts the
+//! one-shot iterations by a third to two thirds with the same result once
+//! the particle is resolved (measured in `docs/solver-measurements.md`).
+//! The collocation value of a velocity is its P1 interpolant at x_k
 //! (C u); its transpose scatters λ_k onto the three nodes of x_k's triangle
 //! with the same weights (Cᵀλ), so (Cu, λ) = (u, Cᵀλ) exactly.
 //!
@@ -31,8 +29,7 @@
 //!
 //! - `Local`: C H Cᵀ, sparse, exact only for points on grid nodes away from
 //!   the boundary points. It misses the exterior's response, so the
-//!   iterations grow fast with resolution (mean Uzawa iterations a step on
-//!   the seed's ellipse: 46 at h = 1/64, 192 at 1/128, 304 at 1/192).
+//!   iterations grow fast with resolution.
 //! - `Green` (the default): S⁻¹ itself, dense, with H⁻¹ replaced by the
 //!   translated Green's function of H at the node c nearest the centre (one
 //!   fast solve): H⁻¹(a, b) ≈ ½ [g(c + a − b) + g(c − a + b)], g = H⁻¹ e_c
@@ -44,53 +41,18 @@
 //!   come out not positive definite (a particle against a wall, where the
 //!   translated Green's function is poor), the body falls back to `Local`.
 //!
-//! Mean Uzawa iterations a step and `StokesStep` wall time, one thread, on
-//! this 2-core machine beside two long runs, tolerance 1e-5, measured
-//! before the warm-start mend of [`RigidBody::start_from`]; in brackets the
-//! iterations after it (the Poiseuille case at its scenario's 1e-4):
-//!
-//! | case | steps | `Local` | `Green` |
-//! |---|---|---|---|
-//! | ellipse, h = 1/64 | 300 | 36.1 (5.6 s) [36.5] | 8.7 (1.9 s) [9.1] |
-//! | ellipse, h = 1/128 | 100 | 227 (50 s) \[232\] | 34.6 (9.5 s) \[35.8\] |
-//! | ellipse, h = 1/192 | 100 | 330 | 118 (74 s) |
-//! | circle a = 0.15, h = 1/128 | 200 | 22.7 (14.6 s) [25.3] | 3.0 (5.7 s) [25.3: over the cap below, so `Local`] |
-//! | compound vesicle, Poiseuille | 200 | 87 (30 s) \[107\] | 37 (17 s) \[47.5\] |
-//! | circle a = 0.25, h = 1/128 | 100 | 71.3 (22.5 s) | 11.5 (76.3 s) |
-//!
-//! The last row (3 160 points, `Green` forced for the measurement) is the
-//! limit of the dense block: an 80 MB factor (stored full then; packed, as
-//! now, 40 MB), whose two triangular solves
-//! each iteration cost more than the iterations saved (and the
-//! factorisation about 10 s). In `validate jeffery_circle` (h = 1/128, 300
-//! steps; `Local` in an earlier session, `Green` in this one) the two break
-//! even at a = 0.15 (1 160 points, 12 s each); so `Green` serves
-//! bodies of up to [`GREEN_MAX_POINTS`] = 1000 points and `Local` the larger
-//! ones (counted in `StokesStep.local_fallbacks`). Tried and dropped: the
-//! dense block on the points less than 3h deep and `Local` on the deeper
-//! ones. On the a = 0.25 circle it was 1.7 times faster than `Local`
-//! (40 steps: 81 against 172 iterations a step), but ignoring the coupling
-//! between the two sets brought the ellipse at 1/128 from 34 to 55
-//! iterations and the Poiseuille compound vesicle from 37 to 86, `Local`'s
-//! count.
-//!
-//! With the exact H⁻¹ instead of the translated one (an experiment, 300
-//! solves a step) the ellipse at h = 1/128 took 30.5 iterations a step, so
-//! the translation costs little; what is left grows with 1/h through the
-//! coupling with the pressure near the surface. Boundary points alone
-//! (`collocation_depth` beyond the particle's half-width) took 6–7
-//! iterations a step at both 1/128 and 1/192, but they are less accurate:
-//! over the ellipse's full orbit at h = 1/128 (7.2 iterations a step, 442 s)
-//! |ω|max, |ω|min and the period are −0.49 %, +2.27 % and −0.83 % from the
-//! confined reference, against −0.25 %, +1.26 % and −0.47 % with the
-//! interior nodes. Not adopted.
+//! `Green` serves bodies of up to [`GREEN_MAX_POINTS`] collocation points,
+//! past which its dense factor costs more than the iterations it saves, and
+//! `Local` the larger ones (counted in `StokesStep.local_fallbacks`). The
+//! iteration counts and timings behind these choices, and the variants
+//! tried and dropped, are in `docs/solver-measurements.md`.
 
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use super::mesh::Mesh;
-use crate::components::RigidParticle;
 use crate::linalg::{cholesky, cholesky_solve, packed_index, packed_len};
+use crate::rigid::RigidParticle;
 
 /// `Green` serves bodies of at most this many collocation points (`Local`
 /// the larger ones): beyond about a thousand, the dense factor's two
@@ -598,31 +560,30 @@ impl LambdaGuess {
             .collect();
     }
 
-    /// For checkpoints: the nodes, their multipliers, the boundary multipliers.
-    pub fn save(&self) -> crate::checkpoint::State {
-        let mut s = crate::checkpoint::State::new();
-        s.put("nodes", self.by_node.keys().map(|k| *k as f64).collect());
-        s.put_vec2(
-            "by_node",
-            &self.by_node.values().copied().collect::<Vec<_>>(),
-        );
-        s.put_vec2("boundary", &self.boundary);
-        s
+    /// The multipliers kept: (grid node, λ) of the interior points in node
+    /// order, and λ of the boundary points (what a checkpoint saves).
+    pub fn parts(&self) -> (Vec<(usize, DVec2)>, &[DVec2]) {
+        (
+            self.by_node.iter().map(|(k, v)| (*k, *v)).collect(),
+            &self.boundary,
+        )
     }
 
-    pub fn load(s: &crate::checkpoint::State) -> Result<Self, String> {
-        let nodes = s.get("nodes")?;
-        let values = s.get_vec2("by_node", Some(nodes.len()))?;
-        Ok(LambdaGuess {
-            by_node: nodes.iter().map(|k| *k as usize).zip(values).collect(),
-            boundary: s.get_vec2("boundary", None)?,
-        })
+    /// The guess made of [`LambdaGuess::parts`].
+    pub fn from_parts(
+        by_node: impl IntoIterator<Item = (usize, DVec2)>,
+        boundary: Vec<DVec2>,
+    ) -> Self {
+        LambdaGuess {
+            by_node: by_node.into_iter().collect(),
+            boundary,
+        }
     }
 }
 
 /// ∫_P |x − G|² dA per unit density: πa⁴/2 for a disk, πab(a² + b²)/4 for an ellipse.
-fn second_moment(shape: &crate::components::ParticleShape) -> f64 {
-    use crate::components::ParticleShape;
+fn second_moment(shape: &crate::rigid::ParticleShape) -> f64 {
+    use crate::rigid::ParticleShape;
     match *shape {
         ParticleShape::Disk { radius } => std::f64::consts::PI * radius.powi(4) / 2.0,
         ParticleShape::Ellipse {
@@ -667,8 +628,8 @@ pub fn collocation_points(
     // points and stencils and the last step's multipliers remain a nearly
     // exact start (a few iterations a step instead of ~100)
     let angle = match p.shape {
-        crate::components::ParticleShape::Disk { .. } => 0.0,
-        crate::components::ParticleShape::Ellipse { .. } => p.angle,
+        crate::rigid::ParticleShape::Disk { .. } => 0.0,
+        crate::rigid::ParticleShape::Ellipse { .. } => p.angle,
     };
     pts.extend(p.shape.outline(p.centre, angle, n));
     (pts, interior)
@@ -690,8 +651,8 @@ fn green_geometry(
     let turn = step / particle.shape.bounding_radius();
     let (angle, snapped_angle) = match particle.shape {
         // a disk's boundary points do not turn with it
-        crate::components::ParticleShape::Disk { .. } => (0, 0.0),
-        crate::components::ParticleShape::Ellipse { .. } => {
+        crate::rigid::ParticleShape::Disk { .. } => (0, 0.0),
+        crate::rigid::ParticleShape::Ellipse { .. } => {
             let a = (particle.angle / turn).round();
             (a as i64, a * turn)
         }

@@ -26,18 +26,15 @@
 //!
 //! The transforms are real FFTs from `realfft`: the DST-I through a
 //! half-length FFT, the DCT-II/III through a same-length one, and
-//! `rustdct`'s DCT-I. Against the padded 2(n + 1) FFT and `rustdct`'s scalar
-//! split radix used before, one thread, median of 5 runs on an idle 2-core
-//! machine: the tank-treading fluid step −6 %, the 12-cell capillary's
-//! −15 % (−25 % and −14 % with a second run sharing the cores, where memory
-//! traffic counts more). The result is the same
+//! `rustdct`'s DCT-I (faster than a padded FFT and a scalar split radix;
+//! measured in `docs/solver-measurements.md`). The result is the same
 //! for any thread count (each row and each mode is computed by one task).
 
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::mesh::rows_per_task;
+use super::parallel::rows_per_task;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustdct::{Dct1, DctPlanner};
@@ -207,6 +204,167 @@ pub struct FastSolver {
     wy: Vec<f64>,
 }
 
+/// The x transform for `nx` unknowns with ends `ends`: the transform, the
+/// number of modes, the eigenvalues λ_k of `K_x v = λ W_x v` and the scale
+/// of the inverse transform (the table of the module docs).
+fn x_transform(nx: usize, ends: Ends) -> (Transform, usize, Vec<f64>, Vec<f64>) {
+    match ends {
+        Ends::Periodic => {
+            let mut p = RealFftPlanner::<f64>::new();
+            let modes = nx / 2 + 1;
+            let lambda = (0..2 * modes)
+                .map(|c| {
+                    2.0 - 2.0 * (2.0 * std::f64::consts::PI * (c / 2) as f64 / nx as f64).cos()
+                })
+                .collect();
+            (
+                Transform::Fourier(p.plan_fft_forward(nx), p.plan_fft_inverse(nx)),
+                2 * modes,
+                lambda,
+                vec![1.0 / nx as f64; 2 * modes],
+            )
+        }
+        Ends::Dirichlet => {
+            let lambda = (0..nx)
+                .map(|k| {
+                    2.0 - 2.0 * (std::f64::consts::PI * (k + 1) as f64 / (nx + 1) as f64).cos()
+                })
+                .collect();
+            let weight = (1..=nx)
+                .map(|j| (std::f64::consts::PI * j as f64 / (nx + 1) as f64).sin())
+                .collect();
+            (
+                Transform::Sine(
+                    RealFftPlanner::<f64>::new().plan_fft_forward(nx + 1),
+                    weight,
+                ),
+                nx,
+                lambda,
+                vec![2.0 / (nx + 1) as f64; nx],
+            )
+        }
+        Ends::NaturalDirichlet | Ends::DirichletNatural => {
+            let lambda = (0..nx)
+                .map(|k| 2.0 - 2.0 * (std::f64::consts::PI * (k as f64 + 0.5) / nx as f64).cos())
+                .collect();
+            (
+                Transform::Quarter(Quarter::new(nx), ends == Ends::DirichletNatural),
+                nx,
+                lambda,
+                vec![2.0 / nx as f64; nx],
+            )
+        }
+        Ends::Natural => {
+            let lambda = (0..nx)
+                .map(|k| 2.0 - 2.0 * (std::f64::consts::PI * k as f64 / (nx - 1) as f64).cos())
+                .collect();
+            let mut scale = vec![2.0 / (nx - 1) as f64; nx];
+            scale[0] = 1.0 / (nx - 1) as f64;
+            scale[nx - 1] = 1.0 / (nx - 1) as f64;
+            (
+                Transform::Cosine(DctPlanner::new().plan_dct1(nx)),
+                nx,
+                lambda,
+                scale,
+            )
+        }
+    }
+}
+
+/// The factorised tridiagonal systems in y of modes `b·BLOCK ..` (at most
+/// BLOCK of them): Thomas coefficients, and for a periodic y the
+/// Sherman–Morrison correction; a `pinned` mode (the constant mode of a
+/// singular operator) has its first value fixed.
+#[allow(clippy::too_many_arguments)]
+fn factor_block(
+    b: usize,
+    m: usize,
+    ey: Ends,
+    lambda: &[f64],
+    wy: &[f64],
+    ky: &[f64],
+    (mass, stiffness): (f64, f64),
+    pinned_mode: impl Fn(usize) -> bool,
+) -> Block {
+    let ny = wy.len();
+    let off = -stiffness;
+    let c0 = b * BLOCK;
+    let width = BLOCK.min(m - c0);
+    let mut blk = Block {
+        width,
+        cp: vec![0.0; ny * width],
+        inv: vec![0.0; ny * width],
+        z: Vec::new(),
+        ratio: vec![0.0; width],
+        denom: vec![0.0; width],
+        pinned: vec![false; width],
+        off,
+    };
+    if ey == Ends::Periodic {
+        blk.z = vec![0.0; ny * width];
+    }
+    for w in 0..width {
+        let c = c0 + w;
+        let a = mass + stiffness * lambda[c];
+        let diag = |j: usize| a * wy[j] + stiffness * ky[j];
+        let pinned = pinned_mode(c);
+        blk.pinned[w] = pinned;
+        let cyclic = ey == Ends::Periodic && !pinned;
+        // Sherman–Morrison: A = T' + u vᵀ, u = (γ, 0.., off), v = (1, 0.., off/γ)
+        let gamma = -diag(0);
+        let mut d: Vec<f64> = (0..ny).map(diag).collect();
+        if cyclic {
+            d[0] -= gamma;
+            d[ny - 1] -= off * off / gamma;
+        }
+        let upper = |j: usize| if pinned && j == 0 { 0.0 } else { off };
+        if pinned {
+            d[0] = 1.0;
+        }
+        let mut cp_prev = 0.0;
+        for j in 0..ny {
+            let lower = if j == 0 || (pinned && j == 1) {
+                0.0
+            } else {
+                off
+            };
+            let den = d[j] - lower * cp_prev;
+            let inv = 1.0 / den;
+            let cp = upper(j) * inv;
+            blk.inv[j * width + w] = inv;
+            blk.cp[j * width + w] = cp;
+            cp_prev = cp;
+        }
+        if cyclic {
+            // z = T'^{-1} u
+            let mut z: Vec<f64> = vec![0.0; ny];
+            let mut prev = 0.0;
+            for j in 0..ny {
+                let rhs = if j == 0 {
+                    gamma
+                } else if j == ny - 1 {
+                    off
+                } else {
+                    0.0
+                };
+                let lower = if j == 0 { 0.0 } else { off };
+                prev = (rhs - lower * prev) * blk.inv[j * width + w];
+                z[j] = prev;
+            }
+            for j in (0..ny - 1).rev() {
+                z[j] -= blk.cp[j * width + w] * z[j + 1];
+            }
+            let ratio = off / gamma;
+            blk.ratio[w] = ratio;
+            blk.denom[w] = 1.0 / (1.0 + z[0] + ratio * z[ny - 1]);
+            for j in 0..ny {
+                blk.z[j * width + w] = z[j];
+            }
+        }
+    }
+    blk
+}
+
 impl FastSolver {
     /// A solver for `n[0] × n[1]` unknowns with the given end conditions,
     /// mass coefficient `mass` (α h²) and stiffness coefficient `stiffness` (ν).
@@ -216,70 +374,7 @@ impl FastSolver {
             "fast solver needs at least 2 x 3 unknowns"
         );
         assert!(stiffness > 0.0 && mass >= 0.0);
-        let nx = n[0];
-        let (transform, m, lambda, scale): (Transform, usize, Vec<f64>, Vec<f64>) = match ends[0] {
-            Ends::Periodic => {
-                let mut p = RealFftPlanner::<f64>::new();
-                let modes = nx / 2 + 1;
-                let lambda = (0..2 * modes)
-                    .map(|c| {
-                        2.0 - 2.0 * (2.0 * std::f64::consts::PI * (c / 2) as f64 / nx as f64).cos()
-                    })
-                    .collect();
-                (
-                    Transform::Fourier(p.plan_fft_forward(nx), p.plan_fft_inverse(nx)),
-                    2 * modes,
-                    lambda,
-                    vec![1.0 / nx as f64; 2 * modes],
-                )
-            }
-            Ends::Dirichlet => {
-                let lambda = (0..nx)
-                    .map(|k| {
-                        2.0 - 2.0 * (std::f64::consts::PI * (k + 1) as f64 / (nx + 1) as f64).cos()
-                    })
-                    .collect();
-                let weight = (1..=nx)
-                    .map(|j| (std::f64::consts::PI * j as f64 / (nx + 1) as f64).sin())
-                    .collect();
-                (
-                    Transform::Sine(
-                        RealFftPlanner::<f64>::new().plan_fft_forward(nx + 1),
-                        weight,
-                    ),
-                    nx,
-                    lambda,
-                    vec![2.0 / (nx + 1) as f64; nx],
-                )
-            }
-            Ends::NaturalDirichlet | Ends::DirichletNatural => {
-                let lambda = (0..nx)
-                    .map(|k| {
-                        2.0 - 2.0 * (std::f64::consts::PI * (k as f64 + 0.5) / nx as f64).cos()
-                    })
-                    .collect();
-                (
-                    Transform::Quarter(Quarter::new(nx), ends[0] == Ends::DirichletNatural),
-                    nx,
-                    lambda,
-                    vec![2.0 / nx as f64; nx],
-                )
-            }
-            Ends::Natural => {
-                let lambda = (0..nx)
-                    .map(|k| 2.0 - 2.0 * (std::f64::consts::PI * k as f64 / (nx - 1) as f64).cos())
-                    .collect();
-                let mut scale = vec![2.0 / (nx - 1) as f64; nx];
-                scale[0] = 1.0 / (nx - 1) as f64;
-                scale[nx - 1] = 1.0 / (nx - 1) as f64;
-                (
-                    Transform::Cosine(DctPlanner::new().plan_dct1(nx)),
-                    nx,
-                    lambda,
-                    scale,
-                )
-            }
-        };
+        let (transform, m, lambda, scale) = x_transform(n[0], ends[0]);
 
         let ny = n[1];
         let ey = ends[1];
@@ -305,84 +400,11 @@ impl FastSolver {
             }
         };
         let singular = mass == 0.0 && ends[0].singular() && ey.singular();
-        let off = -stiffness;
         let blocks = (0..m.div_ceil(BLOCK))
             .map(|b| {
-                let c0 = b * BLOCK;
-                let width = BLOCK.min(m - c0);
-                let mut blk = Block {
-                    width,
-                    cp: vec![0.0; ny * width],
-                    inv: vec![0.0; ny * width],
-                    z: Vec::new(),
-                    ratio: vec![0.0; width],
-                    denom: vec![0.0; width],
-                    pinned: vec![false; width],
-                    off,
-                };
-                if ey == Ends::Periodic {
-                    blk.z = vec![0.0; ny * width];
-                }
-                for w in 0..width {
-                    let c = c0 + w;
-                    let a = mass + stiffness * lambda[c];
-                    let diag = |j: usize| a * wy[j] + stiffness * ky[j];
-                    let pinned = singular && singular_x(c);
-                    blk.pinned[w] = pinned;
-                    let cyclic = ey == Ends::Periodic && !pinned;
-                    // Sherman–Morrison: A = T' + u vᵀ, u = (γ, 0.., off), v = (1, 0.., off/γ)
-                    let gamma = -diag(0);
-                    let mut d: Vec<f64> = (0..ny).map(diag).collect();
-                    if cyclic {
-                        d[0] -= gamma;
-                        d[ny - 1] -= off * off / gamma;
-                    }
-                    let upper = |j: usize| if pinned && j == 0 { 0.0 } else { off };
-                    if pinned {
-                        d[0] = 1.0;
-                    }
-                    let mut cp_prev = 0.0;
-                    for j in 0..ny {
-                        let lower = if j == 0 || (pinned && j == 1) {
-                            0.0
-                        } else {
-                            off
-                        };
-                        let den = d[j] - lower * cp_prev;
-                        let inv = 1.0 / den;
-                        let cp = upper(j) * inv;
-                        blk.inv[j * width + w] = inv;
-                        blk.cp[j * width + w] = cp;
-                        cp_prev = cp;
-                    }
-                    if cyclic {
-                        // z = T'^{-1} u
-                        let mut z: Vec<f64> = vec![0.0; ny];
-                        let mut prev = 0.0;
-                        for j in 0..ny {
-                            let rhs = if j == 0 {
-                                gamma
-                            } else if j == ny - 1 {
-                                off
-                            } else {
-                                0.0
-                            };
-                            let lower = if j == 0 { 0.0 } else { off };
-                            prev = (rhs - lower * prev) * blk.inv[j * width + w];
-                            z[j] = prev;
-                        }
-                        for j in (0..ny - 1).rev() {
-                            z[j] -= blk.cp[j * width + w] * z[j + 1];
-                        }
-                        let ratio = off / gamma;
-                        blk.ratio[w] = ratio;
-                        blk.denom[w] = 1.0 / (1.0 + z[0] + ratio * z[ny - 1]);
-                        for j in 0..ny {
-                            blk.z[j * width + w] = z[j];
-                        }
-                    }
-                }
-                blk
+                factor_block(b, m, ey, &lambda, &wy, &ky, (mass, stiffness), |c| {
+                    singular && singular_x(c)
+                })
             })
             .collect();
         FastSolver {

@@ -23,15 +23,7 @@ use rayon::prelude::*;
 
 use super::boundary::{Boundary, XBoundary};
 use super::elliptic::Ends;
-
-/// Elements per rayon task in element-wise loops: smaller tasks cost more
-/// in scheduling than they save on a few cores.
-pub const PAR_ELEMS: usize = 32768;
-
-/// Rows per rayon task for rows of `row_len` elements.
-pub fn rows_per_task(row_len: usize) -> usize {
-    (PAR_ELEMS / 2 / row_len.max(1)).max(1)
-}
+use super::parallel::rows_per_task;
 
 /// The neighbour below index `i` of `n` stored indices, wrapping if periodic.
 #[inline]

@@ -27,7 +27,7 @@ use std::sync::Arc;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::mesh::{PAR_ELEMS, rows_per_task};
+use super::parallel::{PAR_ELEMS, rows_per_task};
 
 use super::dlm::{
     GREEN_MAX_POINTS, GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows,
@@ -215,22 +215,54 @@ impl StokesSolver {
         settings: &SolverSettings,
     ) -> SolveReport {
         if settings.extrapolate {
-            // start from pⁿ + (pⁿ − pⁿ⁻¹): the pressure of a smoothly evolving
-            // flow, to first order in Δt (the converged answer is the same)
-            if self.p_prev.len() == p.len() {
-                for (q, old) in p.iter_mut().zip(self.p_prev.iter_mut()) {
-                    let cur = *q;
-                    *q = 2.0 * cur - *old;
-                    *old = cur;
-                }
-            } else {
-                self.p_prev = p.to_vec();
-            }
+            self.extrapolate_pressure(p);
         }
+        self.assemble_rhs(u, f);
+        let (entry, body_speed) = self.first_iterate(u, p, bodies);
+        let (mut blocks, local_fallbacks) = self.body_blocks(u, bodies, dt, settings);
+        let (grad, speed) = flow_scales(&self.mesh, u, body_speed);
+        let (grad, speed) = match entry {
+            Some((g, v)) => (grad.min(g), speed.min(v)),
+            None => (grad, speed),
+        };
+        // ‖∇u‖, but never below the largest speed (both m/s in 2D): a plug
+        // flow has ‖∇u‖ ≈ 0, and its divergence is small against its speed
+        let scale = grad.max(speed);
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        let speed = if speed > 0.0 { speed } else { 1.0 };
+        let (iterations, residual) =
+            self.conjugate_gradient(u, p, bodies, &mut blocks, dt, settings, (scale, speed));
+        if self.mesh.boundary.pressure_has_constant_mode() {
+            self.fix_gauge(p);
+        }
+        SolveReport {
+            iterations,
+            residual,
+            converged: residual <= settings.tolerance,
+            local_fallbacks,
+        }
+    }
+
+    /// Starts from pⁿ + (pⁿ − pⁿ⁻¹): the pressure of a smoothly evolving
+    /// flow, to first order in Δt (the converged answer is the same).
+    fn extrapolate_pressure(&mut self, p: &mut [f64]) {
+        if self.p_prev.len() == p.len() {
+            for (q, old) in p.iter_mut().zip(self.p_prev.iter_mut()) {
+                let cur = *q;
+                *q = 2.0 * cur - *old;
+                *old = cur;
+            }
+        } else {
+            self.p_prev = p.to_vec();
+        }
+    }
+
+    /// The right-hand side F = M (α u* + f) at the unknowns, less the lift
+    /// −ν A g of the Dirichlet values (g = u on Dirichlet nodes, 0
+    /// elsewhere); A g is kept while those values are the same to the bit.
+    fn assemble_rhs(&mut self, u: &[DVec2], f: &[DVec2]) {
         let mesh = &self.mesh;
         let alpha = self.alpha;
-        // F = M (α u* + f) at the unknowns, then the lift of the Dirichlet
-        // values, −ν A g with g = u on Dirichlet nodes and 0 elsewhere
         self.rhs
             .par_chunks_mut(mesh.nodes[0])
             .with_min_len(rows_per_task(mesh.nodes[0]))
@@ -275,8 +307,17 @@ impl StokesSolver {
             .with_min_len(PAR_ELEMS)
             .zip(&self.lift)
             .for_each(|(r, a)| *r -= *a * nu);
+    }
 
-        // u = H⁻¹ (F + Bᵀp + Cᵀλ); bodies move by their momentum balance
+    /// The first iterate u = H⁻¹ (F + Bᵀp + Cᵀλ), with the flow's scales on
+    /// entry (with bodies) and the largest rigid speed.
+    fn first_iterate(
+        &mut self,
+        u: &mut [DVec2],
+        p: &[f64],
+        bodies: &[RigidBody],
+    ) -> (Option<(f64, f64)>, f64) {
+        let mesh = &self.mesh;
         mesh.gradient(p, &mut self.grad, &mut self.fine);
         self.grad
             .par_iter_mut()
@@ -305,6 +346,21 @@ impl StokesSolver {
             .then(|| flow_scales(mesh, u, body_speed))
             .filter(|(grad, speed)| *grad > 0.0 || *speed > 0.0);
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+        (entry, body_speed)
+    }
+
+    /// Each body moved by its momentum balance under its kept multipliers,
+    /// and its block of the CG with the preconditioner `settings` names;
+    /// with the count of bodies that fell back to `Local`.
+    fn body_blocks(
+        &mut self,
+        u: &[DVec2],
+        bodies: &mut [RigidBody],
+        dt: f64,
+        settings: &SolverSettings,
+    ) -> (Vec<BodyBlock>, usize) {
+        let mesh = &self.mesh;
+        let (alpha, nu) = (self.alpha, self.nu);
         let (m, s) = (alpha * mesh.h * mesh.h, nu);
         let mut blocks: Vec<BodyBlock> = Vec::with_capacity(bodies.len());
         let mut local_fallbacks = 0;
@@ -347,48 +403,41 @@ impl StokesSolver {
             };
             blocks.push(BodyBlock::new(b, u, precond));
         }
+        (blocks, local_fallbacks)
+    }
 
-        let (grad, speed) = flow_scales(mesh, u, body_speed);
-        let (grad, speed) = match entry {
-            Some((g, v)) => (grad.min(g), speed.min(v)),
-            None => (grad, speed),
-        };
-        // ‖∇u‖, but never below the largest speed (both m/s in 2D): a plug
-        // flow has ‖∇u‖ ≈ 0, and its divergence is small against its speed
-        let scale = grad.max(speed);
-        let scale = if scale > 0.0 { scale } else { 1.0 };
-        let speed = if speed > 0.0 { speed } else { 1.0 };
+    /// CG on (p, λ), restarted from the true residual when the recursively
+    /// updated one has drifted below the tolerance alone: (iterations,
+    /// residual), relative to `scales` (‖∇u‖ or the largest speed, and the
+    /// largest speed for the rigid-motion defect).
+    #[allow(clippy::too_many_arguments)]
+    fn conjugate_gradient(
+        &mut self,
+        u: &mut [DVec2],
+        p: &mut [f64],
+        bodies: &mut [RigidBody],
+        blocks: &mut [BodyBlock],
+        dt: f64,
+        settings: &SolverSettings,
+        (scale, speed): (f64, f64),
+    ) -> (usize, f64) {
+        let mesh = &self.mesh;
         mesh.divergence(u, &mut self.r, &mut self.fine);
         self.r
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
             .for_each(|x| *x = -*x);
-        let defect = |blocks: &[BodyBlock]| -> f64 {
-            let (s, n) = blocks.iter().fold((0.0, 0usize), |(s, n), b| {
-                (
-                    s + b.r.iter().map(|r| r.length_squared()).sum::<f64>(),
-                    n + b.r.len(),
-                )
-            });
-            if n == 0 {
-                0.0
-            } else {
-                (s / n as f64).sqrt() / speed
-            }
-        };
-        let mut residual = (self.divergence_norm() / scale).max(defect(&blocks));
+        let mut residual = (self.divergence_norm() / scale).max(defect(blocks, speed));
         let mut iterations = 0;
         self.ubar
             .par_iter_mut()
             .with_min_len(PAR_ELEMS)
             .for_each(|b| *b = DVec2::ZERO);
         let mut ubar_at = Vec::new();
-        // CG on (p, λ); restarted from the true residual when the recursively
-        // updated one has drifted below the tolerance alone
         while residual > settings.tolerance && iterations < settings.max_iterations {
             self.precondition();
             self.w.copy_from_slice(&self.z);
-            for blk in &mut blocks {
+            for blk in blocks.iter_mut() {
                 blk.precondition();
                 blk.w.copy_from_slice(&blk.z);
             }
@@ -398,7 +447,7 @@ impl StokesSolver {
                 // ū = H⁻¹ (Bᵀ w1 + Cᵀ w2) (homogeneous); q = the operator applied to w
                 let mesh = &self.mesh;
                 mesh.gradient(&self.w, &mut self.grad, &mut self.fine);
-                for (b, blk) in bodies.iter().zip(&blocks) {
+                for (b, blk) in bodies.iter().zip(blocks.iter()) {
                     b.scatter(&blk.w, &mut self.grad);
                 }
                 solve_velocity(
@@ -445,12 +494,12 @@ impl StokesSolver {
                 for (b, blk) in bodies.iter_mut().zip(blocks.iter_mut()) {
                     blk.step(b, rho);
                 }
-                residual = (self.divergence_norm() / scale).max(defect(&blocks));
+                residual = (self.divergence_norm() / scale).max(defect(blocks, speed));
                 if residual <= settings.tolerance || iterations >= settings.max_iterations {
                     break;
                 }
                 self.precondition();
-                for blk in &mut blocks {
+                for blk in blocks.iter_mut() {
                     blk.precondition();
                 }
                 let rz_new = dot(&self.r, &self.z) + blocks.iter().map(BodyBlock::rz).sum::<f64>();
@@ -461,7 +510,7 @@ impl StokesSolver {
                     .with_min_len(PAR_ELEMS)
                     .zip(&self.z)
                     .for_each(|(w, z)| *w = z + beta * *w);
-                for b in &mut blocks {
+                for b in blocks.iter_mut() {
                     b.w.iter_mut()
                         .zip(&b.z)
                         .for_each(|(w, z)| *w = *z + *w * beta);
@@ -476,30 +525,26 @@ impl StokesSolver {
             for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
                 blk.defect(b, u);
             }
-            let true_residual = (self.divergence_norm() / scale).max(defect(&blocks));
+            let true_residual = (self.divergence_norm() / scale).max(defect(blocks, speed));
             let done = residual <= settings.tolerance && true_residual <= settings.tolerance;
             residual = true_residual;
             if done || !true_residual.is_finite() {
                 break;
             }
         }
-        if self.mesh.boundary.pressure_has_constant_mode() {
-            // the gauge: zero mean pressure
-            let (mut s, mut m) = (0.0, 0.0);
-            for (k, q) in p.iter().enumerate() {
-                let w = 1.0 / self.inv_coarse_mass[k];
-                s += w * q;
-                m += w;
-            }
-            let mean = s / m;
-            p.iter_mut().for_each(|q| *q -= mean);
+        (iterations, residual)
+    }
+
+    /// The gauge: zero mean pressure.
+    fn fix_gauge(&self, p: &mut [f64]) {
+        let (mut s, mut m) = (0.0, 0.0);
+        for (k, q) in p.iter().enumerate() {
+            let w = 1.0 / self.inv_coarse_mass[k];
+            s += w * q;
+            m += w;
         }
-        SolveReport {
-            iterations,
-            residual,
-            converged: residual <= settings.tolerance,
-            local_fallbacks,
-        }
+        let mean = s / m;
+        p.iter_mut().for_each(|q| *q -= mean);
     }
 
     /// ‖M_p⁻¹ r‖_{L²} = (Σ r_P² / M_P)^{1/2} of the coarse residual `r`.
@@ -538,6 +583,21 @@ impl StokesSolver {
                 }
             }
         }
+    }
+}
+
+/// The rms rigid-motion defect of the bodies' blocks relative to `speed`.
+fn defect(blocks: &[BodyBlock], speed: f64) -> f64 {
+    let (s, n) = blocks.iter().fold((0.0, 0usize), |(s, n), b| {
+        (
+            s + b.r.iter().map(|r| r.length_squared()).sum::<f64>(),
+            n + b.r.len(),
+        )
+    });
+    if n == 0 {
+        0.0
+    } else {
+        (s / n as f64).sqrt() / speed
     }
 }
 

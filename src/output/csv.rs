@@ -5,8 +5,9 @@ use std::io::{self, BufWriter, Seek, Write};
 use std::path::Path;
 
 use super::Writer;
+use crate::components::CellDiagnostics;
 use crate::error::SimError;
-use crate::membrane::CellDiagnostics;
+use crate::pipeline::Stage;
 use crate::sim::Simulation;
 
 const CELLS_HEADER: &str =
@@ -137,12 +138,14 @@ impl CsvFiles {
             w.flush()?;
         }
         let d = &sim.res.domain;
-        // the fluid solver's last iteration count and residual, when there is one
+        // the fluid system's last iteration count and residual, when it
+        // records them (`<system>.iterations`, as `FluidSolve` does)
         let c = &sim.res.counters;
+        let schedule = sim.pipeline.schedule();
+        let fluid = schedule.iter().find(|(stage, _, _)| *stage == Stage::Fluid);
         let last = |suffix: &str| {
-            ["StokesStep", "NavierStokesStep"]
-                .iter()
-                .find_map(|s| c.get(&format!("{s}.{suffix}")))
+            fluid
+                .and_then(|(_, name, _)| c.get(&format!("{name}.{suffix}")))
                 .map(|x| x.last.to_string())
                 .unwrap_or_default()
         };

@@ -6,10 +6,10 @@
 //! place); CSV rows are appended and flushed after every sample, so an
 //! interrupted run leaves complete rows.
 
+pub mod checkpoint;
 mod csv;
 pub mod lock;
 pub mod png;
-pub mod progress;
 pub mod status;
 mod summary;
 pub mod vtk;
@@ -20,7 +20,7 @@ use std::time::{Instant, SystemTime};
 
 use crate::error::{ScenarioError, SimError};
 use crate::scenario::Schedule;
-use crate::sim::{Simulation, Status};
+use crate::sim::{OutputWriter, Simulation, Status};
 
 pub use summary::{Manifest, Summary, fnv1a64, utc_timestamp};
 
@@ -241,34 +241,42 @@ impl Outputs {
         Ok(o)
     }
 
-    /// Whether this folder continues a checkpoint (its initial state is
-    /// already written).
-    pub fn is_resumed(&self) -> bool {
-        self.resumed
-    }
-
     /// Writes `checkpoint.bin`: the simulation's state and every writer's
-    /// position (see [`crate::checkpoint`]).
+    /// position (see [`crate::output::checkpoint`]).
     pub fn checkpoint(&mut self, sim: &Simulation) -> Result<(), SimError> {
         let mut writers = Vec::new();
         for s in &mut self.writers {
             writers.push(serde_json::json!({ "last": s.last, "at": s.writer.position()? }));
         }
-        let header = crate::checkpoint::Header {
-            format: crate::checkpoint::FORMAT,
+        let header = crate::output::checkpoint::Header {
+            format: crate::output::checkpoint::FORMAT,
             cellflow_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario_hash: scenario_hash(&sim.setup),
             step: sim.res.clock.step,
             outputs: serde_json::json!({ "writers": writers }),
             sections: Vec::new(),
         };
-        crate::checkpoint::write(&self.dir, header, &sim.save_state())?;
+        crate::output::checkpoint::write(&self.dir, header, &sim.save_state())?;
         self.last_checkpoint = Instant::now();
         Ok(())
     }
 
+    fn write_summary(&self, sim: &Simulation, status: &Status) -> io::Result<()> {
+        let s = Summary::of(sim, status);
+        let json = serde_json::to_vec_pretty(&s).map_err(io::Error::other)?;
+        write_atomic(&self.dir.join("summary.json"), &json)
+    }
+}
+
+impl OutputWriter for Outputs {
+    /// Whether this folder continues a checkpoint (its initial state is
+    /// already written).
+    fn is_resumed(&self) -> bool {
+        self.resumed
+    }
+
     /// Writes whatever is due after the current step (everything when `all`).
-    pub fn sample(&mut self, sim: &Simulation, all: bool) -> Result<(), SimError> {
+    fn sample(&mut self, sim: &Simulation, all: bool) -> Result<(), SimError> {
         let c = &sim.res.clock;
         for s in &mut self.writers {
             if all || s.every.due(c.step, c.time, c.dt) {
@@ -294,7 +302,7 @@ impl Outputs {
     /// The final state (where the last step was not sampled), summary and
     /// manifest; first a checkpoint, unless the run failed (a run that was
     /// done or interrupted can then be continued with `--resume`).
-    pub fn finish(&mut self, sim: &Simulation, status: &Status) -> Result<(), SimError> {
+    fn finish(&mut self, sim: &Simulation, status: &Status) -> Result<(), SimError> {
         if !matches!(status, Status::Failed(_)) {
             self.checkpoint(sim)?;
         }
@@ -310,12 +318,6 @@ impl Outputs {
         self.manifest.ended = Some(utc_timestamp(SystemTime::now()));
         self.manifest.write(&self.dir)?;
         Ok(())
-    }
-
-    fn write_summary(&self, sim: &Simulation, status: &Status) -> io::Result<()> {
-        let s = Summary::of(sim, status);
-        let json = serde_json::to_vec_pretty(&s).map_err(io::Error::other)?;
-        write_atomic(&self.dir.join("summary.json"), &json)
     }
 }
 

@@ -6,7 +6,7 @@ use std::time::SystemTime;
 
 use serde::{Deserialize, Serialize};
 
-use crate::membrane::CellDiagnostics;
+use crate::components::CellDiagnostics;
 use crate::pipeline::TimingRow;
 use crate::resources::Counters;
 use crate::scenario::Setup;

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use glam::DVec2;
 use serde::Deserialize;
 
-use super::units::UnitsSpec;
+use crate::units::UnitsSpec;
 
 fn yes() -> bool {
     true
@@ -84,7 +84,7 @@ pub enum WindowSpec {
 }
 
 /// The fluid model.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Copy, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum FluidSpec {
     /// No fluid solve: each membrane node moves at its force divided by `drag`
@@ -360,7 +360,7 @@ pub enum Every {
 }
 
 /// `outputs: (csv: (every: Steps(100)), vtk: ..., png: ...)`
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputsSpec {
     /// cells.csv, particles.csv, domain.csv (default every 100 steps).
@@ -402,7 +402,7 @@ impl Default for OutputsSpec {
     }
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameSpec {
     pub every: Every,
@@ -412,7 +412,7 @@ fn default_width() -> u32 {
     1200
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PngSpec {
     pub every: Every,

@@ -1,4 +1,4 @@
-//! Checkpoints: the whole state of a run, so that a run stopped (even killed)
+//! Checkpoint files: the whole state of a run, so that a run stopped (even killed)
 //! continues with `cellflow run --resume DIR` and its outputs come out byte
 //! for byte as an uninterrupted run's.
 //!
@@ -19,11 +19,10 @@
 //! the pressure history of the solvers, the multipliers' warm start). User
 //! resources in `Resources::user` are not saved.
 
-use std::collections::BTreeMap;
 use std::io;
 use std::path::Path;
 
-use glam::DVec2;
+use crate::state::State;
 use serde::{Deserialize, Serialize};
 
 /// The format this build writes and reads.
@@ -31,88 +30,6 @@ pub const FORMAT: u32 = 1;
 const MAGIC: &str = "cellflow-checkpoint";
 /// The file name inside a run folder.
 pub const FILE: &str = "checkpoint.bin";
-
-/// Named arrays of numbers: what a part of the run carries between steps.
-/// Integers are stored as f64 (exact below 2⁵³).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct State(BTreeMap<String, Vec<f64>>);
-
-impl State {
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    pub fn put(&mut self, name: impl Into<String>, values: Vec<f64>) {
-        self.0.insert(name.into(), values);
-    }
-
-    pub fn put_vec2(&mut self, name: impl Into<String>, values: &[DVec2]) {
-        self.put(name, values.iter().flat_map(|v| [v.x, v.y]).collect());
-    }
-
-    /// The section `name`, or an error naming it.
-    pub fn get(&self, name: &str) -> Result<&[f64], String> {
-        self.0
-            .get(name)
-            .map(Vec::as_slice)
-            .ok_or_else(|| format!("the checkpoint has no section `{name}`"))
-    }
-
-    /// The section `name` as `len` values (any length when `None`).
-    pub fn get_len(&self, name: &str, len: Option<usize>) -> Result<&[f64], String> {
-        let v = self.get(name)?;
-        match len {
-            Some(n) if v.len() != n => Err(format!(
-                "section `{name}` holds {} values, this run expects {n}",
-                v.len()
-            )),
-            _ => Ok(v),
-        }
-    }
-
-    /// The section `name` as points (`len` of them when given).
-    pub fn get_vec2(&self, name: &str, len: Option<usize>) -> Result<Vec<DVec2>, String> {
-        let v = self.get_len(name, len.map(|n| 2 * n))?;
-        if v.len() % 2 != 0 {
-            return Err(format!("section `{name}` does not hold (x, y) pairs"));
-        }
-        Ok(v.chunks_exact(2).map(|c| DVec2::new(c[0], c[1])).collect())
-    }
-
-    /// Copies `name` into `out`, checking the length.
-    pub fn fill_vec2(&self, name: &str, out: &mut [DVec2]) -> Result<(), String> {
-        let v = self.get_vec2(name, Some(out.len()))?;
-        out.copy_from_slice(&v);
-        Ok(())
-    }
-
-    /// Adds every section of `inner` under `prefix/`.
-    pub fn nest(&mut self, prefix: &str, inner: State) {
-        for (k, v) in inner.0 {
-            self.0.insert(format!("{prefix}/{k}"), v);
-        }
-    }
-
-    /// The sections under `prefix/`, with the prefix taken off.
-    pub fn sub(&self, prefix: &str) -> State {
-        let p = format!("{prefix}/");
-        State(
-            self.0
-                .range(p.clone()..)
-                .take_while(|(k, _)| k.starts_with(&p))
-                .map(|(k, v)| (k[p.len()..].to_string(), v.clone()))
-                .collect(),
-        )
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
-
-    pub fn names(&self) -> impl Iterator<Item = &str> {
-        self.0.keys().map(String::as_str)
-    }
-}
 
 /// The JSON header.
 #[derive(Debug, Serialize, Deserialize)]
@@ -132,19 +49,22 @@ pub struct Header {
 /// Writes `state` with `header` (whose `sections` is filled in here) to
 /// `dir/checkpoint.bin`, atomically.
 pub fn write(dir: &Path, mut header: Header, state: &State) -> io::Result<()> {
-    header.sections = state.0.iter().map(|(k, v)| (k.clone(), v.len())).collect();
+    header.sections = state
+        .sections()
+        .map(|(k, v)| (k.to_string(), v.len()))
+        .collect();
     let json = serde_json::to_string(&header).map_err(io::Error::other)?;
-    let total: usize = state.0.values().map(Vec::len).sum();
+    let total: usize = state.sections().map(|(_, v)| v.len()).sum();
     let mut bytes = Vec::with_capacity(json.len() + 64 + 8 * total);
     bytes.extend_from_slice(format!("{MAGIC} {FORMAT}\n").as_bytes());
     bytes.extend_from_slice(json.as_bytes());
     bytes.push(b'\n');
-    for v in state.0.values() {
+    for (_, v) in state.sections() {
         for x in v {
             bytes.extend_from_slice(&x.to_le_bytes());
         }
     }
-    crate::output::write_atomic(&dir.join(FILE), &bytes)
+    super::write_atomic(&dir.join(FILE), &bytes)
 }
 
 /// Reads `dir/checkpoint.bin`. Errors say what is wrong with the file.
@@ -196,7 +116,7 @@ pub fn read(dir: &Path) -> Result<(Header, State), String> {
 /// put back in the state of its checkpoint, with the checkpoint's header.
 pub fn restore(
     dir: &Path,
-    registry: &crate::scenario::registry::Registry,
+    registry: &crate::registry::Registry,
 ) -> Result<(crate::Simulation, Header), String> {
     let file = dir.join("scenario.ron");
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
@@ -223,7 +143,7 @@ pub fn restore(
 pub fn resume(
     dir: &Path,
     threads: usize,
-    registry: &crate::scenario::registry::Registry,
+    registry: &crate::registry::Registry,
 ) -> Result<(crate::Simulation, crate::output::Outputs), String> {
     let (sim, header) = restore(dir, registry)?;
     let outputs = crate::output::Outputs::resume(dir, &sim, threads, &header.outputs)
@@ -234,6 +154,7 @@ pub fn resume(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DVec2;
 
     #[test]
     fn sections_round_trip_bit_for_bit() {
@@ -256,8 +177,11 @@ mod tests {
         write(&dir, header, &s).unwrap();
         let (h, back) = read(&dir).unwrap();
         assert_eq!(h.step, 5);
-        let bits =
-            |s: &State| -> Vec<u64> { s.0.values().flatten().map(|x| x.to_bits()).collect() };
+        let bits = |s: &State| -> Vec<u64> {
+            s.sections()
+                .flat_map(|(_, v)| v.iter().map(|x| x.to_bits()))
+                .collect()
+        };
         assert_eq!(bits(&back), bits(&s));
         assert_eq!(back.sub("sys"), inner);
         // a truncated file is refused with a message, not a panic

@@ -1,8 +1,11 @@
+//! The grid-fluid resource: the fields the fluid solve, the IB transfer and
+//! the outputs share.
+
 use glam::DVec2;
 
-use super::boundary::Boundary;
-use super::mesh::Mesh;
-use crate::resources::Domain;
+use super::Domain;
+use crate::fluid::window::{shift_coarse_columns, shift_row};
+use crate::fluid::{Boundary, Mesh, XBoundary};
 
 /// The grid-fluid resource: nodal fields on the fine grid T_h, the pressure
 /// on the coarse grid T_2h, and the boundary conditions.
@@ -92,7 +95,7 @@ impl FluidGrid {
         let [nx, ny] = self.nodes;
         let c = 2 * strides;
         assert!(c < nx, "a shift of {c} columns on a grid {nx} wide");
-        let dirichlet_left = self.boundary.x == super::XBoundary::Dirichlet;
+        let dirichlet_left = self.boundary.x == XBoundary::Dirichlet;
         for j in 0..ny {
             let row = j * nx..(j + 1) * nx;
             let u0 = self
@@ -114,35 +117,5 @@ impl FluidGrid {
     /// The largest speed on the grid [m/s].
     pub fn max_speed(&self) -> f64 {
         self.velocity.iter().fold(0.0_f64, |m, v| m.max(v.length()))
-    }
-}
-
-/// Drops the first `c` values of `row`, moves the others left and fills the
-/// last `c` with `fill(k)`, k counted from the first new one.
-fn shift_row<T: Copy>(row: &mut [T], c: usize, fill: impl Fn(usize) -> T) {
-    let n = row.len();
-    row.copy_within(c.., 0);
-    for k in 0..c {
-        row[n - c + k] = fill(k);
-    }
-}
-
-/// The pressure part of [`FluidGrid::shift_columns`], for any coarse field
-/// (the solvers' pressure history too): each row of `p` (`nodes` coarse
-/// nodes per direction) drops `strides` values on the left and continues
-/// linearly on the right. An empty `p` stays empty.
-pub fn shift_coarse_columns(p: &mut [f64], nodes: [usize; 2], strides: usize) {
-    let [nx, ny] = nodes;
-    if p.is_empty() || strides == 0 {
-        return;
-    }
-    assert!(
-        strides < nx && nx >= 2,
-        "a shift of {strides} coarse columns on a grid {nx} wide"
-    );
-    for j in 0..ny {
-        let row = &mut p[j * nx..(j + 1) * nx];
-        let (a, b) = (row[nx - 2], row[nx - 1]);
-        shift_row(row, strides, |k| b + (b - a) * (k + 1) as f64);
     }
 }

@@ -347,6 +347,7 @@ fn centroid_difference(a: &Row, b: &Row) -> (f64, f64, usize, f64) {
     (mean(sum, n), worst, n, mean(last.1, last.2))
 }
 
+/// The capillary table (a row per run), then the differences table.
 fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
     let mut columns: Vec<(String, String)> = [
         ("run", "run"),
@@ -454,8 +455,12 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
         t.row(&cells);
     }
     t.write(dir, "capillary")?;
+    write_differences(dir, rows)
+}
 
-    // each run against the run it differs from by one thing
+/// Each run against the run it differs from by one thing: centroid
+/// differences over their shared samples, and φ and K/K₀ at the end.
+fn write_differences(dir: &Path, rows: &[Row]) -> Result<(), String> {
     let mut d = Table::new(
         "# capillary: centroid differences between runs that differ by one thing\n\n\
          Over the samples (every 1000 steps) both runs have, cells matched by id: the fluid tolerance (1e-6 against\n\

@@ -11,8 +11,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use super::units::{Dim, Units};
 use crate::pipeline::{Stage, System};
+use crate::units::{Dim, Units};
 
 /// One documented parameter of a system.
 #[derive(Clone, Copy, Debug)]
@@ -94,13 +94,6 @@ impl Registry {
         Self::default()
     }
 
-    /// Every built-in system of `cellflow::systems`.
-    pub fn builtin() -> Self {
-        let mut r = Self::empty();
-        crate::systems::register_builtin(&mut r);
-        r
-    }
-
     /// Registers `T` under `name` in `stage`. A later registration of the same
     /// name replaces the earlier one.
     pub fn register<T: Configurable>(&mut self, name: &str, stage: Stage) -> &mut Self {
@@ -161,18 +154,16 @@ fn scale(v: &mut serde_json::Value, f: f64) {
 }
 
 fn build_system<T: Configurable>(text: &str, units: &Units) -> Result<Built, BuildError> {
-    let file_units: T = super::ron_options()
-        .from_str(text)
-        .map_err(|e| BuildError {
-            at: Some((e.span.start.line, e.span.start.col)),
-            message: e.code.to_string(),
-        })?;
+    let file_units: T = ron_options().from_str(text).map_err(|e| BuildError {
+        at: Some((e.span.start.line, e.span.start.col)),
+        message: e.code.to_string(),
+    })?;
     let internal = |e: serde_json::Error| BuildError {
         at: None,
         message: format!("cannot convert parameters to SI: {e}"),
     };
     // only the fields the text gives are in file units; the defaults are SI
-    let given: Vec<String> = match super::ron_options().from_str::<ron::Value>(text) {
+    let given: Vec<String> = match ron_options().from_str::<ron::Value>(text) {
         Ok(ron::Value::Map(m)) => m
             .keys()
             .filter_map(|k| match k {
@@ -196,4 +187,10 @@ fn build_system<T: Configurable>(text: &str, units: &Units) -> Result<Built, Bui
         params: to_ron(&system),
         system: Box::new(system),
     })
+}
+
+/// RON options used for every scenario text: `implicit_some`, so an optional
+/// field is written as its value (`stop: 2e-3`, not `stop: Some(2e-3)`).
+pub fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
 }

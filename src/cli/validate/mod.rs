@@ -68,31 +68,31 @@ pub const CASES: &[&str] = &[
 const SCENARIOS: &[(&str, &str)] = &[
     (
         "jeffery_circle",
-        include_str!("../../scenarios/jeffery_circle.ron"),
+        include_str!("../../../scenarios/jeffery_circle.ron"),
     ),
     (
         "jeffery_ellipse",
-        include_str!("../../scenarios/jeffery_ellipse.ron"),
+        include_str!("../../../scenarios/jeffery_ellipse.ron"),
     ),
     (
         "compound_vesicle_shear",
-        include_str!("../../scenarios/compound_vesicle_shear.ron"),
+        include_str!("../../../scenarios/compound_vesicle_shear.ron"),
     ),
     (
         "compound_vesicle_poiseuille",
-        include_str!("../../scenarios/compound_vesicle_poiseuille.ron"),
+        include_str!("../../../scenarios/compound_vesicle_poiseuille.ron"),
     ),
     (
         "tank_treading",
-        include_str!("../../scenarios/tank_treading.ron"),
+        include_str!("../../../scenarios/tank_treading.ron"),
     ),
     (
         "capillary_12",
-        include_str!("../../scenarios/capillary_12.ron"),
+        include_str!("../../../scenarios/capillary_12.ron"),
     ),
     (
         "capillary_68",
-        include_str!("../../scenarios/capillary_68.ron"),
+        include_str!("../../../scenarios/capillary_68.ron"),
     ),
 ];
 
@@ -600,7 +600,7 @@ fn run_folder_to(
     let threads = rayon::current_num_threads();
     let same = std::fs::read(dir.join("scenario.ron"))
         .is_ok_and(|t| format!("{:016x}", crate::output::fnv1a64(&t)) == want);
-    let resumable = same && dir.join(crate::checkpoint::FILE).exists();
+    let resumable = same && dir.join(crate::output::checkpoint::FILE).exists();
     // a run that already ended there (done, or stopped by SteadyState) is
     // only read back, not continued
     let ended = resumable
@@ -611,14 +611,14 @@ fn run_folder_to(
     let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
     opts.folders.borrow_mut().extend(folder.clone());
     if ended {
-        let (sim, _) = crate::checkpoint::restore(dir, registry)?;
+        let (sim, _) = crate::output::checkpoint::restore(dir, registry)?;
         return Ok(Some(sim));
     }
     if opts.peek || (opts.only.is_some() && opts.only != folder) {
         return Ok(None);
     }
     let (mut sim, mut outputs) = if resumable {
-        let (sim, o) = crate::checkpoint::resume(dir, threads, registry)?;
+        let (sim, o) = crate::output::checkpoint::resume(dir, threads, registry)?;
         eprintln!(
             "{name}: continuing {} at step {}",
             dir.display(),
@@ -632,7 +632,7 @@ fn run_folder_to(
     };
     let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
     let mut progress =
-        crate::output::progress::Progress::new(total, false, std::time::Duration::from_secs(30));
+        crate::cli::progress::Progress::new(total, false, std::time::Duration::from_secs(30));
     let status = sim
         .run(total, Some(&mut outputs), opts.interrupt, &mut progress)
         .map_err(|e| e.to_string())?;

@@ -1,0 +1,96 @@
+//! The command line's grammar (clap): the subcommands and their flags.
+//! `--help` is generated from the doc comments here.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "cellflow",
+    version = concat!(env!("CARGO_PKG_VERSION"), " (build ", env!("CELLFLOW_BUILD"), ")"),
+    about = "2D red blood cells, vesicles and rigid particles in microchannel flow"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run a scenario, writing its outputs to a folder.
+    ///
+    /// The run folder gets `checkpoint.bin` on the scenario's
+    /// `outputs.checkpoint` schedule (default every 10 minutes of wall time)
+    /// and at the end; `--resume DIR` continues from it, and the outputs come
+    /// out byte for byte as an uninterrupted run's.
+    ///
+    /// Exit codes: 0 done, 1 the simulation failed, 2 bad input, 130 interrupted (Ctrl-C).
+    Run {
+        /// The scenario file (RON).
+        #[arg(required_unless_present = "resume")]
+        scenario: Option<PathBuf>,
+        /// Output folder [default: out/<scenario name>/].
+        #[arg(long, conflicts_with = "resume")]
+        out: Option<PathBuf>,
+        /// Override a scenario value by its path, in the file's units:
+        /// `--set time.stop=2e-3`, `--set bodies[0].swelling_ratio=0.7`.
+        #[arg(long = "set", value_name = "PATH=VALUE", conflicts_with = "resume")]
+        sets: Vec<String>,
+        /// Continue the run in this folder from its checkpoint (its own
+        /// scenario.ron; no scenario file or --set).
+        #[arg(long, value_name = "DIR", conflicts_with = "scenario")]
+        resume: Option<PathBuf>,
+        /// Stop after N steps in all (counting a resumed run's earlier
+        /// steps), whatever the scenario's stop criterion says.
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Worker threads [default: all cores]. Results are identical for any count.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress and no timing table.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scenario and print the resolved setup in SI.
+    Check {
+        scenario: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+    },
+    /// List every registered system with its parameters, units and defaults.
+    Systems,
+    /// Run a seed case at full resolution against its reference: a Markdown
+    /// and CSV table and a PNG plot in the output folder. Long runs are
+    /// checkpointed run folders inside it; running the case again continues
+    /// them.
+    Validate {
+        /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
+        /// compound_vesicle_poiseuille, tank_treading, capillary.
+        case: String,
+        /// Output folder [default: out/validate/<case>/, or <case>-quick/ with --quick].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The coarse version (minutes instead of hours).
+        #[arg(long)]
+        quick: bool,
+        /// Run only this run folder of the case (e.g. II_s0.70); the others
+        /// that have ended are still tabulated, before the run starts. Lets
+        /// several processes share a case's runs. A name that is not one of
+        /// the case's folders is an error that lists them.
+        #[arg(long, value_name = "FOLDER")]
+        only: Option<String>,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Where every run folder below the given folders stands (status, steps,
+    /// simulated time against the stop time, wall time, steps/s, the age of
+    /// its last write, the builds that ran it), read from its manifest.json
+    /// and summary.json; safe beside running processes. A run killed without
+    /// writing its end says `running, no process`.
+    Status {
+        /// Folders to search [default: out].
+        dirs: Vec<PathBuf>,
+    },
+}

@@ -1,0 +1,262 @@
+//! What each subcommand does, and how it ends: the exit codes, Ctrl-C.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use clap::Parser;
+
+use super::args::{Cli, Command};
+use super::print::{print_setup, print_systems, print_timing};
+use super::progress::Progress;
+use crate::error::ScenarioError;
+use crate::output::Outputs;
+use crate::prelude::*;
+use crate::scenario;
+use crate::sim::Status;
+
+const EXIT_FAILED: u8 = 1;
+const EXIT_BAD_INPUT: u8 = 2;
+const EXIT_INTERRUPTED: u8 = 130;
+
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// First Ctrl-C: stop after the current step with every output intact (and
+/// a checkpoint). A second one, a second or more after the first, exits at
+/// once; one sooner is the same interrupt delivered twice (`timeout -s INT`
+/// signals the process and then its process group), not a second request.
+fn handle_ctrl_c() {
+    static FIRST: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    let _ = ctrlc::set_handler(|| {
+        INTERRUPT.store(true, Ordering::SeqCst);
+        let first = *FIRST.get_or_init(std::time::Instant::now);
+        if first.elapsed() >= Duration::from_secs(1) {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+    });
+}
+
+/// The `cellflow` command line with the built-in systems.
+pub fn main() -> ExitCode {
+    main_with(Registry::builtin())
+}
+
+/// The whole `cellflow` command line (run, check, systems, validate,
+/// status, `--set`, `--resume`) with the systems of `registry`: a user's
+/// own `main` registers their systems on [`Registry::builtin`] and calls
+/// this, so scenarios can name them.
+pub fn main_with(registry: Registry) -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Systems => {
+            print_systems(&registry);
+            ExitCode::SUCCESS
+        }
+        Command::Status { dirs } => status(dirs),
+        Command::Check { scenario, sets } => match scenario::load(&scenario, &sets, &registry) {
+            Ok(loaded) => {
+                print_setup(&loaded);
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_input(&e),
+        },
+        Command::Run {
+            scenario,
+            out,
+            sets,
+            resume,
+            steps,
+            threads,
+            quiet,
+        } => {
+            let from = match (scenario, resume) {
+                (_, Some(dir)) => Start::Checkpoint(dir),
+                (Some(file), None) => Start::Scenario { file, out, sets },
+                (None, None) => unreachable!("clap requires a scenario without --resume"),
+            };
+            run(from, steps, threads, quiet, &registry)
+        }
+        Command::Validate {
+            case,
+            out,
+            quick,
+            only,
+            threads,
+        } => {
+            if let Some(n) = threads {
+                let _ = rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build_global();
+            }
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("out/validate").join(if quick {
+                    format!("{case}-quick")
+                } else {
+                    case.clone()
+                })
+            });
+            let opts = super::validate::Options::new(out, quick, only, &INTERRUPT);
+            if let Err(e) = super::validate::check_only(&case, &opts, &registry) {
+                eprintln!("error: validate {case}: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            handle_ctrl_c();
+            match super::validate::run(&case, &opts, &registry) {
+                Ok(()) => {
+                    eprintln!("tables and plot in {}", opts.out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: validate {case}: {e}");
+                    ExitCode::from(if INTERRUPT.load(Ordering::SeqCst) {
+                        EXIT_INTERRUPTED
+                    } else if super::validate::CASES.contains(&case.as_str()) {
+                        EXIT_FAILED
+                    } else {
+                        EXIT_BAD_INPUT
+                    })
+                }
+            }
+        }
+    }
+}
+
+fn bad_input(e: &ScenarioError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(EXIT_BAD_INPUT)
+}
+
+/// Where a run starts.
+enum Start {
+    /// A scenario file with overrides, into a new (or overwritten) folder.
+    Scenario {
+        file: PathBuf,
+        out: Option<PathBuf>,
+        sets: Vec<String>,
+    },
+    /// A run folder's checkpoint.
+    Checkpoint(PathBuf),
+}
+
+fn run(
+    from: Start,
+    steps: Option<u64>,
+    threads: Option<usize>,
+    quiet: bool,
+    registry: &Registry,
+) -> ExitCode {
+    if let Some(n) = threads
+        && (n == 0
+            || rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build_global()
+                .is_err())
+    {
+        eprintln!("error: --threads {n}: expected a thread count of at least 1");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let threads = rayon::current_num_threads();
+    let (mut sim, mut outputs, dir) = match from {
+        Start::Scenario { file, out, sets } => {
+            let loaded = match scenario::load(&file, &sets, registry) {
+                Ok(l) => l,
+                Err(e) => return bad_input(&e),
+            };
+            let dir = out.unwrap_or_else(|| Path::new("out").join(&loaded.setup.name));
+            let sim = match Simulation::new(loaded) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {}: {e}", file.display());
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
+            match Outputs::create(&dir, &sim, threads) {
+                Ok(o) => (sim, o, dir),
+                Err(e) => return bad_input(&e),
+            }
+        }
+        Start::Checkpoint(dir) => {
+            match crate::output::checkpoint::resume(&dir, threads, registry) {
+                Ok((sim, o)) => {
+                    if !quiet {
+                        eprintln!("resuming {} at step {}", dir.display(), sim.res.clock.step);
+                    }
+                    (sim, o, dir)
+                }
+                Err(m) => {
+                    eprintln!("error: --resume {}: {m}", dir.display());
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            }
+        }
+    };
+    let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
+    handle_ctrl_c();
+    let mut progress = Progress::new(total, quiet, Duration::from_secs(10));
+    let result = sim.run(total, Some(&mut outputs), &INTERRUPT, &mut progress);
+    if !quiet {
+        print_timing(&sim);
+        eprintln!("outputs in {}", dir.display());
+    }
+    match result {
+        Ok(Status::Done) => ExitCode::SUCCESS,
+        Ok(Status::Interrupted) => {
+            eprintln!(
+                "interrupted at step {}; outputs are complete up to it; continue with: cellflow run --resume {}",
+                sim.res.clock.step,
+                dir.display()
+            );
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
+        Ok(Status::Stopped(reason)) => {
+            if !quiet {
+                eprintln!("stopped at step {}: {reason}", sim.res.clock.step);
+            }
+            ExitCode::SUCCESS
+        }
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: simulation failed: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+fn status(dirs: Vec<PathBuf>) -> ExitCode {
+    use crate::output::status;
+    let dirs = if dirs.is_empty() {
+        vec![PathBuf::from("out")]
+    } else {
+        dirs
+    };
+    let mut code = ExitCode::SUCCESS;
+    for d in &dirs {
+        if !d.is_dir() {
+            eprintln!("error: {}: no such folder", d.display());
+            code = ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
+    let now = std::time::SystemTime::now();
+    let mut rows = Vec::new();
+    for dir in status::find_runs(&dirs) {
+        match status::read(&dir, now) {
+            Ok(r) => rows.push(r),
+            Err(e) => {
+                eprintln!("error: {}: {e}", dir.display());
+                code = ExitCode::from(EXIT_BAD_INPUT);
+            }
+        }
+    }
+    if rows.is_empty() {
+        eprintln!("no run folders (a folder holding manifest.json) below the given folders");
+    } else {
+        let base = if dirs.len() == 1 {
+            dirs[0].as_path()
+        } else {
+            Path::new("")
+        };
+        print!("{}", status::table(&rows, base));
+    }
+    code
+}

@@ -1,0 +1,14 @@
+//! The front end (cargo feature `cli`, on by default): the `cellflow`
+//! command line, the printing of a resolved setup, the progress display and
+//! the validation harness. `src/main.rs` is `cellflow::cli::main()`; a
+//! user's own binary calls [`main_with`] with their registry and gets the
+//! whole command line for their systems. The engine builds without it
+//! (`cargo build --no-default-features`).
+
+mod args;
+mod commands;
+mod print;
+pub mod progress;
+pub mod validate;
+
+pub use commands::{main, main_with};

@@ -1,0 +1,191 @@
+//! The fluid-solve interface: what a fluid-step system (the built-in
+//! `StokesStep` and `NavierStokesStep`, or a user's own) builds on.
+//!
+//! [`FluidSolve`] owns the (quasi-)Stokes solver of [`crate::fluid`] with its
+//! factorisations, built once in `setup` from the grid resource; each step
+//! it adds the body force to the spread force density, solves in place on
+//! [`crate::resources::FluidGrid`], records `<system>.iterations` and
+//! `<system>.residual` in the counters and turns a failed solve into a
+//! located [`SimError`]. It carries the pressure history along a moving
+//! window and saves and restores it with the system's state.
+//! [`SOLVER_PARAMS`] documents the solver settings a fluid system takes.
+
+use glam::DVec2;
+
+use crate::error::SimError;
+use crate::fluid::dlm::{self, LambdaGuess};
+use crate::fluid::window::shift_coarse_columns;
+use crate::fluid::{Mesh, SolveReport, SolverSettings, StokesSolver};
+use crate::registry::ParamDoc;
+use crate::resources::{Domain, Resources};
+use crate::state::State;
+use crate::units::Dim;
+
+/// What a fluid-step system keeps between steps: the Uzawa solver (built in
+/// `setup`, with its factorisations) and the force buffer. Shared by
+/// `StokesStep` and `NavierStokesStep`.
+#[derive(Default)]
+pub struct FluidSolve {
+    solver: Option<StokesSolver>,
+    force: Vec<DVec2>,
+    /// `Domain::shifts` when the solver's state last matched the window.
+    seen_shifts: u64,
+}
+
+impl FluidSolve {
+    /// Builds the solver of α M + µ A on the grid resource's mesh; fails
+    /// (naming `system`) without a fluid grid.
+    pub fn setup(&mut self, system: &str, res: &Resources, alpha: f64) -> Result<(), SimError> {
+        let (grid, domain) = (&res.fluid, &res.domain);
+        if grid.pressure.is_empty() || domain.cells.iter().any(|c| c % 2 != 0) {
+            return Err(SimError::Setup {
+                system: system.to_string(),
+                message: "needs a Stokes or NavierStokes fluid model (a grid with a pressure field and an even number of cells)".into(),
+            });
+        }
+        self.solver = Some(StokesSolver::new(
+            grid.mesh(domain),
+            alpha,
+            res.params.viscosity,
+        ));
+        Ok(())
+    }
+
+    /// The mesh, once set up.
+    pub fn mesh(&self) -> Option<&Mesh> {
+        self.solver.as_ref().map(|s| &s.mesh)
+    }
+
+    /// What the solve carries between steps (the pressure history).
+    pub fn save_state(&self) -> State {
+        let mut s = State::new();
+        if let Some(solver) = &self.solver {
+            s.put("pressure_history", solver.pressure_history().to_vec());
+        }
+        s.put("seen_shifts", vec![self.seen_shifts as f64]);
+        s
+    }
+
+    pub fn load_state(&mut self, s: &State) -> Result<(), String> {
+        let solver = self.solver.as_mut().ok_or("restored before setup")?;
+        solver.set_pressure_history(s.get("pressure_history")?.to_vec());
+        // absent from checkpoints written before the moving window existed
+        self.seen_shifts = s.get_len("seen_shifts", Some(1)).map_or(0, |v| v[0] as u64);
+        Ok(())
+    }
+
+    /// Brings what the solver carries between steps (the pressure history)
+    /// along with a window that moved since the last call, and returns the
+    /// fine columns it moved by (0 when it did not), for the caller's own
+    /// grid-indexed state.
+    pub fn follow_window(&mut self, domain: &Domain) -> usize {
+        let columns = (domain.shifts - self.seen_shifts) as usize;
+        self.seen_shifts = domain.shifts;
+        if columns > 0
+            && let Some(solver) = self.solver.as_mut()
+        {
+            let coarse = solver.mesh.coarse;
+            let mut p = solver.pressure_history().to_vec();
+            shift_coarse_columns(&mut p, coarse, columns / 2);
+            solver.set_pressure_history(p);
+        }
+        columns
+    }
+
+    /// The solver, once set up.
+    pub fn solver(&self) -> Option<&StokesSolver> {
+        self.solver.as_ref()
+    }
+
+    /// One (quasi-)Stokes solve on the grid resource: adds the body force to
+    /// the spread force density, solves, records `<system>.iterations` and
+    /// `<system>.residual`, and fails naming the step when the iteration does
+    /// not converge. With `bodies`, the one-shot DLM/FD solve.
+    pub fn solve(
+        &mut self,
+        system: &str,
+        res: &mut Resources,
+        bodies: &mut [dlm::RigidBody],
+        settings: &SolverSettings,
+    ) -> Result<SolveReport, SimError> {
+        self.follow_window(&res.domain);
+        let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
+            system: system.to_string(),
+            message: "run before setup".into(),
+        })?;
+        let grid = &mut res.fluid;
+        let body = grid.boundary.body_force;
+        self.force.clear();
+        self.force.extend(grid.force.iter().map(|f| *f + body));
+        let rep = solver.solve_with_bodies(
+            &mut grid.velocity,
+            &mut grid.pressure,
+            &self.force,
+            bodies,
+            res.clock.dt,
+            settings,
+        );
+        res.counters
+            .record(&format!("{system}.iterations"), rep.iterations as f64);
+        res.counters
+            .record(&format!("{system}.residual"), rep.residual);
+        if !bodies.is_empty() {
+            res.counters.record(
+                &format!("{system}.local_fallbacks"),
+                rep.local_fallbacks as f64,
+            );
+        }
+        if rep.converged {
+            Ok(rep)
+        } else {
+            Err(SimError::SolverDiverged {
+                system: system.to_string(),
+                step: res.clock.step,
+                iterations: rep.iterations,
+                residual: rep.residual,
+            })
+        }
+    }
+}
+
+/// The solver parameters both fluid-step systems take.
+pub const SOLVER_PARAMS: [ParamDoc; 3] = [
+    ParamDoc {
+        name: "tolerance",
+        dim: Dim::None,
+        doc: "stop when |M_p^-1 B u| / |grad u| is below this (default 1e-8)",
+    },
+    ParamDoc {
+        name: "max_iterations",
+        dim: Dim::None,
+        doc: "fail beyond this many Uzawa iterations (default 200)",
+    },
+    ParamDoc {
+        name: "extrapolate_pressure",
+        dim: Dim::None,
+        doc: "start from 2p^n - p^(n-1) (default true) or from p^n (the seed's warm start)",
+    },
+];
+
+/// A body's kept multipliers as a [`State`] (for a system's `save_state`).
+pub fn save_lambda(guess: &LambdaGuess) -> State {
+    let (by_node, boundary) = guess.parts();
+    let mut s = State::new();
+    s.put("nodes", by_node.iter().map(|(k, _)| *k as f64).collect());
+    s.put_vec2(
+        "by_node",
+        &by_node.iter().map(|(_, v)| *v).collect::<Vec<_>>(),
+    );
+    s.put_vec2("boundary", boundary);
+    s
+}
+
+/// The multipliers [`save_lambda`] saved.
+pub fn load_lambda(s: &State) -> Result<LambdaGuess, String> {
+    let nodes = s.get("nodes")?;
+    let values = s.get_vec2("by_node", Some(nodes.len()))?;
+    Ok(LambdaGuess::from_parts(
+        nodes.iter().map(|k| *k as usize).zip(values),
+        s.get_vec2("boundary", None)?,
+    ))
+}

@@ -1,0 +1,15 @@
+//! Membranes as numbers (SPEC §3, §10): the geometry of a closed node
+//! polygon, the force kernels of the three membrane energies, the elastic
+//! constants, and rest-shape generation. Plain functions on slices: the
+//! systems map them over cells, and nothing here knows of entities, files or
+//! scenarios.
+
+pub mod forces;
+pub mod geometry;
+pub mod material;
+pub mod rest_shape;
+
+pub use forces::{area_penalty, bending_force, spring_force};
+pub use geometry::*;
+pub use material::Material;
+pub use rest_shape::{REST_SHAPE_TOLERANCE, RestShape, ShapeCache, generate_rest_shape};

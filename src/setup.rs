@@ -1,0 +1,214 @@
+//! The resolved problem: a scenario validated and converted to SI, as plain
+//! data. The scenario loader ([`crate::scenario`]) builds a [`Setup`]; the
+//! simulation spawns its bodies and keeps it for the outputs and
+//! checkpoints. Nothing here parses or writes a file.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use glam::DVec2;
+use serde::Serialize;
+
+use crate::components::{Follow, Material, ParticleShape};
+use crate::fluid::Boundary;
+use crate::membrane::RestShape;
+use crate::resources::Domain;
+
+/// The fluid model, resolved.
+#[derive(Clone, Debug, Serialize)]
+pub enum FluidModel {
+    FreeDraining {
+        /// γ [Pa·s]
+        drag: f64,
+    },
+    Stokes {
+        /// µ [Pa·s]
+        viscosity: f64,
+        boundary: Boundary,
+        /// Whether the initial field is the undisturbed flow (else rest).
+        undisturbed: bool,
+    },
+    NavierStokes {
+        /// ρ [kg/m³]
+        density: f64,
+        /// µ [Pa·s]
+        viscosity: f64,
+        boundary: Boundary,
+        undisturbed: bool,
+    },
+}
+
+impl FluidModel {
+    /// The boundary conditions of a fluid solve (`None` for free draining).
+    pub fn boundary(&self) -> Option<&Boundary> {
+        match self {
+            FluidModel::FreeDraining { .. } => None,
+            FluidModel::Stokes { boundary, .. } | FluidModel::NavierStokes { boundary, .. } => {
+                Some(boundary)
+            }
+        }
+    }
+}
+
+/// A cell, resolved: its generated rest shape placed at its centre and angle.
+#[derive(Clone, Debug, Serialize)]
+pub struct CellSetup {
+    pub material_name: String,
+    pub material: Material,
+    /// R0 \[m\]
+    pub radius: f64,
+    pub nodes: usize,
+    pub swelling_ratio: f64,
+    pub centre: DVec2,
+    pub angle: f64,
+    /// How the rest shape was generated.
+    pub rest_shape: RestShape,
+    /// Node positions in the lab frame \[m\].
+    #[serde(skip)]
+    pub positions: Vec<DVec2>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ParticleSetup {
+    pub shape: ParticleShape,
+    pub centre: DVec2,
+    pub angle: f64,
+    /// ρs [kg/m³]
+    pub density: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub enum Body {
+    Cell(CellSetup),
+    Particle(ParticleSetup),
+}
+
+/// When an output is written.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Schedule {
+    Steps(u64),
+    /// Simulated time \[s\].
+    Time(f64),
+    /// At these simulated times \[s\], ascending: the step ending at or
+    /// first after each.
+    Times(Vec<f64>),
+}
+
+impl Schedule {
+    /// Whether a sample is due after the step that ended at (`step`, `time`),
+    /// `dt` being the step.
+    pub fn due(&self, step: u64, time: f64, dt: f64) -> bool {
+        match *self {
+            Schedule::Steps(n) => step.is_multiple_of(n),
+            // due when a multiple of `every` lies in (t − dt, t]
+            Schedule::Time(every) => {
+                let k = (time / every + 1e-9).floor();
+                k * every > time - dt + 1e-12 * every
+            }
+            // due when a listed time lies in (t − dt, t]
+            Schedule::Times(ref at) => at
+                .iter()
+                .any(|&a| a <= time + 1e-9 * dt && a > time - dt + 1e-9 * dt),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct OutputsSetup {
+    pub rest_shapes: bool,
+    pub csv: Option<Schedule>,
+    pub vtk: Option<Schedule>,
+    /// (schedule, width, the cell drawn in red).
+    pub png: Option<(Schedule, u32, Option<u32>)>,
+    /// When `checkpoint.bin` is written (None: by wall time).
+    pub checkpoint: Option<Schedule>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TimeSetup {
+    /// Δt \[s\]
+    pub dt: f64,
+    /// Stop time \[s\].
+    pub stop: Option<f64>,
+    pub max_steps: Option<u64>,
+}
+
+impl TimeSetup {
+    /// The step count the stop criteria give (the smaller of the two).
+    pub fn total_steps(&self) -> u64 {
+        let by_time = self
+            .stop
+            .map(|t| (t / self.dt - 1e-9).ceil().max(0.0) as u64);
+        match (by_time, self.max_steps) {
+            (Some(a), Some(b)) => a.min(b),
+            (Some(a), None) => a,
+            (None, Some(b)) => b,
+            (None, None) => 0,
+        }
+    }
+}
+
+/// A validated scenario in SI.
+#[derive(Clone, Debug, Serialize)]
+pub struct Setup {
+    pub name: String,
+    pub description: String,
+    /// The file it came from.
+    pub file: PathBuf,
+    /// The scenario text with overrides applied (written to `scenario.ron`).
+    #[serde(skip)]
+    pub text: String,
+    /// The `--set` arguments applied, in order.
+    pub overrides: Vec<String>,
+    pub units: UnitsReport,
+    pub domain: Domain,
+    pub fluid: FluidModel,
+    /// What the window follows, when it moves.
+    pub window: Option<Follow>,
+    pub bodies: Vec<Body>,
+    pub time: TimeSetup,
+    pub outputs: OutputsSetup,
+    pub nan_check: bool,
+    /// Stability estimates: name → largest stable Δt \[s\].
+    pub stability: BTreeMap<String, f64>,
+}
+
+/// The conversion factors used, for the record.
+#[derive(Clone, Debug, Serialize)]
+pub struct UnitsReport {
+    pub length: f64,
+    pub time: f64,
+    pub velocity: f64,
+    pub rate: f64,
+    pub density: f64,
+    pub viscosity: f64,
+    pub force: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Schedule;
+
+    /// The steps (of Δt = 1e-5 s from t = 0) at which `s` is due, to step `n`.
+    fn due_steps(s: &Schedule, n: u64) -> Vec<u64> {
+        let dt = 1e-5;
+        (1..=n).filter(|&k| s.due(k, k as f64 * dt, dt)).collect()
+    }
+
+    /// Each listed time is met exactly once, by the step ending at it or
+    /// first after it; a time on a step boundary (within round-off of
+    /// k Δt) belongs to that step, not the next.
+    #[test]
+    fn times_are_each_due_once_at_the_first_step_reaching_them() {
+        let s = Schedule::Times(vec![1e-5, 1.8e-4, 1.85e-4, 3.0e-4, 5.37e-4]);
+        assert_eq!(due_steps(&s, 100), vec![1, 18, 19, 30, 54]);
+    }
+
+    /// `Time(every)` and the equivalent list agree.
+    #[test]
+    fn a_regular_list_matches_time_every() {
+        let list = Schedule::Times((1..=12).map(|k| k as f64 * 2.5e-5).collect());
+        let every = Schedule::Time(2.5e-5);
+        assert_eq!(due_steps(&list, 30), due_steps(&every, 30));
+    }
+}
