@@ -89,3 +89,25 @@ fn nan_check_names_the_system_that_wrote_a_nan_into_the_fluid() {
         }
     }
 }
+
+#[allow(dead_code)]
+#[path = "../examples/porous_drag.rs"]
+mod porous_drag;
+
+/// The user's fluid-coupled system (examples/porous_drag.rs), named in RON,
+/// turns Poiseuille flow into Brinkman's: the centre-line speed within 1e-3
+/// of (G ℓ²/µ)(1 − 1/cosh(H/2ℓ)) (measured 2.3e-4 at 32 cells across, second
+/// order; a drag 1 % off moves it by about 3e-3, and none at all by 42 %).
+#[test]
+fn porous_drag_from_ron_gives_the_brinkman_profile() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/porous_drag.ron");
+    let mut sim = cellflow::scenario::simulation(&file, &[], &porous_drag::registry())
+        .expect("the example scenario loads");
+    let steps = sim.setup.time.total_steps();
+    sim.proceed(steps).expect("it runs");
+    let (predicted, measured) = porous_drag::centre_speeds(&sim, sim.setup.domain.size.y / 2.0);
+    assert!(
+        (measured / predicted - 1.0).abs() < 1e-3,
+        "centre-line speed {measured:e} m/s against Brinkman's {predicted:e} m/s"
+    );
+}

@@ -14,8 +14,9 @@ fn every_shipped_scenario_passes_check() {
         for e in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(dir)).unwrap() {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "ron") {
-                // the example's scenario names a system only the example registers
-                if p.ends_with("custom_force.ron") {
+                // the examples' scenarios name systems only the examples
+                // register (tests/custom_force.rs loads them with those)
+                if p.ends_with("custom_force.ron") || p.ends_with("porous_drag.ron") {
                     continue;
                 }
                 let out = cellflow(&["check", p.to_str().unwrap()]);
