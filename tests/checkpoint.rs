@@ -177,6 +177,38 @@ fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
 }
 
+/// SIGTERM (what `kill`, `docker stop` and Slurm's time limit send) stops
+/// a run as Ctrl-C does: after the current step, with a checkpoint and the
+/// summary `interrupted`, exit 143 (128 + 15); the resumed run then writes
+/// the bytes of one that was never stopped. Before, SIGTERM killed the
+/// process at once (exit 143 too, but no checkpoint past the schedule's, the
+/// summary `running` and run.lock left behind).
+#[test]
+fn a_terminated_run_stops_cleanly_and_resumes_to_the_same_bytes() {
+    let dir = temp_dir("resume_terminated");
+    let total = 400;
+    let f = write(&dir, &cells_ns(total));
+    let full = dir.join("full");
+    run_into(&f, &full, &[]);
+    let part = dir.join("part");
+    let mut child = spawn_until_checkpoint(&f, &part);
+    let sent = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    let summary = read_json(&part.join("summary.json"));
+    assert_eq!(summary["status"], "interrupted");
+    let steps = summary["steps"].as_u64().unwrap();
+    assert!(steps < total, "stopped before the end (step {steps})");
+    // the stop wrote a checkpoint at the step it stopped at
+    assert_eq!(checkpoint_step(&part.join("checkpoint.bin")), steps);
+    assert!(!part.join("run.lock").exists(), "the lock is removed");
+    ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
+    assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
+}
+
 /// One process at a time in a run folder: while a run is going, resuming
 /// its folder or starting another run into it is refused (exit 2, naming
 /// the folder and the process) and `status` says it runs; once it is killed

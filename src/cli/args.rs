@@ -25,7 +25,8 @@ pub enum Command {
     /// and at the end; `--resume DIR` continues from it, and the outputs come
     /// out byte for byte as an uninterrupted run's.
     ///
-    /// Exit codes: 0 done, 1 the simulation failed, 2 bad input, 130 interrupted (Ctrl-C).
+    /// Exit codes: 0 done, 1 the simulation failed, 2 bad input, 130 or 143 stopped by
+    /// Ctrl-C or SIGTERM (after the current step, with a checkpoint: continue with --resume).
     Run {
         /// The scenario file (RON).
         #[arg(required_unless_present = "resume")]

@@ -1,8 +1,8 @@
-//! What each subcommand does, and how it ends: the exit codes, Ctrl-C.
+//! What each subcommand does, and how it ends: the exit codes, a stop by signal.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use clap::Parser;
@@ -10,6 +10,7 @@ use clap::Parser;
 use super::args::{Cli, Command};
 use super::print::{print_setup, print_systems, print_timing};
 use super::progress::Progress;
+use super::signals;
 use crate::error::ScenarioError;
 use crate::output::Outputs;
 use crate::prelude::*;
@@ -18,24 +19,6 @@ use crate::sim::Status;
 
 const EXIT_FAILED: u8 = 1;
 const EXIT_BAD_INPUT: u8 = 2;
-const EXIT_INTERRUPTED: u8 = 130;
-
-static INTERRUPT: AtomicBool = AtomicBool::new(false);
-
-/// First Ctrl-C: stop after the current step with every output intact (and
-/// a checkpoint). A second one, a second or more after the first, exits at
-/// once; one sooner is the same interrupt delivered twice (`timeout -s INT`
-/// signals the process and then its process group), not a second request.
-fn handle_ctrl_c() {
-    static FIRST: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-    let _ = ctrlc::set_handler(|| {
-        INTERRUPT.store(true, Ordering::SeqCst);
-        let first = *FIRST.get_or_init(std::time::Instant::now);
-        if first.elapsed() >= Duration::from_secs(1) {
-            std::process::exit(i32::from(EXIT_INTERRUPTED));
-        }
-    });
-}
 
 /// The `cellflow` command line with the built-in systems.
 pub fn main() -> ExitCode {
@@ -96,12 +79,12 @@ pub fn main_with(registry: Registry) -> ExitCode {
                     case.clone()
                 })
             });
-            let opts = super::validate::Options::new(out, quick, only, &INTERRUPT);
+            let opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
             if let Err(e) = super::validate::check_only(&case, &opts, &registry) {
                 eprintln!("error: validate {case}: {e}");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            handle_ctrl_c();
+            signals::install();
             match super::validate::run(&case, &opts, &registry) {
                 Ok(()) => {
                     eprintln!("tables and plot in {}", opts.out.display());
@@ -109,8 +92,8 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("error: validate {case}: {e}");
-                    ExitCode::from(if INTERRUPT.load(Ordering::SeqCst) {
-                        EXIT_INTERRUPTED
+                    ExitCode::from(if signals::INTERRUPT.load(Ordering::SeqCst) {
+                        signals::exit_code()
                     } else if super::validate::CASES.contains(&case.as_str()) {
                         EXIT_FAILED
                     } else {
@@ -192,9 +175,14 @@ fn run(
         }
     };
     let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
-    handle_ctrl_c();
+    signals::install();
     let mut progress = Progress::new(total, quiet, Duration::from_secs(10));
-    let result = sim.run(total, Some(&mut outputs), &INTERRUPT, &mut progress);
+    let result = sim.run(
+        total,
+        Some(&mut outputs),
+        &signals::INTERRUPT,
+        &mut progress,
+    );
     if !quiet {
         print_timing(&sim);
         eprintln!("outputs in {}", dir.display());
@@ -207,7 +195,7 @@ fn run(
                 sim.res.clock.step,
                 dir.display()
             );
-            ExitCode::from(EXIT_INTERRUPTED)
+            ExitCode::from(signals::exit_code())
         }
         Ok(Status::Stopped(reason)) => {
             if !quiet {

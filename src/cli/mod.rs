@@ -9,6 +9,7 @@ mod args;
 mod commands;
 mod print;
 pub mod progress;
+pub mod signals;
 pub mod validate;
 
 pub use commands::{main, main_with};

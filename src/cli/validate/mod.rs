@@ -105,7 +105,7 @@ pub struct Options {
     /// still read back into the table): lets several processes share a
     /// case's runs.
     pub only: Option<String>,
-    /// Set (by Ctrl-C) to stop the running run after its current step, with
+    /// Set (by Ctrl-C or SIGTERM) to stop the running run after its current step, with
     /// a checkpoint; the validation then ends with an error saying so.
     pub interrupt: &'static AtomicBool,
     /// Run nothing: only read back the runs that have ended (the first
