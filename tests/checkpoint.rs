@@ -251,6 +251,63 @@ fn a_live_run_keeps_its_folder_to_itself() {
     status("done");
 }
 
+/// Fifty runs started together into one folder: exactly one runs, the
+/// other 49 are refused (exit 2, the folder in use). The lock is an
+/// exclusive flock, so this holds by construction; before, a just-created,
+/// still-empty run.lock was taken as stale and deleted, and two of about 35
+/// simultaneous starts both ran.
+#[test]
+fn of_fifty_simultaneous_starts_on_one_folder_exactly_one_runs() {
+    use std::process::{Command, Stdio};
+    let dir = temp_dir("lock_race");
+    let f = write(
+        &dir,
+        &scenario(ONE_CELL, "", "dt: 1e-7, max_steps: 1000000000"),
+    );
+    let out = dir.join("out");
+    let mut children: Vec<_> = (0..50)
+        .map(|_| {
+            Command::new(env!("CARGO_BIN_EXE_cellflow"))
+                .args([
+                    "run",
+                    f.to_str().unwrap(),
+                    "--quiet",
+                    "--out",
+                    out.to_str().unwrap(),
+                ])
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    // the refused ones end by themselves, the one that runs never would:
+    // wait until all but one have ended (60 s guards a hang)
+    let mut refused = 0;
+    let t0 = Instant::now();
+    while children.len() > 1 && t0.elapsed() < Duration::from_secs(60) {
+        let mut k = 0;
+        while k < children.len() {
+            if let Some(s) = children[k].try_wait().unwrap() {
+                let c = children.swap_remove(k);
+                let err =
+                    String::from_utf8_lossy(&c.wait_with_output().unwrap().stderr).to_string();
+                assert_eq!(s.code(), Some(2), "a start that ended: {err}");
+                assert!(err.contains("in use by"), "{err}");
+                refused += 1;
+            } else {
+                k += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let n = children.len();
+    for c in &mut children {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    assert_eq!((n, refused), (1, 49), "one run, the others refused");
+}
+
 #[test]
 fn resume_refuses_a_folder_it_cannot_continue() {
     let dir = temp_dir("resume_bad");

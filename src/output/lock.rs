@@ -1,12 +1,14 @@
 //! `run.lock`: one process at a time in a run folder.
 //!
-//! A run (new or resumed) writes its process id to `DIR/run.lock` before it
-//! touches anything else in the folder and removes it when it ends. A
-//! second process finding the lock of a live cellflow process refuses the
-//! folder, so two runs cannot interleave their rows or cut each other's
-//! files back on resume. A lock left by a killed process (SIGKILL, a machine
-//! going away) is stale and taken over. Whether the process is alive is read
-//! from `/proc`; where there is no `/proc`, every lock counts as stale.
+//! A run (new or resumed) takes an exclusive `flock` on `DIR/run.lock`
+//! before it touches anything else in the folder, writes its process id
+//! there and removes the file when it ends. A second process finds the lock
+//! held and refuses the folder, so two runs cannot interleave their rows or
+//! cut each other's files back on resume. The system releases the lock of a
+//! process that dies (SIGKILL, a machine going away), so a file left behind
+//! is taken over without judging it by its contents (a just-created, still
+//! empty file was once taken as stale). `status` reads the process id and
+//! whether it is alive from `/proc`.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -14,10 +16,12 @@ use std::path::{Path, PathBuf};
 /// The lock file's name inside a run folder.
 pub const LOCK_FILE: &str = "run.lock";
 
-/// A held lock; dropping it removes the file.
+/// A held lock; dropping it removes the file and releases the lock.
 #[derive(Debug)]
 pub struct RunLock {
     path: PathBuf,
+    /// The locked file (the lock lasts as long as it is open).
+    file: std::fs::File,
 }
 
 /// Why a folder could not be locked.
@@ -44,49 +48,58 @@ fn running_program(pid: u32) -> Option<String> {
 }
 
 impl RunLock {
-    /// Takes `dir`'s lock for this process (the folder must exist). The
-    /// file holds `PID PROGRAM`; a lock is live while process PID runs
-    /// PROGRAM (so a reused process id does not count).
+    /// Takes `dir`'s lock for this process (the folder must exist): an
+    /// exclusive `flock` on `run.lock`, which the system releases when the
+    /// process ends however it ends, so a lock is never judged stale by its
+    /// contents and two processes starting at once cannot both hold it. The
+    /// file then holds `PID PROGRAM`, for `status` and the busy message.
     pub fn acquire(dir: &Path) -> Result<Self, LockError> {
         let path = dir.join(LOCK_FILE);
         let me = std::process::id();
         let program = running_program(me).unwrap_or_default();
-        for _ in 0..2 {
-            if let Some(pid) = holder(dir) {
-                return Err(LockError::Busy(pid));
-            }
-            if path.exists() {
-                // stale: its process is gone
-                let _ = std::fs::remove_file(&path);
-            }
-            // create_new: of two processes starting at once, one gets it
-            match std::fs::OpenOptions::new()
+        // a run ending removes its file: the one opened may be gone from
+        // the folder by the time it is locked, then try again
+        for _ in 0..8 {
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
                 .write(true)
-                .create_new(true)
+                .create(true)
+                .truncate(false)
                 .open(&path)
-            {
-                Ok(mut f) => {
-                    writeln!(f, "{me} {program}").map_err(LockError::Io)?;
-                    f.sync_all().map_err(LockError::Io)?;
-                    return Ok(RunLock { path });
+                .map_err(LockError::Io)?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    return Err(LockError::Busy(holder(dir).unwrap_or(0)));
                 }
-                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
-                Err(e) => return Err(LockError::Io(e)),
+                Err(std::fs::TryLockError::Error(e)) => return Err(LockError::Io(e)),
             }
+            if !names_file(&path, &file) {
+                continue;
+            }
+            file.set_len(0).map_err(LockError::Io)?;
+            writeln!(file, "{me} {program}").map_err(LockError::Io)?;
+            file.sync_all().map_err(LockError::Io)?;
+            return Ok(RunLock { path, file });
         }
         Err(LockError::Busy(holder(dir).unwrap_or(0)))
     }
 }
 
+/// Whether `path` names the open `file` (the same inode).
+fn names_file(path: &Path, file: &std::fs::File) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(path), file.metadata()) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
 impl Drop for RunLock {
     fn drop(&mut self) {
-        // only our own lock: a process that took over a folder we lost
-        // (cannot happen while we live, but be safe) keeps its file
-        let ours = std::fs::read_to_string(&self.path)
-            .ok()
-            .and_then(|t| t.split(' ').next()?.parse::<u32>().ok())
-            == Some(std::process::id());
-        if ours {
+        // remove the file while still holding the lock; the lock goes with
+        // the file handle just after
+        if names_file(&self.path, &self.file) {
             let _ = std::fs::remove_file(&self.path);
         }
     }
