@@ -238,6 +238,27 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
             &[],
             &[":10:", "time.dt", "stability limit"],
         ),
+        // `..` named the current folder's parent as out/.., `.` out/ itself
+        case(
+            "a name that is a path",
+            good.replace("name: \"t\"", "name: \"..\""),
+            &[],
+            &[":3:", "name", "not only dots"],
+        ),
+        // the value was spliced in as text and set a second field
+        case(
+            "a --set value of two fields",
+            good.clone(),
+            &["--set", "time.max_steps=5, stop: 1e-3"],
+            &["--set time.max_steps=5, stop: 1e-3", "time.max_steps", "expected one value"],
+        ),
+        // 30 000 levels overflowed the parser's stack (exit 134)
+        case(
+            "nesting past the limit",
+            good.replace("systems: []", &format!("systems: {}{}", "[".repeat(30_000), "]".repeat(30_000))),
+            &[],
+            &[":9:", "nested deeper than 64 levels"],
+        ),
         case(
             "missing file",
             String::new(),
@@ -355,4 +376,62 @@ fn overrides_reach_the_resolved_scenario() {
     // the resolved scenario reproduces the run by itself
     let again = cellflow(&["check", out_dir.join("scenario.ron").to_str().unwrap()]);
     assert_eq!(again.status.code(), Some(0));
+}
+
+/// `--threads` past its stated maximum is bad input at once (100 000 hung
+/// with nothing printed), for `run` and `validate`.
+#[test]
+fn a_thread_count_past_the_maximum_is_refused() {
+    let dir = temp_dir("cli_threads");
+    let f = dir.join("s.ron");
+    std::fs::write(&f, scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 10")).unwrap();
+    for args in [
+        vec!["run", f.to_str().unwrap(), "--quiet", "--threads", "100000"],
+        vec!["run", f.to_str().unwrap(), "--quiet", "--threads", "0"],
+        vec![
+            "validate",
+            "tank_treading",
+            "--quick",
+            "--threads",
+            "100000",
+        ],
+    ] {
+        let out = cellflow(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("expected a thread count from 1 to 1024"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// A scenario path that is not a regular file is refused: a FIFO with no
+/// writer blocked the read forever, a folder gave an OS error.
+#[test]
+fn a_scenario_that_is_not_a_regular_file_is_refused() {
+    let dir = temp_dir("cli_fifo");
+    let fifo = dir.join("pipe.ron");
+    let _ = std::fs::remove_file(&fifo);
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    for path in [&fifo, &dir] {
+        for cmd in ["check", "run"] {
+            let out = cellflow(&[cmd, path.to_str().unwrap()]);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.code(),
+                Some(2),
+                "{cmd} {}: {err}",
+                path.display()
+            );
+            assert!(
+                err.contains("not a regular file") && err.contains(path.to_str().unwrap()),
+                "{err}"
+            );
+        }
+    }
 }

@@ -46,7 +46,7 @@ pub enum Command {
         /// steps), whatever the scenario's stop criterion says.
         #[arg(long)]
         steps: Option<u64>,
-        /// Worker threads [default: all cores]. Results are identical for any count.
+        /// Worker threads, 1 to 1024 [default: all cores]. Results are identical for any count.
         #[arg(long)]
         threads: Option<usize>,
         /// No progress and no timing table.
@@ -81,7 +81,7 @@ pub enum Command {
         /// the case's folders is an error that lists them.
         #[arg(long, value_name = "FOLDER")]
         only: Option<String>,
-        /// Worker threads [default: all cores].
+        /// Worker threads, 1 to 1024 [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
     },

@@ -67,10 +67,8 @@ pub fn main_with(registry: Registry) -> ExitCode {
             only,
             threads,
         } => {
-            if let Some(n) = threads {
-                let _ = rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build_global();
+            if let Err(code) = set_threads(threads) {
+                return code;
             }
             let out = out.unwrap_or_else(|| {
                 PathBuf::from("out/validate").join(if quick {
@@ -110,6 +108,28 @@ fn bad_input(e: &ScenarioError) -> ExitCode {
     ExitCode::from(EXIT_BAD_INPUT)
 }
 
+/// The most worker threads `--threads` takes: far above any core count a
+/// 2D case can use, and below the count at which starting the pool stalls
+/// the machine (100 000 hung with nothing printed).
+const MAX_THREADS: usize = 1024;
+
+/// Starts the worker pool with `threads` (rayon's default when `None`);
+/// a count outside 1..=MAX_THREADS is bad input.
+fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
+    let Some(n) = threads else { return Ok(()) };
+    let built = (1..=MAX_THREADS).contains(&n)
+        && rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .is_ok();
+    if built {
+        Ok(())
+    } else {
+        eprintln!("error: --threads {n}: expected a thread count from 1 to {MAX_THREADS}");
+        Err(ExitCode::from(EXIT_BAD_INPUT))
+    }
+}
+
 /// Where a run starts.
 enum Start {
     /// A scenario file with overrides, into a new (or overwritten) folder.
@@ -129,15 +149,8 @@ fn run(
     quiet: bool,
     registry: &Registry,
 ) -> ExitCode {
-    if let Some(n) = threads
-        && (n == 0
-            || rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build_global()
-                .is_err())
-    {
-        eprintln!("error: --threads {n}: expected a thread count of at least 1");
-        return ExitCode::from(EXIT_BAD_INPUT);
+    if let Err(code) = set_threads(threads) {
+        return code;
     }
     let threads = rayon::current_num_threads();
     let (mut sim, mut outputs, dir) = match from {

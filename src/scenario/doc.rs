@@ -186,6 +186,8 @@ pub struct Doc {
 pub struct SyntaxError {
     pub offset: usize,
     pub message: String,
+    /// Whether the text is nested deeper than [`MAX_DEPTH`].
+    pub too_deep: bool,
 }
 
 impl Doc {
@@ -193,6 +195,7 @@ impl Doc {
         let mut p = Parser {
             s: src.as_bytes(),
             i: 0,
+            depth: 0,
         };
         p.skip_ws();
         // `#![enable(...)]` attributes
@@ -401,13 +404,21 @@ pub fn offset_of(src: &str, line: usize, col: usize) -> usize {
 struct Parser<'a> {
     s: &'a [u8],
     i: usize,
+    /// How many values the one being parsed is inside.
+    depth: usize,
 }
+
+/// The deepest a value may be nested (a scenario needs under ten levels):
+/// the parsers recurse, and a file nested tens of thousands deep would
+/// overflow the stack instead of giving an error.
+pub const MAX_DEPTH: usize = 64;
 
 impl Parser<'_> {
     fn err(&self, m: &str) -> SyntaxError {
         SyntaxError {
             offset: self.i,
             message: m.to_string(),
+            too_deep: false,
         }
     }
 
@@ -467,8 +478,22 @@ impl Parser<'_> {
         })
     }
 
+    /// One value, at most [`MAX_DEPTH`] levels deep.
     fn value(&mut self) -> Result<Node, SyntaxError> {
         self.skip_ws();
+        if self.depth >= MAX_DEPTH {
+            return Err(SyntaxError {
+                too_deep: true,
+                ..self.err(&format!("nested deeper than {MAX_DEPTH} levels"))
+            });
+        }
+        self.depth += 1;
+        let v = self.one_value();
+        self.depth -= 1;
+        v
+    }
+
+    fn one_value(&mut self) -> Result<Node, SyntaxError> {
         let start = self.i;
         match self.peek() {
             None => Err(self.err("unexpected end of file")),

@@ -33,6 +33,17 @@ pub fn simulation(
 ///
 /// `sets` are `PATH=VALUE` strings, the value in RON syntax and the file's units.
 pub fn load(file: &Path, sets: &[String], registry: &Registry) -> Result<Loaded, ScenarioError> {
+    // a FIFO or a device would block the read or never end: only a file
+    let read_error = |source| ScenarioError::Read {
+        file: file.to_path_buf(),
+        source,
+    };
+    let meta = std::fs::metadata(file).map_err(read_error)?;
+    if !meta.is_file() {
+        return Err(read_error(std::io::Error::other(
+            "not a regular file (a folder, a FIFO or a device); expected a scenario file",
+        )));
+    }
     let src = std::fs::read_to_string(file).map_err(|source| ScenarioError::Read {
         file: file.to_path_buf(),
         source,
@@ -53,6 +64,17 @@ pub fn load_str(
         path,
         message,
     };
+    // 0. the nesting depth, before a recursive parser (ron's) meets it
+    if let Err(e) = Doc::parse(src)
+        && e.too_deep
+    {
+        let (line, col) = doc::line_col(src, e.offset);
+        return Err(invalid(
+            Location::File { line, col },
+            String::new(),
+            e.message,
+        ));
+    }
     // 1. the file as written
     parse_typed(src).map_err(|(off, msg, _)| {
         let (line, col) = doc::line_col(src, off);
@@ -71,9 +93,18 @@ pub fn load_str(
             .ok_or_else(|| here(String::new(), "expected PATH=VALUE".into()))?;
         let path =
             FieldPath::parse(p).map_err(|m| here(p.trim().into(), format!("bad path: {m}")))?;
+        // one value of the field, not text spliced in (`5, stop: 1e-3`
+        // would set a second field)
+        let value = v.trim();
+        Doc::parse(value).map_err(|e| {
+            here(
+                path.to_string(),
+                format!("bad value `{value}`: expected one value ({})", e.message),
+            )
+        })?;
         let d = Doc::parse(&text).map_err(|e| here(String::new(), e.message))?;
         let next = d
-            .with_value(&path, v.trim())
+            .with_value(&path, value)
             .map_err(|m| here(path.to_string(), format!("unknown path: {m}")))?;
         parse_typed(&next).map_err(|(_, msg, unknown)| {
             if unknown {

@@ -86,8 +86,11 @@ pub(super) fn resolve(
 
 /// The name is a folder name (it names the output folder).
 fn check_name(name: &str, loc: &Locator) -> Result<(), ScenarioError> {
+    // `.` and `..` are folders already (the default output folder is
+    // out/<name>): the run would land in out/ or the current folder
     check(
         !name.is_empty()
+            && name.chars().any(|c| c != '.')
             && name
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
@@ -95,7 +98,7 @@ fn check_name(name: &str, loc: &Locator) -> Result<(), ScenarioError> {
         root().key("name"),
         || {
             format!(
-                "expected a folder name (letters, digits, `-`, `_`, `.`), got \"{}\"",
+                "expected a folder name (letters, digits, `-`, `_`, `.`; not only dots), got \"{}\"",
                 name
             )
         },
