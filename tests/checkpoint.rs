@@ -308,6 +308,44 @@ fn of_fifty_simultaneous_starts_on_one_folder_exactly_one_runs() {
     assert_eq!((n, refused), (1, 49), "one run, the others refused");
 }
 
+/// A checkpoint damaged by one flipped bit is refused (exit 2, naming the
+/// section that fails its checksum) rather than resumed; before, a flip in
+/// the data resumed with exit 0, a `done` run and wrong numbers.
+#[test]
+fn a_damaged_checkpoint_is_refused_naming_its_section() {
+    let dir = temp_dir("resume_damaged");
+    let f = write(&dir, &ellipse_stokes(20));
+    let out = dir.join("out");
+    run_into(&f, &out, &["--steps", "10"]);
+    let ckpt = out.join("checkpoint.bin");
+    let clean = std::fs::read(&ckpt).unwrap();
+    // a bit in the middle of the data (past the three header lines)
+    let data = clean
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b == b'\n')
+        .nth(2)
+        .unwrap()
+        .0
+        + 1;
+    let mut bad = clean.clone();
+    let k = data + (clean.len() - data) / 2;
+    bad[k] ^= 0x10;
+    std::fs::write(&ckpt, &bad).unwrap();
+    let r = cellflow(&["run", "--resume", out.to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("checkpoint.bin")
+            && err.contains("section `")
+            && err.contains("fails its checksum"),
+        "{err}"
+    );
+    // the same file undamaged resumes
+    std::fs::write(&ckpt, &clean).unwrap();
+    ok(&["run", "--resume", out.to_str().unwrap(), "--quiet"]);
+}
+
 #[test]
 fn resume_refuses_a_folder_it_cannot_continue() {
     let dir = temp_dir("resume_bad");

@@ -5,11 +5,18 @@
 //! `checkpoint.bin` in the run folder, replaced atomically each time:
 //!
 //! ```text
-//! cellflow-checkpoint 1\n          magic and format version
+//! cellflow-checkpoint 2\n          magic and format version
 //! {JSON header}\n                  scenario hash, step, the output writers'
-//!                                  positions, the table of sections
+//!                                  positions, the table of sections and
+//!                                  each section's checksum
+//! 0123456789abcdef\n               the header's checksum
 //! f64 values, little-endian        each section's, in table order
 //! ```
+//!
+//! The checksums (FNV-1a 64) are checked on reading: a damaged file (a bit
+//! flipped on disk or in transit) is refused naming the header or the
+//! section, instead of resuming with wrong numbers. A file of another format
+//! version is refused naming both versions.
 //!
 //! Every float is in the binary part (exact); the JSON holds only integers
 //! and strings, so the file reads the same on any machine. What is saved:
@@ -25,8 +32,8 @@ use std::path::Path;
 use crate::state::State;
 use serde::{Deserialize, Serialize};
 
-/// The format this build writes and reads.
-pub const FORMAT: u32 = 1;
+/// The format this build writes and reads (2: with checksums).
+pub const FORMAT: u32 = 2;
 const MAGIC: &str = "cellflow-checkpoint";
 /// The file name inside a run folder.
 pub const FILE: &str = "checkpoint.bin";
@@ -44,25 +51,37 @@ pub struct Header {
     pub outputs: serde_json::Value,
     /// (name, number of f64) in file order.
     pub sections: Vec<(String, usize)>,
+    /// FNV-1a 64 of each section's bytes, in hex, in file order.
+    pub checksums: Vec<String>,
 }
 
-/// Writes `state` with `header` (whose `sections` is filled in here) to
-/// `dir/checkpoint.bin`, atomically.
+/// The checksum of `bytes`, as written in the file.
+fn checksum(bytes: &[u8]) -> String {
+    format!("{:016x}", super::fnv1a64(bytes))
+}
+
+/// Writes `state` with `header` (whose `sections` and `checksums` are
+/// filled in here) to `dir/checkpoint.bin`, atomically.
 pub fn write(dir: &Path, mut header: Header, state: &State) -> io::Result<()> {
+    let data: Vec<Vec<u8>> = state
+        .sections()
+        .map(|(_, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        .collect();
     header.sections = state
         .sections()
         .map(|(k, v)| (k.to_string(), v.len()))
         .collect();
+    header.checksums = data.iter().map(|d| checksum(d)).collect();
     let json = serde_json::to_string(&header).map_err(io::Error::other)?;
-    let total: usize = state.sections().map(|(_, v)| v.len()).sum();
-    let mut bytes = Vec::with_capacity(json.len() + 64 + 8 * total);
+    let total: usize = data.iter().map(Vec::len).sum();
+    let mut bytes = Vec::with_capacity(json.len() + 96 + total);
     bytes.extend_from_slice(format!("{MAGIC} {FORMAT}\n").as_bytes());
     bytes.extend_from_slice(json.as_bytes());
     bytes.push(b'\n');
-    for (_, v) in state.sections() {
-        for x in v {
-            bytes.extend_from_slice(&x.to_le_bytes());
-        }
+    bytes.extend_from_slice(checksum(json.as_bytes()).as_bytes());
+    bytes.push(b'\n');
+    for d in &data {
+        bytes.extend_from_slice(d);
     }
     super::write_atomic(&dir.join(FILE), &bytes)
 }
@@ -90,14 +109,27 @@ pub fn read(dir: &Path) -> Result<(Header, State), String> {
         )));
     }
     let second = line_end(first + 1).ok_or_else(|| bad("truncated header"))?;
-    let header: Header = serde_json::from_slice(&bytes[first + 1..second])
-        .map_err(|e| bad(&format!("header: {e}")))?;
-    let mut at = second + 1;
+    let third = line_end(second + 1).ok_or_else(|| bad("truncated header"))?;
+    let json = &bytes[first + 1..second];
+    if bytes[second + 1..third] != *checksum(json).as_bytes() {
+        return Err(bad("the header fails its checksum (the file is damaged)"));
+    }
+    let header: Header = serde_json::from_slice(json).map_err(|e| bad(&format!("header: {e}")))?;
+    if header.checksums.len() != header.sections.len() {
+        return Err(bad("the header's checksums do not match its sections"));
+    }
+    let mut at = third + 1;
     let mut state = State::new();
-    for (name, n) in &header.sections {
-        let end = at + 8 * n;
-        if end > bytes.len() {
-            return Err(bad(&format!("truncated at section `{name}`")));
+    for ((name, n), sum) in header.sections.iter().zip(&header.checksums) {
+        let end = n
+            .checked_mul(8)
+            .and_then(|b| b.checked_add(at))
+            .filter(|end| *end <= bytes.len())
+            .ok_or_else(|| bad(&format!("truncated at section `{name}`")))?;
+        if checksum(&bytes[at..end]) != *sum {
+            return Err(bad(&format!(
+                "section `{name}` fails its checksum (the file is damaged)"
+            )));
         }
         let v = bytes[at..end]
             .chunks_exact(8)
@@ -173,6 +205,7 @@ mod tests {
             step: 5,
             outputs: serde_json::Value::Null,
             sections: Vec::new(),
+            checksums: Vec::new(),
         };
         write(&dir, header, &s).unwrap();
         let (h, back) = read(&dir).unwrap();
@@ -189,6 +222,16 @@ mod tests {
         let bytes = std::fs::read(&path).unwrap();
         std::fs::write(&path, &bytes[..bytes.len() - 3]).unwrap();
         assert!(read(&dir).unwrap_err().contains("truncated"));
+        // every byte matters: each of its bits flipped, the file is refused
+        // (before checksums, a flip in the data resumed with wrong numbers)
+        for k in 0..bytes.len() {
+            for bit in [0, 3, 7] {
+                let mut b = bytes.clone();
+                b[k] ^= 1 << bit;
+                std::fs::write(&path, &b).unwrap();
+                assert!(read(&dir).is_err(), "byte {k} bit {bit} flipped was read");
+            }
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

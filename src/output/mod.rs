@@ -255,6 +255,7 @@ impl Outputs {
             step: sim.res.clock.step,
             outputs: serde_json::json!({ "writers": writers }),
             sections: Vec::new(),
+            checksums: Vec::new(),
         };
         crate::output::checkpoint::write(&self.dir, header, &sim.save_state())?;
         self.last_checkpoint = Instant::now();
