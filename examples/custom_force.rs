@@ -72,7 +72,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         v
     };
     let dir = Path::new("out").join(&sim.setup.name);
-    let mut outputs = Outputs::create(&dir, &sim, rayon::current_num_threads())?;
+    // the example's own folder: a second run replaces the first
+    let mut outputs = Outputs::create(
+        &dir,
+        &sim,
+        rayon::current_num_threads(),
+        cellflow::output::Existing::Overwrite,
+    )?;
     let steps = sim.setup.time.total_steps();
     sim.run(steps, Some(&mut outputs), &AtomicBool::new(false), &mut ())?;
     let drag = sim.res.params.drag.unwrap_or(f64::NAN);

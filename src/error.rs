@@ -43,6 +43,12 @@ pub enum ScenarioError {
         .dir.display()
     )]
     Busy { dir: PathBuf, pid: u32 },
+    #[error(
+        "{}: holds a run ({status}); continue it with `cellflow run --resume {}`, choose another --out, or add --overwrite to clear the folder first",
+        .dir.display(),
+        .dir.display()
+    )]
+    Occupied { dir: PathBuf, status: String },
 }
 
 fn format_invalid(file: &std::path::Path, loc: &Location, path: &str, msg: &str) -> String {

@@ -173,6 +173,46 @@ pub struct Setup {
     pub stability: BTreeMap<String, f64>,
 }
 
+/// Bytes one grid node costs in a fluid model: the fields, the solvers'
+/// work arrays and the fast solvers' factors. Measured: 378 B per node for
+/// Navier–Stokes on grids of 5e4 to 2e5 nodes (peak RSS); 450 leaves room.
+const FLUID_BYTES_PER_NODE: u128 = 450;
+/// The free-draining model keeps only the grid's velocity and force.
+const FREE_DRAINING_BYTES_PER_NODE: u128 = 64;
+/// A membrane node: positions, velocities, forces, rest shape, diagnostics.
+const MEMBRANE_BYTES_PER_NODE: u128 = 256;
+/// A rigid particle's dense multiplier block, at its largest
+/// (`GREEN_MAX_POINTS` points, packed).
+const PARTICLE_BYTES: u128 = 8 << 20;
+/// The program itself, its tables and buffers.
+const BASE_BYTES: u128 = 16 << 20;
+
+impl Setup {
+    /// The memory the run will take, estimated before anything is
+    /// allocated \[bytes\]: per grid node, per membrane node, per particle,
+    /// and a PNG frame. Saturates at `u64::MAX`.
+    pub fn memory_estimate(&self) -> u64 {
+        let grid: u128 = self.domain.cells.iter().map(|c| *c as u128 + 1).product();
+        let per_node = match self.fluid {
+            FluidModel::FreeDraining { .. } => FREE_DRAINING_BYTES_PER_NODE,
+            _ => FLUID_BYTES_PER_NODE,
+        };
+        let mut bytes = BASE_BYTES + grid * per_node;
+        for b in &self.bodies {
+            bytes += match b {
+                Body::Cell(c) => c.nodes as u128 * MEMBRANE_BYTES_PER_NODE,
+                Body::Particle(_) => PARTICLE_BYTES,
+            };
+        }
+        if let Some((_, width, _)) = &self.outputs.png {
+            let aspect = self.domain.size.y / self.domain.size.x;
+            let height = (f64::from(*width) * aspect).ceil().min(1e9) as u128;
+            bytes += 8 * u128::from(*width) * height;
+        }
+        u64::try_from(bytes).unwrap_or(u64::MAX)
+    }
+}
+
 /// The conversion factors used, for the record.
 #[derive(Clone, Debug, Serialize)]
 pub struct UnitsReport {

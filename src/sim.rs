@@ -207,8 +207,9 @@ impl Simulation {
     ) -> Result<Status, SimError> {
         if let Some(o) = outputs.as_deref_mut()
             && !o.is_resumed()
+            && let Err(e) = o.sample(self, true)
         {
-            o.sample(self, true)?;
+            return Err(self.failed(outputs, observer, e));
         }
         let mut status = Status::Done;
         while self.res.clock.step < total_steps {
@@ -217,15 +218,12 @@ impl Simulation {
                 break;
             }
             if let Err(e) = self.step() {
-                status = Status::Failed(e.to_string());
-                if let Some(o) = outputs.as_deref_mut() {
-                    o.finish(self, &status)?;
-                }
-                observer.on_end(self, &status);
-                return Err(e);
+                return Err(self.failed(outputs, observer, e));
             }
-            if let Some(o) = outputs.as_deref_mut() {
-                o.sample(self, false)?;
+            if let Some(o) = outputs.as_deref_mut()
+                && let Err(e) = o.sample(self, false)
+            {
+                return Err(self.failed(outputs, observer, e));
             }
             observer.on_step(self, total_steps);
             if let Some(reason) = self.res.stop.take() {
@@ -238,6 +236,24 @@ impl Simulation {
         }
         observer.on_end(self, &status);
         Ok(status)
+    }
+
+    /// Ends a run that failed with `e` (a system's error, or an output that
+    /// could not be written): the outputs record the failure (the summary
+    /// says `failed`; the last checkpoint is kept), best effort, since the
+    /// disk may be what failed; then `e` is returned.
+    fn failed(
+        &mut self,
+        outputs: Option<&mut dyn OutputWriter>,
+        observer: &mut dyn Observer,
+        e: SimError,
+    ) -> SimError {
+        let status = Status::Failed(e.to_string());
+        if let Some(o) = outputs {
+            let _ = o.finish(self, &status);
+        }
+        observer.on_end(self, &status);
+        e
     }
 
     /// The whole state of the run (see [`crate::output::checkpoint`]).

@@ -346,6 +346,69 @@ fn a_damaged_checkpoint_is_refused_naming_its_section() {
     ok(&["run", "--resume", out.to_str().unwrap(), "--quiet"]);
 }
 
+/// A full disk, simulated by a file-size limit with SIGXFSZ ignored (so a
+/// write past it fails with EFBIG, as ENOSPC does): the run exits 1 naming
+/// the file, the summary says `failed`, cells.csv keeps every complete row
+/// and no half one, the last checkpoint is kept, and resuming from it (the
+/// limit lifted) gives the bytes of a run never stopped. Before, the error
+/// named no file, cells.csv ended in a half row and the summary said
+/// `running`. Temporaries of a dead process found in the folder are
+/// removed by the next process that opens it; a live process's are kept.
+#[test]
+fn a_full_disk_fails_the_run_naming_the_file_and_losing_nothing() {
+    let dir = temp_dir("full_disk");
+    let text = scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 3000").replace(
+        "outputs: (csv: (every: Steps(5))),",
+        "outputs: (csv: (every: Steps(1)), checkpoint: (every: Steps(50))),",
+    );
+    let f = write(&dir, &text);
+    let full = dir.join("full");
+    run_into(&f, &full, &[]);
+    let part = dir.join("part");
+    // 400 KiB: above the checkpoint (about 110 kB), below cells.csv's 450 kB
+    let limited = std::process::Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 400; exec {} run {} --quiet --out {}",
+            env!("CARGO_BIN_EXE_cellflow"),
+            f.display(),
+            part.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&limited.stderr);
+    assert_eq!(limited.status.code(), Some(1), "{err}");
+    let csv = part.join("cells.csv");
+    assert!(err.contains(csv.to_str().unwrap()), "names the file: {err}");
+    let summary = read_json(&part.join("summary.json"));
+    let failed = summary["status"]["failed"].as_str().unwrap_or_default();
+    assert!(failed.contains("cells.csv"), "{summary}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert!(rows.ends_with('\n'), "no half row");
+    let columns = rows.lines().next().unwrap().split(',').count();
+    assert!(
+        rows.lines().all(|r| r.split(',').count() == columns),
+        "every row whole"
+    );
+    let at = checkpoint_step(&part.join("checkpoint.bin"));
+    assert!(
+        at > 0 && at < 3000,
+        "the last checkpoint is kept (step {at})"
+    );
+    // temporaries: a dead process's go, this (live) process's stay
+    let dead = part.join(".checkpoint.4194303-0.tmp.bin");
+    let live = part.join(format!(".checkpoint.{}-0.tmp.bin", std::process::id()));
+    std::fs::write(&dead, b"half").unwrap();
+    std::fs::write(&live, b"half").unwrap();
+    ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
+    assert!(
+        !dead.exists() && live.exists(),
+        "only the dead process's temporary is removed"
+    );
+    std::fs::remove_file(&live).unwrap();
+    assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
+}
+
 #[test]
 fn resume_refuses_a_folder_it_cannot_continue() {
     let dir = temp_dir("resume_bad");

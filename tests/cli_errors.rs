@@ -259,6 +259,13 @@ fn bad_inputs_give_one_line_errors_and_exit_code_2() {
             &[],
             &[":9:", "nested deeper than 64 levels"],
         ),
+        // a million nodes made check hang in rest-shape generation
+        case(
+            "too many nodes",
+            good.replace("nodes: 40", "nodes: 1000000"),
+            &[],
+            &[":8:", "bodies[0].nodes", "expected 8 to 100000 nodes"],
+        ),
         case(
             "missing file",
             String::new(),
@@ -434,4 +441,63 @@ fn a_scenario_that_is_not_a_regular_file_is_refused() {
             );
         }
     }
+}
+
+/// A grid needing far more memory than the machine has is refused from its
+/// estimate, before anything is allocated: `check` and `run` exit 2 naming
+/// the estimate and the limit (before, `check` exited 0 and `run` aborted
+/// with "memory allocation of 2560012800016 bytes failed", exit 134; an
+/// attempt to allocate 300 PiB here would abort the same way). A
+/// `--max-memory` below a small run's estimate refuses it too.
+#[test]
+fn a_run_too_large_for_the_memory_is_refused_before_it_allocates() {
+    let dir = temp_dir("cli_memory");
+    let huge = dir.join("huge.ron");
+    std::fs::write(
+        &huge,
+        scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 10").replace("h: 0.25", "h: 0.000001"),
+    )
+    .unwrap();
+    let small = dir.join("small.ron");
+    std::fs::write(&small, scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 10")).unwrap();
+    let out = dir.join("out");
+    for (args, limit) in [
+        (
+            vec!["check", huge.to_str().unwrap()],
+            "the machine's memory",
+        ),
+        (
+            vec![
+                "run",
+                huge.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "the machine's memory",
+        ),
+        (
+            vec![
+                "run",
+                small.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--max-memory",
+                "1M",
+            ],
+            "--max-memory",
+        ),
+    ] {
+        let r = cellflow(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("the run needs about") && err.contains(limit),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out.join("manifest.json").exists(), "nothing was written");
+    // the estimate is printed by check, and a limit above it passes
+    let r = cellflow(&["check", small.to_str().unwrap(), "--max-memory", "1G"]);
+    assert_eq!(r.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("memory     about"));
 }

@@ -439,3 +439,55 @@ fn status_reports_each_run_folder_from_its_files() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("nothing: no such folder"), "{err}");
 }
+
+/// A run into a folder that holds an earlier run is refused (exit 2, one
+/// line naming the folder and the three ways on: --resume, another --out,
+/// --overwrite) and the earlier run's files are left as they were; with
+/// --overwrite the folder is cleared first, so no frame of the earlier run
+/// stays beside the new ones. Before, the second run exited 0, truncated the
+/// CSVs and left the earlier run's extra frames.
+#[test]
+fn a_run_into_a_folder_holding_a_run_is_refused_unless_overwritten() {
+    let dir = temp_dir("rerun");
+    let f = dir.join("s.ron");
+    std::fs::write(&f, scenario(ONE_CELL, "", "dt: 1e-6, max_steps: 10")).unwrap();
+    let out = dir.join("out");
+    run_into(&f, &out, &[]);
+    let before = std::fs::read(out.join("cells.csv")).unwrap();
+    let leftover = out.join("png_from_an_earlier_run.png");
+    std::fs::write(&leftover, b"old").unwrap();
+    let args = [
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let r = cellflow(&args);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for part in [
+        out.to_str().unwrap(),
+        "holds a run (done)",
+        "--resume",
+        "--out",
+        "--overwrite",
+    ] {
+        assert!(err.contains(part), "`{part}` in: {err}");
+    }
+    assert_eq!(
+        std::fs::read(out.join("cells.csv")).unwrap(),
+        before,
+        "the earlier run is kept"
+    );
+    let mut again = args.to_vec();
+    again.push("--overwrite");
+    ok(&again);
+    assert!(!leftover.exists(), "--overwrite clears the folder first");
+    assert_eq!(
+        std::fs::read(out.join("cells.csv")).unwrap(),
+        before,
+        "the same run again"
+    );
+}

@@ -52,12 +52,24 @@ pub enum Command {
         /// No progress and no timing table.
         #[arg(long)]
         quiet: bool,
+        /// Clear the output folder first when it holds an earlier run (a run
+        /// into such a folder is refused without it).
+        #[arg(long, conflicts_with = "resume")]
+        overwrite: bool,
+        /// The most memory the run may take, e.g. `8G`, `500M` [default: the
+        /// machine's]. A run estimated above it is refused before it starts.
+        #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+        max_memory: Option<u64>,
     },
     /// Validate a scenario and print the resolved setup in SI.
     Check {
         scenario: PathBuf,
         #[arg(long = "set", value_name = "PATH=VALUE")]
         sets: Vec<String>,
+        /// As for `run`: the most memory the run may take [default: the
+        /// machine's].
+        #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+        max_memory: Option<u64>,
     },
     /// List every registered system with its parameters, units and defaults.
     Systems,
@@ -94,4 +106,29 @@ pub enum Command {
         /// Folders to search [default: out].
         dirs: Vec<PathBuf>,
     },
+}
+
+/// A size in bytes: a number with an optional K, M, G or T (binary units).
+fn parse_size(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let (digits, scale) = match t.char_indices().last() {
+        Some((k, c)) if c.is_ascii_alphabetic() => {
+            let scale = match c.to_ascii_uppercase() {
+                'K' => 1u64 << 10,
+                'M' => 1 << 20,
+                'G' => 1 << 30,
+                'T' => 1 << 40,
+                _ => return Err(format!("expected a size such as 8G or 500M, got `{text}`")),
+            };
+            (&t[..k], scale)
+        }
+        _ => (t, 1),
+    };
+    let x: f64 = digits
+        .parse()
+        .map_err(|_| format!("expected a size such as 8G or 500M, got `{text}`"))?;
+    if !(x > 0.0) || !(x * scale as f64).is_finite() {
+        return Err(format!("expected a positive size, got `{text}`"));
+    }
+    Ok((x * scale as f64).min(u64::MAX as f64) as u64)
 }

@@ -8,13 +8,13 @@ use std::time::Duration;
 use clap::Parser;
 
 use super::args::{Cli, Command};
-use super::print::{print_setup, print_systems, print_timing};
+use super::print::{bytes, print_setup, print_systems, print_timing, rest_shape_short};
 use super::progress::Progress;
 use super::signals;
 use crate::error::ScenarioError;
-use crate::output::Outputs;
+use crate::output::{Existing, Outputs};
 use crate::prelude::*;
-use crate::scenario;
+use crate::scenario::{self, Setup};
 use crate::sim::Status;
 
 const EXIT_FAILED: u8 = 1;
@@ -37,10 +37,23 @@ pub fn main_with(registry: Registry) -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Status { dirs } => status(dirs),
-        Command::Check { scenario, sets } => match scenario::load(&scenario, &sets, &registry) {
+        Command::Check {
+            scenario,
+            sets,
+            max_memory,
+        } => match scenario::load(&scenario, &sets, &registry) {
             Ok(loaded) => {
                 print_setup(&loaded);
-                ExitCode::SUCCESS
+                let (limit, of) = memory_limit(max_memory);
+                println!(
+                    "memory     about {} ({} {of})",
+                    bytes(loaded.setup.memory_estimate()),
+                    bytes(limit)
+                );
+                match memory_fits(&loaded.setup, &scenario, max_memory) {
+                    Ok(()) => ExitCode::SUCCESS,
+                    Err(code) => code,
+                }
             }
             Err(e) => bad_input(&e),
         },
@@ -52,10 +65,18 @@ pub fn main_with(registry: Registry) -> ExitCode {
             steps,
             threads,
             quiet,
+            overwrite,
+            max_memory,
         } => {
             let from = match (scenario, resume) {
                 (_, Some(dir)) => Start::Checkpoint(dir),
-                (Some(file), None) => Start::Scenario { file, out, sets },
+                (Some(file), None) => Start::Scenario {
+                    file,
+                    out,
+                    sets,
+                    overwrite,
+                    max_memory,
+                },
                 (None, None) => unreachable!("clap requires a scenario without --resume"),
             };
             run(from, steps, threads, quiet, &registry)
@@ -130,13 +151,65 @@ fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
     }
 }
 
+/// The memory a run may take: `--max-memory`, else the machine's
+/// (`MemTotal` of /proc/meminfo), with which of the two it is.
+fn memory_limit(max_memory: Option<u64>) -> (u64, &'static str) {
+    if let Some(m) = max_memory {
+        return (m, "--max-memory");
+    }
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find_map(|l| l.strip_prefix("MemTotal:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+    });
+    match total {
+        Some(kb) => (kb.saturating_mul(1024), "the machine's memory"),
+        None => (u64::MAX, "no limit known"),
+    }
+}
+
+/// Refuses (exit 2) a scenario whose estimated memory is above the limit,
+/// before anything is allocated.
+fn memory_fits(setup: &Setup, file: &Path, max_memory: Option<u64>) -> Result<(), ExitCode> {
+    let need = setup.memory_estimate();
+    let (limit, of) = memory_limit(max_memory);
+    if need <= limit {
+        return Ok(());
+    }
+    let n = setup.domain.nodes();
+    eprintln!(
+        "error: {}: the run needs about {} (a grid of {} x {} nodes, {} bodies), above {} ({of}); use a coarser h, a smaller domain or fewer nodes",
+        file.display(),
+        bytes(need),
+        n[0],
+        n[1],
+        setup.bodies.len(),
+        bytes(limit)
+    );
+    Err(ExitCode::from(EXIT_BAD_INPUT))
+}
+
+/// Says, on stderr, which cells' rest shapes stopped short of their tolerance.
+fn warn_rest_shapes(setup: &Setup) {
+    for (i, b) in setup.bodies.iter().enumerate() {
+        if let scenario::Body::Cell(c) = b
+            && !c.rest_shape.converged()
+        {
+            eprintln!("bodies[{i}]: {}", rest_shape_short(&c.rest_shape));
+        }
+    }
+}
+
 /// Where a run starts.
 enum Start {
-    /// A scenario file with overrides, into a new (or overwritten) folder.
+    /// A scenario file with overrides, into a new folder (or one cleared
+    /// of its earlier run when `overwrite`).
     Scenario {
         file: PathBuf,
         out: Option<PathBuf>,
         sets: Vec<String>,
+        overwrite: bool,
+        max_memory: Option<u64>,
     },
     /// A run folder's checkpoint.
     Checkpoint(PathBuf),
@@ -154,11 +227,23 @@ fn run(
     }
     let threads = rayon::current_num_threads();
     let (mut sim, mut outputs, dir) = match from {
-        Start::Scenario { file, out, sets } => {
+        Start::Scenario {
+            file,
+            out,
+            sets,
+            overwrite,
+            max_memory,
+        } => {
             let loaded = match scenario::load(&file, &sets, registry) {
                 Ok(l) => l,
                 Err(e) => return bad_input(&e),
             };
+            if let Err(code) = memory_fits(&loaded.setup, &file, max_memory) {
+                return code;
+            }
+            if !quiet {
+                warn_rest_shapes(&loaded.setup);
+            }
             let dir = out.unwrap_or_else(|| Path::new("out").join(&loaded.setup.name));
             let sim = match Simulation::new(loaded) {
                 Ok(s) => s,
@@ -167,7 +252,12 @@ fn run(
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
-            match Outputs::create(&dir, &sim, threads) {
+            let existing = if overwrite {
+                Existing::Overwrite
+            } else {
+                Existing::Refuse
+            };
+            match Outputs::create(&dir, &sim, threads, existing) {
                 Ok(o) => (sim, o, dir),
                 Err(e) => return bad_input(&e),
             }

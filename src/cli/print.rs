@@ -95,18 +95,23 @@ pub fn print_setup(loaded: &Loaded) {
     println!("bodies     {}", s.bodies.len());
     for (i, b) in s.bodies.iter().enumerate() {
         match b {
-            Body::Cell(c) => println!(
-                "  [{i}] cell   material {}, R0 = {:e} m, N = {}, s* = {}, centre ({:e}, {:e}) m; rest shape: {} iterations, area error {:.2e}, perimeter error {:.2e}",
-                c.material_name,
-                c.radius,
-                c.nodes,
-                c.swelling_ratio,
-                c.centre.x,
-                c.centre.y,
-                c.rest_shape.iterations,
-                c.rest_shape.area_error,
-                c.rest_shape.perimeter_error
-            ),
+            Body::Cell(c) => {
+                println!(
+                    "  [{i}] cell   material {}, R0 = {:e} m, N = {}, s* = {}, centre ({:e}, {:e}) m; rest shape: {} iterations, area error {:.2e}, perimeter error {:.2e}",
+                    c.material_name,
+                    c.radius,
+                    c.nodes,
+                    c.swelling_ratio,
+                    c.centre.x,
+                    c.centre.y,
+                    c.rest_shape.iterations,
+                    c.rest_shape.area_error,
+                    c.rest_shape.perimeter_error
+                );
+                if !c.rest_shape.converged() {
+                    println!("         {}", rest_shape_short(&c.rest_shape));
+                }
+            }
             Body::Particle(p) => println!(
                 "  [{i}] particle {:?}, centre ({:e}, {:e}) m, density {} kg/m^3",
                 p.shape, p.centre.x, p.centre.y, p.density
@@ -190,5 +195,33 @@ fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain) -> String {
             "NavierStokes, rho = {density:e} kg/m^3, mu = {viscosity:e} Pa*s{}",
             bc(boundary, *undisturbed)
         ),
+    }
+}
+
+/// What a rest shape that stopped short of its tolerance says.
+pub fn rest_shape_short(r: &crate::membrane::RestShape) -> String {
+    format!(
+        "warning: the rest shape stopped short of its tolerance {:e} (residual {:.2e}) at the bound of {} iterations for {} nodes ({} node-iterations)",
+        crate::membrane::REST_SHAPE_TOLERANCE,
+        r.residual,
+        r.iterations,
+        r.nodes.len(),
+        crate::membrane::REST_SHAPE_WORK
+    )
+}
+
+/// `n` bytes in binary units, to three figures.
+pub fn bytes(n: u64) -> String {
+    let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    let mut x = n as f64;
+    let mut k = 0;
+    while x >= 1024.0 && k + 1 < units.len() {
+        x /= 1024.0;
+        k += 1;
+    }
+    if k == 0 {
+        format!("{n} B")
+    } else {
+        format!("{x:.3} {}", units[k])
     }
 }

@@ -12,4 +12,7 @@ pub mod rest_shape;
 pub use forces::{area_penalty, bending_force, spring_force};
 pub use geometry::*;
 pub use material::Material;
-pub use rest_shape::{REST_SHAPE_TOLERANCE, RestShape, ShapeCache, generate_rest_shape};
+pub use rest_shape::{
+    REST_SHAPE_MAX_ITERATIONS, REST_SHAPE_TOLERANCE, REST_SHAPE_WORK, RestShape, ShapeCache,
+    generate_rest_shape,
+};

@@ -36,6 +36,22 @@ pub struct RestShape {
 /// times k_l/R0. At 1e-10 the area and perimeter have settled to ~1e-12.
 pub const REST_SHAPE_TOLERANCE: f64 = 1e-10;
 
+/// The most work one rest shape may take, in node-iterations (nodes times
+/// minimiser iterations, about 20 ns each: some 10 s), and the most
+/// iterations whatever the node count. A shape that has not reached
+/// [`REST_SHAPE_TOLERANCE`] by then stops short, and says so
+/// ([`RestShape::converged`]).
+pub const REST_SHAPE_WORK: usize = 500_000_000;
+pub const REST_SHAPE_MAX_ITERATIONS: usize = 2_000_000;
+
+impl RestShape {
+    /// Whether the minimiser reached [`REST_SHAPE_TOLERANCE`] (else it
+    /// stopped at its work bound).
+    pub fn converged(&self) -> bool {
+        self.residual < REST_SHAPE_TOLERANCE
+    }
+}
+
 /// Generates the rest shape of a cell (SPEC §3, Remark 3.2.1): from the N-gon
 /// in the circle of radius R0, the area target se = s*·πR0² is imposed and the
 /// total energy E_l + E_b + Γ_s is minimised.
@@ -82,7 +98,7 @@ pub fn generate_rest_shape(
     let mut alpha = 0.1;
     let mut since_negative = 0usize;
     let mut iterations = 0;
-    let max_iterations = 2_000_000;
+    let max_iterations = (REST_SHAPE_WORK / n.max(1)).min(REST_SHAPE_MAX_ITERATIONS);
     let mut residual = f64::INFINITY;
     while iterations < max_iterations {
         forces(&x, &mut f);

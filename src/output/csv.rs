@@ -1,8 +1,8 @@
 //! cells.csv, particles.csv and domain.csv: long-format time series.
 
 use std::fs::File;
-use std::io::{self, BufWriter, Seek, Write};
-use std::path::Path;
+use std::io::{self, Seek, Write};
+use std::path::{Path, PathBuf};
 
 use super::Writer;
 use crate::components::CellDiagnostics;
@@ -16,12 +16,56 @@ const PARTICLES_HEADER: &str = "t,step,particle,gx,gy,theta,vx,vy,omega";
 const DOMAIN_HEADER: &str = "t,step,x_origin,shifts,max_speed,fluid_iterations,fluid_residual";
 
 pub struct CsvFiles {
-    cells: Option<BufWriter<File>>,
-    particles: Option<BufWriter<File>>,
-    domain: BufWriter<File>,
+    cells: Option<Appended>,
+    particles: Option<Appended>,
+    domain: Appended,
     /// The systems' series (`Resources::series`): (stem, file name, writer).
-    series: Vec<(String, String, BufWriter<File>)>,
+    series: Vec<(String, String, Appended)>,
     row: String,
+}
+
+/// A CSV file written a whole sample at a time: a failed write (a full
+/// disk, a file-size limit) cuts the file back to its last complete sample,
+/// so it never ends in a half row, and the error names the file.
+struct Appended {
+    file: File,
+    path: PathBuf,
+    /// The length after the last complete sample.
+    committed: u64,
+}
+
+impl Appended {
+    fn new(mut file: File, path: PathBuf) -> io::Result<Self> {
+        let committed = file.seek(io::SeekFrom::End(0))?;
+        Ok(Appended {
+            file,
+            path,
+            committed,
+        })
+    }
+
+    /// Appends `text` whole, or not at all.
+    fn write_all(&mut self, text: &[u8]) -> io::Result<()> {
+        match self.file.write_all(text) {
+            Ok(()) => {
+                self.committed += text.len() as u64;
+                Ok(())
+            }
+            Err(e) => {
+                // cutting back needs no space
+                let _ = self.file.set_len(self.committed);
+                let _ = self.file.seek(io::SeekFrom::Start(self.committed));
+                Err(io::Error::new(
+                    e.kind(),
+                    format!("{}: {e}", self.path.display()),
+                ))
+            }
+        }
+    }
+
+    fn len(&self) -> u64 {
+        self.committed
+    }
 }
 
 /// Creates `name` with its header, or (resuming) opens it cut back to the
@@ -31,7 +75,7 @@ fn open(
     name: &str,
     header: &str,
     at: Option<&serde_json::Value>,
-) -> io::Result<BufWriter<File>> {
+) -> io::Result<Appended> {
     let path = dir.join(name);
     if let Some(at) = at {
         let len = at
@@ -50,13 +94,10 @@ fn open(
             )));
         }
         f.set_len(len)?;
-        let mut w = BufWriter::new(f);
-        w.seek(io::SeekFrom::End(0))?;
-        return Ok(w);
+        return Appended::new(f, path);
     }
-    let mut w = BufWriter::new(File::create(path)?);
-    writeln!(w, "{header}")?;
-    w.flush()?;
+    let mut w = Appended::new(File::create(&path)?, path)?;
+    w.write_all(format!("{header}\n").as_bytes())?;
     Ok(w)
 }
 
@@ -116,7 +157,6 @@ impl CsvFiles {
                 );
             });
             w.write_all(row.as_bytes())?;
-            w.flush()?;
         }
         if let Some(w) = &mut self.particles {
             let row = &mut self.row;
@@ -135,7 +175,6 @@ impl CsvFiles {
                 );
             });
             w.write_all(row.as_bytes())?;
-            w.flush()?;
         }
         let d = &sim.res.domain;
         // the fluid system's last iteration count and residual, when it
@@ -149,16 +188,18 @@ impl CsvFiles {
                 .map(|x| x.last.to_string())
                 .unwrap_or_default()
         };
-        writeln!(
-            self.domain,
+        let row = &mut self.row;
+        row.clear();
+        let _ = writeln!(
+            row,
             "{t},{step},{},{},{},{},{}",
             d.origin.x,
             d.shifts,
             sim.res.fluid.max_speed(),
             last("iterations"),
             last("residual")
-        )?;
-        self.domain.flush()?;
+        );
+        self.domain.write_all(row.as_bytes())?;
         for (stem, _, w) in &mut self.series {
             // a series the system stopped publishing leaves no row
             let Some(s) = sim.res.series.get(stem.as_str()) else {
@@ -172,14 +213,13 @@ impl CsvFiles {
             }
             row.push('\n');
             w.write_all(row.as_bytes())?;
-            w.flush()?;
         }
         Ok(())
     }
 }
 
 impl Writer for CsvFiles {
-    /// Appends one sample (one row per entity) and flushes.
+    /// Appends one sample (one row per entity), whole or not at all.
     fn write(&mut self, sim: &Simulation) -> Result<(), SimError> {
         Ok(self.append(sim)?)
     }
@@ -193,13 +233,11 @@ impl Writer for CsvFiles {
             ("domain.csv", Some(&mut self.domain)),
         ] {
             if let Some(w) = w {
-                w.flush()?;
-                m.insert(name.into(), w.get_ref().metadata()?.len().into());
+                m.insert(name.into(), w.len().into());
             }
         }
         for (_, name, w) in &mut self.series {
-            w.flush()?;
-            m.insert(name.clone(), w.get_ref().metadata()?.len().into());
+            m.insert(name.clone(), w.len().into());
         }
         Ok(m.into())
     }

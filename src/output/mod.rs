@@ -37,6 +37,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
         f.write_all(bytes)?;
         f.sync_all()
     })
+    .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
 }
 
 /// Replaces `path` atomically: `write` fills a sibling temporary file, which
@@ -84,6 +85,78 @@ pub trait Writer {
     }
 }
 
+/// Removes the temporaries [`replace_atomic`] left in `dir` (and its frame
+/// folders) when its process died before renaming them (killed, or by a
+/// file-size limit's SIGXFSZ); a live process's are left alone.
+fn remove_dead_temporaries(dir: &Path) {
+    let alive = |pid: &str| Path::new("/proc").join(pid).exists();
+    let folders = [dir.to_path_buf(), dir.join("png"), dir.join("vtk")];
+    for entry in folders
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
+        .flatten()
+    {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        // `.{stem}.{pid}-{call}.tmp[.ext]`
+        let parts: Vec<&str> = name.split('.').collect();
+        let Some(k) = parts.iter().position(|p| *p == "tmp") else {
+            continue;
+        };
+        let dead = name.starts_with('.')
+            && k >= 1
+            && parts[k - 1].split_once('-').is_some_and(|(pid, call)| {
+                !pid.is_empty()
+                    && pid.bytes().all(|b| b.is_ascii_digit())
+                    && call.bytes().all(|b| b.is_ascii_digit())
+                    && !alive(pid)
+            });
+        if dead {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// A new run's folder, locked: when it holds a run (its `manifest.json`),
+/// refused naming the run's status, or emptied of everything but the lock
+/// with [`Existing::Overwrite`].
+fn clear_earlier_run(dir: &Path, existing: Existing) -> Result<(), ScenarioError> {
+    let io = |source| ScenarioError::Output {
+        dir: dir.to_path_buf(),
+        source,
+    };
+    if !dir.join("manifest.json").exists() {
+        return Ok(());
+    }
+    if existing == Existing::Refuse {
+        let status = std::fs::read(dir.join("summary.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .map(|v| match &v["status"] {
+                serde_json::Value::String(s) => s.clone(),
+                serde_json::Value::Object(o) => o.keys().cloned().collect::<Vec<_>>().join(", "),
+                _ => "status unknown".into(),
+            })
+            .unwrap_or_else(|| "no summary".into());
+        return Err(ScenarioError::Occupied {
+            dir: dir.to_path_buf(),
+            status,
+        });
+    }
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let p = e.map_err(io)?.path();
+        if p.file_name().is_some_and(|n| n == lock::LOCK_FILE) {
+            continue;
+        }
+        if p.is_dir() {
+            std::fs::remove_dir_all(&p).map_err(io)?;
+        } else {
+            std::fs::remove_file(&p).map_err(io)?;
+        }
+    }
+    Ok(())
+}
+
 /// Wall time between checkpoints when the scenario sets no schedule \[s\].
 pub const CHECKPOINT_WALL_SECONDS: f64 = 600.0;
 
@@ -109,10 +182,26 @@ pub struct Outputs {
     _lock: lock::RunLock,
 }
 
+/// What to do with a folder that already holds a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuse it ([`ScenarioError::Occupied`]): nothing of it is lost.
+    Refuse,
+    /// Clear the folder first (`--overwrite`).
+    Overwrite,
+}
+
 impl Outputs {
-    /// Creates `dir` and its files for `sim`'s setup.
-    pub fn create(dir: &Path, sim: &Simulation, threads: usize) -> Result<Self, ScenarioError> {
-        Self::open(dir, sim, threads, None)
+    /// Creates `dir` and its files for `sim`'s setup. A folder that holds a
+    /// run already (its `manifest.json`) is refused or cleared, as
+    /// `existing` says; any other folder is written into.
+    pub fn create(
+        dir: &Path,
+        sim: &Simulation,
+        threads: usize,
+        existing: Existing,
+    ) -> Result<Self, ScenarioError> {
+        Self::open(dir, sim, threads, None, existing)
     }
 
     /// Continues the run folder `dir` from the checkpoint whose writer
@@ -124,7 +213,7 @@ impl Outputs {
         threads: usize,
         at: &serde_json::Value,
     ) -> Result<Self, ScenarioError> {
-        Self::open(dir, sim, threads, Some(at))
+        Self::open(dir, sim, threads, Some(at), Existing::Refuse)
     }
 
     fn open(
@@ -132,6 +221,7 @@ impl Outputs {
         sim: &Simulation,
         threads: usize,
         resume: Option<&serde_json::Value>,
+        existing: Existing,
     ) -> Result<Self, ScenarioError> {
         let err = |source| ScenarioError::Output {
             dir: dir.to_path_buf(),
@@ -146,6 +236,10 @@ impl Outputs {
             },
             lock::LockError::Io(source) => err(source),
         })?;
+        if resume.is_none() {
+            clear_earlier_run(dir, existing)?;
+        }
+        remove_dead_temporaries(dir);
         let setup = &sim.setup;
         let now = utc_timestamp(SystemTime::now());
         let manifest = match resume {
@@ -307,18 +401,24 @@ impl OutputWriter for Outputs {
         if !matches!(status, Status::Failed(_)) {
             self.checkpoint(sim)?;
         }
+        // a writer that fails (a full disk) does not keep the summary and
+        // the manifest from saying how the run ended
         let step = sim.res.clock.step;
+        let mut first_error = None;
         for s in &mut self.writers {
-            if s.last != Some(step) {
-                s.writer.write(sim)?;
-                s.last = Some(step);
+            let written = if s.last != Some(step) {
+                s.writer.write(sim).map(|()| s.last = Some(step))
+            } else {
+                Ok(())
+            };
+            if let Err(e) = written.and_then(|()| s.writer.flush()) {
+                first_error.get_or_insert(e);
             }
-            s.writer.flush()?;
         }
         self.write_summary(sim, status)?;
         self.manifest.ended = Some(utc_timestamp(SystemTime::now()));
         self.manifest.write(&self.dir)?;
-        Ok(())
+        first_error.map_or(Ok(()), Err)
     }
 }
 

@@ -17,6 +17,9 @@ use crate::resources::Domain;
 use crate::setup::{Body, CellSetup, ParticleSetup};
 use crate::units::{Dim, Units};
 
+/// The most nodes one cell may have.
+const MAX_NODES: usize = 100_000;
+
 /// Every body of the file, in order: a `CellArray` gives its cells, a
 /// `CompoundVesicle` its cell then its particle.
 pub(super) fn resolve_bodies(
@@ -387,9 +390,13 @@ impl BodyCtx<'_> {
             )
         })?;
         positive(radius, loc, bp.clone().key("radius"))?;
-        check(nodes >= 8, loc, bp.clone().key("nodes"), || {
-            format!("expected at least 8 nodes, got {nodes}")
-        })?;
+        // 100 000 nodes resolve a cell far below any grid this engine runs
+        check(
+            (8..=MAX_NODES).contains(&nodes),
+            loc,
+            bp.clone().key("nodes"),
+            || format!("expected 8 to {MAX_NODES} nodes, got {nodes}"),
+        )?;
         check(
             swelling_ratio.is_finite() && swelling_ratio > 0.0 && swelling_ratio <= 1.0,
             loc,

@@ -627,7 +627,10 @@ fn run_folder_to(
         (sim, o)
     } else {
         let sim = Simulation::new(loaded).map_err(|e| e.to_string())?;
-        let o = Outputs::create(dir, &sim, threads).map_err(|e| e.to_string())?;
+        // a folder of the case's that cannot be continued (another scenario,
+        // no checkpoint) is the harness's own to start over
+        let o = Outputs::create(dir, &sim, threads, crate::output::Existing::Overwrite)
+            .map_err(|e| e.to_string())?;
         (sim, o)
     };
     let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
