@@ -501,3 +501,59 @@ fn a_run_too_large_for_the_memory_is_refused_before_it_allocates() {
     assert_eq!(r.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&r.stdout).contains("memory     about"));
 }
+
+/// A time step past the explicit immersed-boundary estimate of a fluid
+/// scenario is warned about by `check` and `run`, and refused with
+/// `--strict` (exit 2). tank_treading at 10 times its 1e-5 ms (which
+/// `validate` runs at 2e-5 and which blows up at 4e-5, the case the
+/// estimate was fitted to): the warning gives the ratio, 3.6 times the
+/// estimate of 2.8e-5 ms. Before, `check` exited 0 without a word (only
+/// FreeDraining had an estimate) and the run failed at step 12.
+#[test]
+fn a_step_past_the_fluid_stability_estimate_is_warned_or_refused() {
+    let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/tank_treading.ron");
+    let f = f.to_str().unwrap();
+    let r = cellflow(&["check", f, "--set", "time.dt=1e-4"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("warning")
+            && err.contains("time.dt = 1.000e-7 s is 3.6 times the immersed boundary"),
+        "{err}"
+    );
+    let r = cellflow(&["check", f, "--set", "time.dt=1e-4", "--strict"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("error") && err.contains("tank_treading.ron"),
+        "{err}"
+    );
+    let dir = temp_dir("cli_strict");
+    let out = dir.join("out");
+    let r = cellflow(&[
+        "run",
+        f,
+        "--set",
+        "time.dt=1e-4",
+        "--strict",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(
+        !out.join("manifest.json").exists(),
+        "refused before it starts"
+    );
+    // the scenario's own step and validate's 2e-5 ms pass without a word
+    for dt in ["1e-5", "2e-5"] {
+        let r = cellflow(&["check", f, "--set", &format!("time.dt={dt}"), "--strict"]);
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(!String::from_utf8_lossy(&r.stderr).contains("warning"));
+    }
+}

@@ -60,6 +60,11 @@ pub enum Command {
         /// machine's]. A run estimated above it is refused before it starts.
         #[arg(long, value_name = "SIZE", value_parser = parse_size)]
         max_memory: Option<u64>,
+        /// Refuse a time step past a stability estimate (the explicit
+        /// immersed-boundary coupling, the advection sub-steps) instead of
+        /// warning about it.
+        #[arg(long)]
+        strict: bool,
     },
     /// Validate a scenario and print the resolved setup in SI.
     Check {
@@ -70,6 +75,9 @@ pub enum Command {
         /// machine's].
         #[arg(long, value_name = "SIZE", value_parser = parse_size)]
         max_memory: Option<u64>,
+        /// As for `run`: a time step past a stability estimate is an error.
+        #[arg(long)]
+        strict: bool,
     },
     /// List every registered system with its parameters, units and defaults.
     Systems,

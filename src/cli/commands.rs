@@ -41,6 +41,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             scenario,
             sets,
             max_memory,
+            strict,
         } => match scenario::load(&scenario, &sets, &registry) {
             Ok(loaded) => {
                 print_setup(&loaded);
@@ -50,7 +51,9 @@ pub fn main_with(registry: Registry) -> ExitCode {
                     bytes(loaded.setup.memory_estimate()),
                     bytes(limit)
                 );
-                match memory_fits(&loaded.setup, &scenario, max_memory) {
+                match memory_fits(&loaded.setup, &scenario, max_memory)
+                    .and_then(|()| step_fits(&loaded.setup, &scenario, strict))
+                {
                     Ok(()) => ExitCode::SUCCESS,
                     Err(code) => code,
                 }
@@ -67,6 +70,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             quiet,
             overwrite,
             max_memory,
+            strict,
         } => {
             let from = match (scenario, resume) {
                 (_, Some(dir)) => Start::Checkpoint(dir),
@@ -76,6 +80,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                     sets,
                     overwrite,
                     max_memory,
+                    strict,
                 },
                 (None, None) => unreachable!("clap requires a scenario without --resume"),
             };
@@ -189,6 +194,34 @@ fn memory_fits(setup: &Setup, file: &Path, max_memory: Option<u64>) -> Result<()
     Err(ExitCode::from(EXIT_BAD_INPUT))
 }
 
+/// Warns (on stderr) about a time step past a stability estimate of the
+/// fluid models, or refuses it (exit 2) when `strict`. (The free-draining
+/// limit is exact and enforced when the scenario loads.)
+fn step_fits(setup: &Setup, file: &Path, strict: bool) -> Result<(), ExitCode> {
+    let dt = setup.time.dt;
+    let mut refused = false;
+    for name in [scenario::IB_ESTIMATE, scenario::CFL_ESTIMATE] {
+        let Some(&limit) = setup.stability.get(name) else {
+            continue;
+        };
+        if dt > limit {
+            let what = if strict { "error" } else { "warning" };
+            eprintln!(
+                "{what}: {}: time.dt = {dt:.3e} s is {:.1} times the {name} {limit:.3e} s; the run may blow up{}",
+                file.display(),
+                dt / limit,
+                if strict { "" } else { " (--strict refuses it)" }
+            );
+            refused |= strict;
+        }
+    }
+    if refused {
+        Err(ExitCode::from(EXIT_BAD_INPUT))
+    } else {
+        Ok(())
+    }
+}
+
 /// Says, on stderr, which cells' rest shapes stopped short of their tolerance.
 fn warn_rest_shapes(setup: &Setup) {
     for (i, b) in setup.bodies.iter().enumerate() {
@@ -210,6 +243,7 @@ enum Start {
         sets: Vec<String>,
         overwrite: bool,
         max_memory: Option<u64>,
+        strict: bool,
     },
     /// A run folder's checkpoint.
     Checkpoint(PathBuf),
@@ -233,12 +267,15 @@ fn run(
             sets,
             overwrite,
             max_memory,
+            strict,
         } => {
             let loaded = match scenario::load(&file, &sets, registry) {
                 Ok(l) => l,
                 Err(e) => return bad_input(&e),
             };
-            if let Err(code) = memory_fits(&loaded.setup, &file, max_memory) {
+            if let Err(code) = memory_fits(&loaded.setup, &file, max_memory)
+                .and_then(|()| step_fits(&loaded.setup, &file, strict))
+            {
                 return code;
             }
             if !quiet {

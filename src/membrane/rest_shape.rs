@@ -67,6 +67,17 @@ pub fn generate_rest_shape(
     swelling_ratio: f64,
     material: &Material,
 ) -> RestShape {
+    generate_within(n, radius, swelling_ratio, material, REST_SHAPE_WORK)
+}
+
+/// [`generate_rest_shape`] within `work` node-iterations.
+fn generate_within(
+    n: usize,
+    radius: f64,
+    swelling_ratio: f64,
+    material: &Material,
+    work: usize,
+) -> RestShape {
     let t0 = Instant::now();
     let l0 = rest_length(n, radius);
     let se = swelling_ratio * PI * radius * radius;
@@ -98,7 +109,7 @@ pub fn generate_rest_shape(
     let mut alpha = 0.1;
     let mut since_negative = 0usize;
     let mut iterations = 0;
-    let max_iterations = (REST_SHAPE_WORK / n.max(1)).min(REST_SHAPE_MAX_ITERATIONS);
+    let max_iterations = (work / n.max(1)).min(REST_SHAPE_MAX_ITERATIONS);
     let mut residual = f64::INFINITY;
     while iterations < max_iterations {
         forces(&x, &mut f);
@@ -171,5 +182,32 @@ impl ShapeCache {
 
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The minimiser stops at its work bound and says so: the biconcave
+    /// shape (N = 76, s* = 0.481) needs some 28 000 iterations; allowed 760
+    /// node-iterations (10 iterations) it stops at 10, not converged, while
+    /// the full bound converges.
+    #[test]
+    fn a_rest_shape_stops_at_its_work_bound_and_says_so() {
+        let m = Material {
+            stretch_stiffness: 5e-8,
+            bending_stiffness: 5e-10,
+            area_stiffness: 1e-5,
+        };
+        let short = generate_within(76, 2.8e-6, 0.481, &m, 760);
+        assert_eq!(short.iterations, 10);
+        assert!(!short.converged(), "residual {}", short.residual);
+        let full = generate_rest_shape(76, 2.8e-6, 0.481, &m);
+        assert!(
+            full.converged() && full.iterations > 10,
+            "{} iterations",
+            full.iterations
+        );
     }
 }

@@ -530,3 +530,36 @@ pub(super) fn free_draining_limit(bodies: &[Body], drag: f64) -> Option<f64> {
         })
         .reduce(f64::min)
 }
+
+/// The factor of [`immersed_boundary_limit`], fitted: the tank-treading
+/// cell (N = 76, R0 = 2.8 µm, the seed's kl and kb, µ = 1.2 mPa·s,
+/// h = 0.125 µm) runs at Δt = 2e-5 ms and blows up within 150 steps at
+/// 4e-5 ms (VALIDATION.md); 17 puts its estimate at 2.8e-5 ms, between the
+/// two. It agrees with the other two measurements there: kl cut tenfold
+/// runs at 4e-5 ms (estimate 1.7e-4), kb cut tenfold still blows up (3.0e-5).
+const IB_LIMIT_FACTOR: f64 = 17.0;
+
+/// Estimated largest stable step of membranes coupled explicitly to a
+/// viscous fluid (Stokes or Navier–Stokes, the forces taken at the start of
+/// the step): 2/ω with ω the relaxation rate of the fastest mode the grid
+/// resolves, wavenumber q = π/h, of a membrane of stretching modulus k_l/l0
+/// and bending modulus k_b l0/4 under the 2D Stokes mobility 1/(4µq):
+/// ω = π k_l/(4 µ h l0) + π³ k_b l0/(16 µ h³); times [`IB_LIMIT_FACTOR`],
+/// fitted to a measured blow-up (the kernel's smoothing slows the fastest
+/// modes). An estimate: a step past it is warned about, not refused.
+pub(super) fn immersed_boundary_limit(bodies: &[Body], viscosity: f64, h: f64) -> Option<f64> {
+    use std::f64::consts::PI;
+    bodies
+        .iter()
+        .filter_map(|b| match b {
+            Body::Cell(c) => {
+                let l0 = c.rest_shape.rest_length;
+                let m = &c.material;
+                let rate = PI * m.stretch_stiffness / (4.0 * viscosity * h * l0)
+                    + PI.powi(3) * m.bending_stiffness * l0 / (16.0 * viscosity * h.powi(3));
+                (rate > 0.0).then(|| IB_LIMIT_FACTOR * 2.0 / rate)
+            }
+            Body::Particle(_) => None,
+        })
+        .reduce(f64::min)
+}

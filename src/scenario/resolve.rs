@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use super::bodies::{free_draining_limit, resolve_bodies};
+use super::bodies::{free_draining_limit, immersed_boundary_limit, resolve_bodies};
 use super::doc::FieldPath;
 use super::fluid::resolve_fluid;
 use super::locate::{Locator, check, positive, root};
@@ -37,7 +37,7 @@ pub(super) fn resolve(
     let materials = resolve_materials(&f, loc, &u)?;
     let bodies = resolve_bodies(&f.bodies, &domain, &materials, loc, &u)?;
     let time = resolve_time(&f, loc, &u)?;
-    let stability = stability(&fluid, &bodies, &time, loc)?;
+    let stability = stability(&fluid, &bodies, &domain, &time, loc)?;
     // cells are numbered over `Cell` bodies in order (window, png highlight)
     let cell_count = bodies.iter().filter(|b| matches!(b, Body::Cell(_))).count();
     let outputs = resolve_outputs(&f, cell_count, loc, &u)?;
@@ -203,17 +203,54 @@ fn resolve_time(f: &ScenarioFile, loc: &Locator, u: &Units) -> Result<TimeSetup,
     Ok(time)
 }
 
-/// The stability estimates of the explicit membrane update; a step past
-/// one is refused.
+/// The name of the explicit immersed-boundary estimate in `Setup::stability`.
+pub const IB_ESTIMATE: &str = "immersed boundary (explicit membrane forces, an estimate)";
+/// The name of the advection estimate: past it `NavierStokesStep` needs more
+/// than its default 1000 sub-steps of CFL 0.5 and fails.
+pub const CFL_ESTIMATE: &str =
+    "advection (1000 sub-steps of CFL 0.5 at the largest undisturbed speed)";
+
+/// The stability limits of the step: the free-draining limit (a step past
+/// it is refused), the immersed-boundary estimate and the advection limit
+/// (a step past them is warned about by `check` and `run`, refused with
+/// `--strict`).
 fn stability(
     fluid: &FluidModel,
     bodies: &[Body],
+    domain: &Domain,
     time: &TimeSetup,
     loc: &Locator,
 ) -> Result<BTreeMap<String, f64>, ScenarioError> {
     let tp = root().key("time");
     // stability of the explicit membrane update
     let mut stability = BTreeMap::new();
+    let viscosity = match *fluid {
+        FluidModel::Stokes { viscosity, .. } | FluidModel::NavierStokes { viscosity, .. } => {
+            Some(viscosity)
+        }
+        FluidModel::FreeDraining { .. } => None,
+    };
+    if let Some(mu) = viscosity
+        && let Some(limit) = immersed_boundary_limit(bodies, mu, domain.h)
+    {
+        stability.insert(IB_ESTIMATE.to_string(), limit);
+    }
+    // the advection sub-steps NavierStokesStep takes by default (CFL 0.5,
+    // at most 1000 a step) at the undisturbed flow's largest speed
+    if let FluidModel::NavierStokes { boundary, .. } = fluid {
+        let rows = domain.cells[1];
+        let speed = (0..=rows)
+            .map(|j| {
+                boundary
+                    .flow
+                    .velocity(j as f64 * domain.h, domain.size.y)
+                    .length()
+            })
+            .fold(0.0_f64, f64::max);
+        if speed > 0.0 {
+            stability.insert(CFL_ESTIMATE.to_string(), 1000.0 * 0.5 * domain.h / speed);
+        }
+    }
     if let FluidModel::FreeDraining { drag } = *fluid
         && let Some(limit) = free_draining_limit(bodies, drag)
     {
