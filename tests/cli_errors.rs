@@ -500,6 +500,31 @@ fn a_run_too_large_for_the_memory_is_refused_before_it_allocates() {
     let r = cellflow(&["check", small.to_str().unwrap(), "--max-memory", "1G"]);
     assert_eq!(r.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&r.stdout).contains("memory     about"));
+    // a resume is sized from the folder's scenario before it is restored
+    let r = cellflow(&[
+        "run",
+        small.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "5",
+    ]);
+    assert_eq!(r.status.code(), Some(0));
+    let r = cellflow(&[
+        "run",
+        "--resume",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--max-memory",
+        "1M",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("scenario.ron") && err.contains("the run needs about"),
+        "{err}"
+    );
 }
 
 /// A time step past the explicit immersed-boundary estimate of a fluid

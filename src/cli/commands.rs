@@ -73,7 +73,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             strict,
         } => {
             let from = match (scenario, resume) {
-                (_, Some(dir)) => Start::Checkpoint(dir),
+                (_, Some(dir)) => Start::Checkpoint { dir, max_memory },
                 (Some(file), None) => Start::Scenario {
                     file,
                     out,
@@ -246,7 +246,10 @@ enum Start {
         strict: bool,
     },
     /// A run folder's checkpoint.
-    Checkpoint(PathBuf),
+    Checkpoint {
+        dir: PathBuf,
+        max_memory: Option<u64>,
+    },
 }
 
 fn run(
@@ -299,7 +302,15 @@ fn run(
                 Err(e) => return bad_input(&e),
             }
         }
-        Start::Checkpoint(dir) => {
+        Start::Checkpoint { dir, max_memory } => {
+            // the folder's scenario, sized before the restore allocates it
+            // (a scenario.ron that does not load is the restore's to report)
+            let file = dir.join("scenario.ron");
+            if let Ok(loaded) = scenario::load(&file, &[], registry)
+                && let Err(code) = memory_fits(&loaded.setup, &file, max_memory)
+            {
+                return code;
+            }
             match crate::output::checkpoint::resume(&dir, threads, registry) {
                 Ok((sim, o)) => {
                     if !quiet {
