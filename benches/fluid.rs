@@ -6,6 +6,12 @@
 //!   `NavierStokesStep` of a channel in shear flow holding one stretched RBC
 //!   (so the forcing changes every step, as in a real run); the other systems
 //!   of the step run untimed. The mean Uzawa iterations per step are printed.
+//! - `periodic/<what>/<n>x<n>`: IB2d's rubber band (scenarios/rubber_band.ron:
+//!   the doubly periodic unit box, µ = 0.01, ρ = 1, Δt = 1e-3, an ellipse of
+//!   2n spring-only nodes): one `NavierStokesStep` with the `Direct` and the
+//!   `Uzawa` solver, and the elliptic solve of both components on the same
+//!   grid (`elliptic`), the unit the step is measured in. The Direct
+//!   factorisation's set-up time and memory are printed.
 
 use std::time::Duration;
 
@@ -138,6 +144,86 @@ fn fluid_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// The rubber band of scenarios/rubber_band.ron on an `n`² grid with `2n`
+/// nodes, its fluid solved by `solver`.
+fn rubber_band(n: usize, solver: &str) -> Simulation {
+    let h = 1.0 / n as f64;
+    let text = format!(
+        "Scenario(name: \"bench\", domain: (size: (1.0, 1.0), h: {h}, periodic: (true, true)),
+         fluid: NavierStokes(density: 1.0, viscosity: 0.01), materials: {{\"band\": (kl: 1e-3, kb: 0.0, ks: 0.0)}},
+         bodies: [Cell(material: \"band\", radius: 0.28284271247461906, nodes: {}, centre: (0.5, 0.5),
+                       stretch: (1.4142135623730951, 0.7071067811865476))],
+         default_systems: false,
+         systems: [ClearForces, SpringForce, SpreadForces, NavierStokesStep(solver: {solver}),
+                   InterpolateVelocity, IntegrateMembranes],
+         time: (dt: 1e-3, max_steps: 1000000000), outputs: (csv: None), nan_check: false)",
+        2 * n
+    );
+    common::simulation(&text)
+}
+
+fn periodic_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("periodic");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_secs(1));
+    for n in [128, 256, 512, 1024] {
+        let grid = format!("{n}x{n}");
+        g.throughput(Throughput::Elements((n * n) as u64));
+        for solver in ["Direct", "Uzawa"] {
+            let mut sim = rubber_band(n, solver);
+            // past the start, where the warm start of Uzawa is in its regime
+            sim.proceed(3).unwrap();
+            g.bench_function(BenchmarkId::new(solver.to_lowercase(), &grid), |bn| {
+                bn.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let before = seconds_of(&sim, "NavierStokesStep");
+                        sim.step().unwrap();
+                        total +=
+                            Duration::from_secs_f64(seconds_of(&sim, "NavierStokesStep") - before);
+                    }
+                    total
+                })
+            });
+            let it = sim
+                .res
+                .counters
+                .get("NavierStokesStep.iterations")
+                .map_or(0.0, |c| c.mean());
+            eprintln!("periodic/{solver} {grid}: mean Uzawa iterations per step {it:.2}");
+        }
+        let (h, mu, rho, dt) = (1.0 / n as f64, 0.01, 1.0, 1e-3);
+        let mesh = Mesh::new(h, [n, n], Boundary::at_rest([true, true]));
+        let t0 = std::time::Instant::now();
+        let mut stokes = cellflow::fluid::StokesSolver::new(mesh, rho / dt, mu);
+        stokes.factorise().unwrap();
+        eprintln!(
+            "periodic/direct {grid}: set-up (solver and factorisation) {:.1} ms, factorisation {:.2} MiB",
+            t0.elapsed().as_secs_f64() * 1e3,
+            stokes.factor_memory() as f64 / (1 << 20) as f64
+        );
+        let mut solver = FastSolver::new(
+            [n, n],
+            [Ends::Periodic, Ends::Periodic],
+            rho / dt * h * h,
+            mu,
+        );
+        let rhs: Vec<f64> = (0..n * n)
+            .map(|k| ((k * 7919) % 1000) as f64 * 1e-3 - 0.5)
+            .collect();
+        let mut b = rhs.clone();
+        g.bench_function(BenchmarkId::new("elliptic", &grid), |bn| {
+            bn.iter(|| {
+                for _ in 0..2 {
+                    b.copy_from_slice(&rhs);
+                    solver.solve(&mut b);
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The seed's Jeffery domain ([0, 2]², h = 1/128, periodic in x, Couette
 /// flow between walls, Stokes, Δt = 1e-3) holding `body` (or nothing).
 fn jeffery_domain(body: &str, multipliers: &str) -> Simulation {
@@ -203,5 +289,12 @@ fn seconds_of(sim: &Simulation, name: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
-criterion_group!(benches, elliptic, operators, fluid_step, particle_step);
+criterion_group!(
+    benches,
+    elliptic,
+    operators,
+    fluid_step,
+    particle_step,
+    periodic_step
+);
 criterion_main!(benches);

@@ -15,7 +15,7 @@ use glam::DVec2;
 use crate::error::SimError;
 use crate::fluid::dlm::{self, LambdaGuess};
 use crate::fluid::window::shift_coarse_columns;
-use crate::fluid::{Mesh, SolveReport, SolverSettings, StokesSolver};
+use crate::fluid::{Mesh, SolveReport, Solver, SolverSettings, StokesSolver};
 use crate::registry::ParamDoc;
 use crate::resources::{Domain, Resources};
 use crate::state::State;
@@ -33,9 +33,22 @@ pub struct FluidSolve {
 }
 
 impl FluidSolve {
-    /// Builds the solver of α M + µ A on the grid resource's mesh; fails
-    /// (naming `system`) without a fluid grid.
+    /// Builds the Uzawa solver of α M + µ A on the grid resource's mesh;
+    /// fails (naming `system`) without a fluid grid.
     pub fn setup(&mut self, system: &str, res: &Resources, alpha: f64) -> Result<(), SimError> {
+        self.setup_with(system, res, alpha, Solver::Uzawa)
+    }
+
+    /// [`FluidSolve::setup`] for the solver `solver`: with `Direct`, also
+    /// factorises the Schur complement, and fails (naming `system`) where
+    /// it cannot (x not periodic).
+    pub fn setup_with(
+        &mut self,
+        system: &str,
+        res: &Resources,
+        alpha: f64,
+        solver: Solver,
+    ) -> Result<(), SimError> {
         let (grid, domain) = (&res.fluid, &res.domain);
         if grid.pressure.is_empty() || domain.cells.iter().any(|c| c % 2 != 0) {
             return Err(SimError::Setup {
@@ -43,11 +56,14 @@ impl FluidSolve {
                 message: "needs a Stokes or NavierStokes fluid model (a grid with a pressure field and an even number of cells)".into(),
             });
         }
-        self.solver = Some(StokesSolver::new(
-            grid.mesh(domain),
-            alpha,
-            res.params.viscosity,
-        ));
+        let mut stokes = StokesSolver::new(grid.mesh(domain), alpha, res.params.viscosity);
+        if solver == Solver::Direct {
+            stokes.factorise().map_err(|e| SimError::Setup {
+                system: system.to_string(),
+                message: format!("solver: Direct: {e}; use solver: Uzawa"),
+            })?;
+        }
+        self.solver = Some(stokes);
         Ok(())
     }
 
@@ -149,11 +165,16 @@ impl FluidSolve {
 }
 
 /// The solver parameters both fluid-step systems take.
-pub const SOLVER_PARAMS: [ParamDoc; 3] = [
+pub const SOLVER_PARAMS: [ParamDoc; 4] = [
+    ParamDoc {
+        name: "solver",
+        dim: Dim::None,
+        doc: "Uzawa (default: PCG on the pressure, every boundary set) or Direct (the Schur complement factorised by Fourier transforms and solved exactly; x periodic)",
+    },
     ParamDoc {
         name: "tolerance",
         dim: Dim::None,
-        doc: "stop when |M_p^-1 B u| / |grad u| is below this (default 1e-8)",
+        doc: "stop when |M_p^-1 B u| / |grad u| is below this (default 1e-8; Direct: a solve left above it fails)",
     },
     ParamDoc {
         name: "max_iterations",

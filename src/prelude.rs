@@ -13,7 +13,7 @@ pub use crate::components::{
 pub use crate::error::{ScenarioError, SimError};
 pub use crate::fluid::advection::Advection;
 pub use crate::fluid::dlm::{LambdaGuess, MultiplierPreconditioner, RigidBody};
-pub use crate::fluid::{Mesh, SolveReport, SolverSettings};
+pub use crate::fluid::{Mesh, SolveReport, Solver, SolverSettings};
 pub use crate::fluid_solve::{FluidSolve, SOLVER_PARAMS, load_lambda, save_lambda};
 pub use crate::ib::{Lattice, interpolate, spread, spread_contributions};
 pub use crate::membrane::{

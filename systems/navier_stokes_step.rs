@@ -4,7 +4,8 @@
 //!    (SPEC §7d), in Q sub-steps set by `cfl`;
 //! 2. quasi-Stokes ρ(uⁿ⁺¹ − u*)/Δt − µΔuⁿ⁺¹ + ∇pⁿ⁺¹ = f, ∇·uⁿ⁺¹ = 0, by
 //!    Uzawa PCG with the Cahouet–Chabard preconditioner µ M_p⁻¹ + (ρ/Δt) A_p⁻¹,
-//!    warm-started from the last pressure.
+//!    warm-started from the last pressure, or with `solver: Direct` (x
+//!    periodic) exactly, by the factorised Schur complement of `fluid::direct`.
 //!
 //! 3. with rigid particles, SPEC §7c steps 5–7: half a step of each
 //!    particle's motion, the rigid-body projection of the fluid at the
@@ -31,6 +32,8 @@ use crate::prelude::*;
 #[derive(Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NavierStokesStep {
+    /// Uzawa, or the exact Direct solve (x periodic; `fluid::direct`).
+    pub solver: Solver,
     /// Stop when ‖M_p⁻¹ B u‖ / ‖∇u‖ is below this.
     pub tolerance: f64,
     /// Fail beyond this many Uzawa iterations.
@@ -57,6 +60,7 @@ impl Default for NavierStokesStep {
     fn default() -> Self {
         let s = SolverSettings::default();
         NavierStokesStep {
+            solver: s.solver,
             tolerance: s.tolerance,
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
@@ -129,11 +133,13 @@ impl System for NavierStokesStep {
         }
         self.dt = res.clock.dt;
         let alpha = res.params.density / self.dt;
-        self.solve.setup("NavierStokesStep", res, alpha)
+        self.solve
+            .setup_with("NavierStokesStep", res, alpha, self.solver)
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let settings = SolverSettings {
+            solver: self.solver,
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             extrapolate: self.extrapolate_pressure,
@@ -203,6 +209,7 @@ impl Configurable for NavierStokesStep {
         SOLVER_PARAMS[0],
         SOLVER_PARAMS[1],
         SOLVER_PARAMS[2],
+        SOLVER_PARAMS[3],
         ParamDoc {
             name: "cfl",
             dim: Dim::None,

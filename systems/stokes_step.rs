@@ -2,7 +2,9 @@
 //!
 //! −µΔu + ∇p = f + f_body, ∇·u = 0, u = the undisturbed flow on Dirichlet
 //! nodes, by Uzawa CG on the pressure (preconditioner µ M_p⁻¹), started from
-//! the last pressures (extrapolated; see `extrapolate_pressure`). Records `StokesStep.iterations` and
+//! the last pressures (extrapolated; see `extrapolate_pressure`), or with
+//! `solver: Direct` (x periodic) exactly, by the factorised Schur complement
+//! of `fluid::direct` (0 iterations). Records `StokesStep.iterations` and
 //! `StokesStep.residual` (‖M_p⁻¹Bu‖/‖∇u‖) each step.
 //!
 //! With rigid particles, the one-shot Uzawa CG of SPEC §7a (DLM/FD): each
@@ -22,6 +24,8 @@ use crate::prelude::*;
 #[derive(Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StokesStep {
+    /// Uzawa, or the exact Direct solve (x periodic; `fluid::direct`).
+    pub solver: Solver,
     /// Stop when ‖M_p⁻¹ B u‖ / ‖∇u‖ is below this.
     pub tolerance: f64,
     /// Fail beyond this many Uzawa iterations.
@@ -45,6 +49,7 @@ impl Default for StokesStep {
     fn default() -> Self {
         let s = SolverSettings::default();
         StokesStep {
+            solver: s.solver,
             tolerance: s.tolerance,
             max_iterations: s.max_iterations,
             extrapolate_pressure: s.extrapolate,
@@ -71,11 +76,12 @@ impl System for StokesStep {
                 ),
             });
         }
-        self.solve.setup("StokesStep", res, 0.0)
+        self.solve.setup_with("StokesStep", res, 0.0, self.solver)
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
         let settings = SolverSettings {
+            solver: self.solver,
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             extrapolate: self.extrapolate_pressure,
@@ -159,6 +165,7 @@ impl Configurable for StokesStep {
         SOLVER_PARAMS[0],
         SOLVER_PARAMS[1],
         SOLVER_PARAMS[2],
+        SOLVER_PARAMS[3],
         ParamDoc {
             name: "collocation_depth",
             dim: Dim::None,

@@ -6,7 +6,9 @@
 //! - [`elliptic`]: the fast direct solver of (αM + νA) u = r (FFT / DST /
 //!   DCT in x, tridiagonal in y).
 //! - [`uzawa`]: Stokes and quasi-Stokes by Uzawa PCG with the
-//!   Cahouet–Chabard preconditioner.
+//!   Cahouet–Chabard preconditioner, or exactly by [`direct`].
+//! - [`direct`]: the pressure Schur complement factorised by Fourier
+//!   transforms (x periodic) and solved without iteration.
 //! - [`advection`]: the wave-like equation method for the advection sub-step.
 //! - [`dlm`]: rigid bodies by distributed Lagrange multipliers (collocation
 //!   points, C and Cᵀ); the one-shot Uzawa solve is in [`uzawa`].
@@ -21,6 +23,7 @@
 
 pub mod advection;
 pub mod boundary;
+pub mod direct;
 pub mod dlm;
 pub mod elliptic;
 pub mod mesh;
@@ -30,4 +33,4 @@ pub mod window;
 
 pub use boundary::{Boundary, Flow, XBoundary};
 pub use mesh::Mesh;
-pub use uzawa::{SolveReport, SolverSettings, StokesSolver};
+pub use uzawa::{SolveReport, Solver, SolverSettings, StokesSolver};

@@ -29,11 +29,24 @@ use rayon::prelude::*;
 
 use super::parallel::{PAR_ELEMS, rows_per_task};
 
+use super::direct::{FactorError, SchurFactor};
 use super::dlm::{
     GREEN_MAX_POINTS, GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows,
 };
 use super::elliptic::FastSolver;
 use super::mesh::Mesh;
+
+/// How the saddle system is solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Solver {
+    /// Uzawa PCG on the pressure (the seed's; every boundary set).
+    #[default]
+    Uzawa,
+    /// The Schur complement factorised by Fourier transforms and solved
+    /// exactly (`super::direct`; x periodic). With rigid bodies, the
+    /// one-shot CG with the exact pressure block as its preconditioner.
+    Direct,
+}
 
 /// When the pressure iteration stops.
 #[derive(Clone, Copy, Debug)]
@@ -47,6 +60,9 @@ pub struct SolverSettings {
     pub extrapolate: bool,
     /// The preconditioner of the rigid bodies' multipliers.
     pub multipliers: MultiplierPreconditioner,
+    /// Uzawa, or the exact solve (used once [`StokesSolver::factorise`] has
+    /// succeeded).
+    pub solver: Solver,
 }
 
 impl Default for SolverSettings {
@@ -56,6 +72,7 @@ impl Default for SolverSettings {
             max_iterations: 200,
             extrapolate: true,
             multipliers: MultiplierPreconditioner::default(),
+            solver: Solver::default(),
         }
     }
 }
@@ -106,6 +123,8 @@ pub struct StokesSolver {
     /// Each body's (in order) last `Green` factorisation and the geometry
     /// it is of (`None` inside: that geometry's S₀ was not positive definite).
     green_cache: Vec<Option<GreenCached>>,
+    /// The factorised Schur complement of the `Direct` solver.
+    direct: Option<SchurFactor>,
 }
 
 /// A `Green` factorisation and the geometry it is of (`None`: that
@@ -155,8 +174,39 @@ impl StokesSolver {
             lift: vec![DVec2::ZERO; nf],
             lift_of: None,
             green_cache: Vec::new(),
+            direct: None,
             mesh,
         }
+    }
+
+    /// Factorises the Schur complement S = B H⁻¹ Bᵀ for the `Direct`
+    /// solver: a column of velocity solves and the transforms (see
+    /// `super::direct`). Fails unless x is periodic.
+    pub fn factorise(&mut self) -> Result<(), FactorError> {
+        if self.direct.is_some() {
+            return Ok(());
+        }
+        let mesh = &self.mesh;
+        let (velocity, grad, ubar, comp, fine) = (
+            &mut self.velocity,
+            &mut self.grad,
+            &mut self.ubar,
+            &mut self.comp,
+            &mut self.fine,
+        );
+        let factor = SchurFactor::new(mesh.coarse, mesh.periodic(), |w, out| {
+            mesh.gradient(w, grad, fine);
+            ubar.iter_mut().for_each(|u| *u = DVec2::ZERO);
+            solve_velocity(mesh, velocity, grad, ubar, comp);
+            mesh.divergence(ubar, out, fine);
+        })?;
+        self.direct = Some(factor);
+        Ok(())
+    }
+
+    /// The bytes the `Direct` factorisation holds (0 before [`Self::factorise`]).
+    pub fn factor_memory(&self) -> usize {
+        self.direct.as_ref().map_or(0, SchurFactor::memory)
     }
 
     pub fn alpha(&self) -> f64 {
@@ -214,7 +264,11 @@ impl StokesSolver {
         dt: f64,
         settings: &SolverSettings,
     ) -> SolveReport {
-        if settings.extrapolate {
+        let direct = settings.solver == Solver::Direct && self.direct.is_some();
+        if direct && bodies.is_empty() {
+            return self.solve_direct(u, p, f, settings);
+        }
+        if settings.extrapolate && !direct {
             self.extrapolate_pressure(p);
         }
         self.assemble_rhs(u, f);
@@ -230,8 +284,16 @@ impl StokesSolver {
         let scale = grad.max(speed);
         let scale = if scale > 0.0 { scale } else { 1.0 };
         let speed = if speed > 0.0 { speed } else { 1.0 };
-        let (iterations, residual) =
-            self.conjugate_gradient(u, p, bodies, &mut blocks, dt, settings, (scale, speed));
+        let (iterations, residual) = self.conjugate_gradient(
+            u,
+            p,
+            bodies,
+            &mut blocks,
+            dt,
+            settings,
+            (scale, speed),
+            direct,
+        );
         if self.mesh.boundary.pressure_has_constant_mode() {
             self.fix_gauge(p);
         }
@@ -240,6 +302,46 @@ impl StokesSolver {
             residual,
             converged: residual <= settings.tolerance,
             local_fallbacks,
+        }
+    }
+
+    /// The exact solve without bodies: u₀ = H⁻¹F, S p = −B u₀, u = H⁻¹(F + Bᵀp).
+    fn solve_direct(
+        &mut self,
+        u: &mut [DVec2],
+        p: &mut [f64],
+        f: &[DVec2],
+        settings: &SolverSettings,
+    ) -> SolveReport {
+        self.assemble_rhs(u, f);
+        let mesh = &self.mesh;
+        solve_velocity(mesh, &mut self.velocity, &self.rhs, u, &mut self.comp);
+        mesh.divergence(u, &mut self.r, &mut self.fine);
+        self.r.iter_mut().for_each(|x| *x = -*x);
+        let factor = self.direct.as_mut().expect("factorised");
+        factor.solve(&self.r, p);
+        if mesh.boundary.pressure_has_constant_mode() {
+            self.fix_gauge(p);
+        }
+        let mesh = &self.mesh;
+        mesh.gradient(p, &mut self.grad, &mut self.fine);
+        self.grad
+            .par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .zip(&self.rhs)
+            .for_each(|(g, r)| *g += *r);
+        solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+        // the divergence left, relative to the flow's scale (as Uzawa's)
+        mesh.divergence(u, &mut self.r, &mut self.fine);
+        let (grad, speed) = flow_scales(mesh, u, 0.0);
+        let scale = grad.max(speed);
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        let residual = self.divergence_norm() / scale;
+        SolveReport {
+            iterations: 0,
+            residual,
+            converged: residual <= settings.tolerance,
+            local_fallbacks: 0,
         }
     }
 
@@ -420,6 +522,7 @@ impl StokesSolver {
         dt: f64,
         settings: &SolverSettings,
         (scale, speed): (f64, f64),
+        exact_pressure: bool,
     ) -> (usize, f64) {
         let mesh = &self.mesh;
         mesh.divergence(u, &mut self.r, &mut self.fine);
@@ -435,7 +538,7 @@ impl StokesSolver {
             .for_each(|b| *b = DVec2::ZERO);
         let mut ubar_at = Vec::new();
         while residual > settings.tolerance && iterations < settings.max_iterations {
-            self.precondition();
+            self.precondition(exact_pressure);
             self.w.copy_from_slice(&self.z);
             for blk in blocks.iter_mut() {
                 blk.precondition();
@@ -498,7 +601,7 @@ impl StokesSolver {
                 if residual <= settings.tolerance || iterations >= settings.max_iterations {
                     break;
                 }
-                self.precondition();
+                self.precondition(exact_pressure);
                 for blk in blocks.iter_mut() {
                     blk.precondition();
                 }
@@ -557,8 +660,12 @@ impl StokesSolver {
             .sqrt()
     }
 
-    /// z = (ν M_p⁻¹ + α A_p⁻¹) r.
-    fn precondition(&mut self) {
+    /// z = (ν M_p⁻¹ + α A_p⁻¹) r, or z = S⁻¹ r with `exact`.
+    fn precondition(&mut self, exact: bool) {
+        if exact && let Some(factor) = self.direct.as_mut() {
+            factor.solve(&self.r, &mut self.z);
+            return;
+        }
         let nu = self.nu;
         self.z
             .par_iter_mut()
