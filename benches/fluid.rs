@@ -150,7 +150,7 @@ fn rubber_band(n: usize, solver: &str) -> Simulation {
     let h = 1.0 / n as f64;
     let text = format!(
         "Scenario(name: \"bench\", domain: (size: (1.0, 1.0), h: {h}, periodic: (true, true)),
-         fluid: NavierStokes(density: 1.0, viscosity: 0.01), materials: {{\"band\": (kl: 1e-3, kb: 0.0, ks: 0.0)}},
+         fluid: NavierStokes(density: 1.0, viscosity: 0.01), materials: {{\"band\": (kl: 2e-4, kb: 0.0, ks: 0.0)}},
          bodies: [Cell(material: \"band\", radius: 0.28284271247461906, nodes: {}, centre: (0.5, 0.5),
                        stretch: (1.4142135623730951, 0.7071067811865476))],
          default_systems: false,

@@ -35,17 +35,18 @@ pub struct FluidSolve {
 impl FluidSolve {
     /// Builds the Uzawa solver of α M + µ A on the grid resource's mesh;
     /// fails (naming `system`) without a fluid grid.
-    pub fn setup(&mut self, system: &str, res: &Resources, alpha: f64) -> Result<(), SimError> {
+    pub fn setup(&mut self, system: &str, res: &mut Resources, alpha: f64) -> Result<(), SimError> {
         self.setup_with(system, res, alpha, Solver::Uzawa)
     }
 
     /// [`FluidSolve::setup`] for the solver `solver`: with `Direct`, also
-    /// factorises the Schur complement, and fails (naming `system`) where
-    /// it cannot (x not periodic).
+    /// factorises the Schur complement, records its size in the counter
+    /// `<system>.factor_bytes`, and fails (naming `system`) where it cannot
+    /// (x not periodic).
     pub fn setup_with(
         &mut self,
         system: &str,
-        res: &Resources,
+        res: &mut Resources,
         alpha: f64,
         solver: Solver,
     ) -> Result<(), SimError> {
@@ -62,6 +63,10 @@ impl FluidSolve {
                 system: system.to_string(),
                 message: format!("solver: Direct: {e}; use solver: Uzawa"),
             })?;
+            res.counters.record(
+                &format!("{system}.factor_bytes"),
+                stokes.factor_memory() as f64,
+            );
         }
         self.solver = Some(stokes);
         Ok(())
@@ -169,7 +174,7 @@ pub const SOLVER_PARAMS: [ParamDoc; 4] = [
     ParamDoc {
         name: "solver",
         dim: Dim::None,
-        doc: "Uzawa (default: PCG on the pressure, every boundary set) or Direct (the Schur complement factorised by Fourier transforms and solved exactly; x periodic)",
+        doc: "Uzawa (default: PCG on the pressure) or Direct (the saddle system solved exactly: Fourier transforms where x is periodic, a capacitance correction of a periodic embedding for non-periodic ends between walls)",
     },
     ParamDoc {
         name: "tolerance",

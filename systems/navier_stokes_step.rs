@@ -4,8 +4,8 @@
 //!    (SPEC §7d), in Q sub-steps set by `cfl`;
 //! 2. quasi-Stokes ρ(uⁿ⁺¹ − u*)/Δt − µΔuⁿ⁺¹ + ∇pⁿ⁺¹ = f, ∇·uⁿ⁺¹ = 0, by
 //!    Uzawa PCG with the Cahouet–Chabard preconditioner µ M_p⁻¹ + (ρ/Δt) A_p⁻¹,
-//!    warm-started from the last pressure, or with `solver: Direct` (x
-//!    periodic) exactly, by the factorised Schur complement of `fluid::direct`.
+//!    warm-started from the last pressure, or with `solver: Direct` exactly
+//!    (`fluid::fourier`, `fluid::direct`, `fluid::capacitance`).
 //!
 //! 3. with rigid particles, SPEC §7c steps 5–7: half a step of each
 //!    particle's motion, the rigid-body projection of the fluid at the
@@ -32,7 +32,8 @@ use crate::prelude::*;
 #[derive(Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NavierStokesStep {
-    /// Uzawa, or the exact Direct solve (x periodic; `fluid::direct`).
+    /// Uzawa, or the exact Direct solve (`fluid::direct`, `fluid::fourier`,
+    /// `fluid::capacitance`).
     pub solver: Solver,
     /// Stop when ‖M_p⁻¹ B u‖ / ‖∇u‖ is below this.
     pub tolerance: f64,

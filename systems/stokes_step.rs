@@ -3,8 +3,8 @@
 //! −µΔu + ∇p = f + f_body, ∇·u = 0, u = the undisturbed flow on Dirichlet
 //! nodes, by Uzawa CG on the pressure (preconditioner µ M_p⁻¹), started from
 //! the last pressures (extrapolated; see `extrapolate_pressure`), or with
-//! `solver: Direct` (x periodic) exactly, by the factorised Schur complement
-//! of `fluid::direct` (0 iterations). Records `StokesStep.iterations` and
+//! `solver: Direct` exactly (0 iterations: `fluid::direct` where x is
+//! periodic, `fluid::capacitance` for non-periodic ends between walls). Records `StokesStep.iterations` and
 //! `StokesStep.residual` (‖M_p⁻¹Bu‖/‖∇u‖) each step.
 //!
 //! With rigid particles, the one-shot Uzawa CG of SPEC §7a (DLM/FD): each
@@ -24,7 +24,8 @@ use crate::prelude::*;
 #[derive(Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StokesStep {
-    /// Uzawa, or the exact Direct solve (x periodic; `fluid::direct`).
+    /// Uzawa, or the exact Direct solve (`fluid::direct`, `fluid::fourier`,
+    /// `fluid::capacitance`).
     pub solver: Solver,
     /// Stop when ‖M_p⁻¹ B u‖ / ‖∇u‖ is below this.
     pub tolerance: f64,

@@ -1,7 +1,8 @@
 //! The `Direct` solver (SPEC Appendix B.1) against Uzawa run to 1e-12: the
 //! same discrete system, so the same answer, on every boundary set it
-//! takes, for steady Stokes and the quasi-Stokes step of Navier–Stokes, with
-//! and without a rigid particle.
+//! takes (x periodic with walls, doubly periodic, Dirichlet ends and a
+//! do-nothing left end between walls), for steady Stokes and the
+//! quasi-Stokes step of Navier–Stokes, with and without a rigid particle.
 
 use cellflow::components::{ParticleShape, RigidParticle};
 use cellflow::fluid::dlm::RigidBody;
@@ -26,14 +27,21 @@ fn field(mesh: &Mesh, scale: f64, seed: u64) -> Vec<DVec2> {
         .collect()
 }
 
-/// The boundary sets `Direct` takes (x periodic): walls in shear, walls with
-/// a body-force Poiseuille, and the doubly periodic box.
+/// The boundary sets `Direct` takes: x periodic between walls (shear, and
+/// a body-force Poiseuille), the doubly periodic box, Dirichlet ends and a
+/// do-nothing left end between walls (Poiseuille ends, an interface).
 fn meshes() -> Vec<(&'static str, Mesh)> {
     let walls = |flow: Flow, body_force: DVec2| Boundary {
         x: XBoundary::Periodic,
         periodic_y: false,
         flow,
         body_force,
+    };
+    let ends = |x: XBoundary, flow: Flow| Boundary {
+        x,
+        periodic_y: false,
+        flow,
+        body_force: DVec2::ZERO,
     };
     vec![
         (
@@ -58,6 +66,44 @@ fn meshes() -> Vec<(&'static str, Mesh)> {
         (
             "doubly periodic",
             Mesh::new(1.0 / 32.0, [32, 24], Boundary::at_rest([true, true])),
+        ),
+        (
+            "Dirichlet ends, Poiseuille",
+            Mesh::new(
+                0.25e-6,
+                [44, 20],
+                ends(
+                    XBoundary::Dirichlet,
+                    Flow::Poiseuille { centre_speed: 1e-2 },
+                ),
+            ),
+        ),
+        (
+            "Dirichlet ends, shear",
+            Mesh::new(
+                0.25e-6,
+                [40, 16],
+                ends(XBoundary::Dirichlet, Flow::Shear { rate: 300.0 }),
+            ),
+        ),
+        (
+            "do-nothing left end, Poiseuille",
+            Mesh::new(
+                0.25e-6,
+                [36, 20],
+                ends(
+                    XBoundary::DoNothingLeft,
+                    Flow::Poiseuille { centre_speed: 1e-2 },
+                ),
+            ),
+        ),
+        (
+            "do-nothing left end, interface",
+            Mesh::new(
+                0.25e-6,
+                [40, 16],
+                ends(XBoundary::DoNothingLeft, Flow::Interface { speed: 2.7e-2 }),
+            ),
         ),
     ]
 }
@@ -127,7 +173,7 @@ fn both(
 /// not of the constant) misses by 1e-3 or more. Direct leaves a divergence
 /// below 1e-12 in one pass, without iterations.
 #[test]
-fn direct_matches_uzawa_on_every_periodic_boundary_set() {
+fn direct_matches_uzawa_on_every_boundary_set() {
     let mu = 1.2e-3;
     for (name, mesh) in meshes() {
         for (kind, alpha) in [("Stokes", 0.0), ("Navier-Stokes step", 1e3 / 1e-5)] {
@@ -257,27 +303,27 @@ fn direct_matches_uzawa_with_a_rigid_particle() {
     }
 }
 
-/// Non-periodic ends are not block-circulant: the factorisation is refused
-/// with a reason, not made wrong.
+/// A non-periodic x with a periodic y (no walls to embed the ends
+/// between) is refused with a reason, not solved wrongly.
 #[test]
-fn direct_refuses_non_periodic_ends() {
+fn direct_refuses_non_periodic_ends_without_walls() {
     for x in [XBoundary::Dirichlet, XBoundary::DoNothingLeft] {
         let b = Boundary {
             x,
-            periodic_y: false,
-            flow: Flow::Poiseuille { centre_speed: 1.0 },
+            periodic_y: true,
+            flow: Flow::Rest,
             body_force: DVec2::ZERO,
         };
         let mut s = StokesSolver::new(Mesh::new(0.1, [16, 8], b), 0.0, 1.0);
         let e = s.factorise().unwrap_err().to_string();
-        assert!(e.contains("periodic x"), "{e}");
+        assert!(e.contains("walls in y"), "{e}");
     }
 }
 
 /// The same solve on 1, 2 and 4 threads gives the same bits: every row
 /// transform and every mode's solve is one task, in a fixed order. Grids
 /// above the fluid loops' parallel threshold (2¹⁵ elements), walled and
-/// doubly periodic.
+/// doubly periodic, and with Dirichlet ends (the capacitance solve).
 #[test]
 fn direct_is_bitwise_identical_for_any_thread_count() {
     let walls = Boundary {
@@ -289,6 +335,15 @@ fn direct_is_bitwise_identical_for_any_thread_count() {
     for mesh in [
         Mesh::new(1.0 / 64.0, [256, 128], walls),
         Mesh::new(1.0 / 256.0, [256, 256], Boundary::at_rest([true, true])),
+        Mesh::new(
+            1.0 / 64.0,
+            [512, 64],
+            Boundary {
+                x: XBoundary::Dirichlet,
+                flow: Flow::Poiseuille { centre_speed: 1.0 },
+                ..walls
+            },
+        ),
     ] {
         let f = field(&mesh, 1.0, 5);
         let start = boundary_values(&mesh);
@@ -321,13 +376,13 @@ fn direct_is_bitwise_identical_for_any_thread_count() {
     }
 }
 
-/// A scenario asking for `Direct` where x is not periodic is refused at
-/// set-up, naming the system and the way out.
+/// A scenario asking for `Direct` where it cannot solve (x not periodic,
+/// y periodic) is refused at set-up, naming the system and the way out.
 #[test]
-fn a_direct_solver_on_non_periodic_ends_is_a_clear_setup_error() {
+fn a_direct_solver_it_cannot_take_is_a_clear_setup_error() {
     use cellflow::registry::Registry;
-    let text = "Scenario(name: \"d\", domain: (size: (4.0, 2.0), h: 0.125, periodic: (false, false)),
-        fluid: Stokes(viscosity: 1.0, flow: Poiseuille(centre_speed: 1.0)),
+    let text = "Scenario(name: \"d\", domain: (size: (4.0, 2.0), h: 0.125, periodic: (false, true)),
+        fluid: Stokes(viscosity: 1.0),
         systems: [StokesStep(solver: Direct)], time: (dt: 1e-3, max_steps: 2), outputs: (csv: None))";
     let loaded =
         cellflow::scenario::load_str("d.ron".as_ref(), text, &[], &Registry::builtin()).unwrap();
@@ -336,7 +391,7 @@ fn a_direct_solver_on_non_periodic_ends_is_a_clear_setup_error() {
         Err(e) => e.to_string(),
     };
     assert!(
-        e.contains("StokesStep") && e.contains("periodic x") && e.contains("solver: Uzawa"),
+        e.contains("StokesStep") && e.contains("walls in y") && e.contains("solver: Uzawa"),
         "{e}"
     );
 }

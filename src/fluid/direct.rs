@@ -27,8 +27,8 @@
 //! fixed order, so the result is the same to the bit for any thread count.
 //!
 //! Non-periodic ends (Dirichlet, do-nothing) break the circulant structure;
-//! [`SchurFactor::new`] refuses them (the capacitance route of SPEC B.1 is
-//! not built yet), and the fluid systems keep Uzawa there.
+//! [`SchurFactor::new`] refuses them, and `super::capacitance` solves them
+//! as a low-rank change of the x-periodic problem of a padded period.
 
 use std::sync::Arc;
 
@@ -37,15 +37,19 @@ use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
+use super::fourier::transpose_into;
+
 type C64 = Complex<f64>;
 
 /// Why a Schur factorisation could not be made.
 #[derive(Clone, Debug, PartialEq)]
 pub enum FactorError {
-    /// The x direction is not periodic.
+    /// Neither x periodic nor (for non-periodic ends) walls in y.
     NotPeriodic,
     /// A block Ŝ_K was not positive definite (K given).
     NotPositiveDefinite(usize),
+    /// The probed operators are not what the factorisation assumes.
+    Probe(String),
 }
 
 impl std::fmt::Display for FactorError {
@@ -53,12 +57,13 @@ impl std::fmt::Display for FactorError {
         match self {
             FactorError::NotPeriodic => write!(
                 f,
-                "the Direct solver needs a periodic x direction (non-periodic ends are solved by Uzawa)"
+                "the Direct solver needs a periodic x direction, or walls in y to embed non-periodic ends between"
             ),
             FactorError::NotPositiveDefinite(k) => write!(
                 f,
                 "the Schur block of x-wavenumber {k} is not positive definite"
             ),
+            FactorError::Probe(m) => write!(f, "{m}"),
         }
     }
 }
@@ -70,6 +75,8 @@ pub struct SchurFactor {
     forward: Arc<dyn RealToComplex<f64>>,
     inverse: Arc<dyn ComplexToReal<f64>>,
     kind: Kind,
+    /// τ of the K = 0 block's τ11ᵀ (0 with y periodic).
+    tau: f64,
     /// r̂ by row (J, K), then by mode (K, J): scratch of a solve.
     rows: Vec<C64>,
     modes: Vec<C64>,
@@ -107,6 +114,7 @@ impl SchurFactor {
         let inverse = planner.plan_fft_inverse(n0);
         let mut w = vec![0.0; n0 * n1];
         let mut column = vec![0.0; n0 * n1];
+        let mut tau = 0.0;
         let kind = if periodic[1] {
             // one column of S, transformed in both directions: its eigenvalues
             w[0] = 1.0;
@@ -140,7 +148,7 @@ impl SchurFactor {
                 }
             }
             // τ 11ᵀ at K = 0, τ of the size of the block's diagonal
-            let tau = (0..n1).map(|j| blocks[0][j * n1 + j].re).sum::<f64>() / (n1 * n1) as f64;
+            tau = (0..n1).map(|j| blocks[0][j * n1 + j].re).sum::<f64>() / (n1 * n1) as f64;
             blocks[0].iter_mut().for_each(|z| *z += tau);
             for (k, b) in blocks.iter_mut().enumerate() {
                 hermitian_part(b, n1);
@@ -153,9 +161,18 @@ impl SchurFactor {
             forward,
             inverse,
             kind,
+            tau,
             rows: Vec::new(),
             modes: Vec::new(),
         })
+    }
+
+    /// c of the regularisation c 11ᵀ (over every coarse node) that makes S
+    /// invertible, where it has the constant mode (x periodic, y walled):
+    /// τ 11ᵀ added to the K = 0 block is c = τ/n₀ in the nodes' basis.
+    /// Zero with y periodic (the constant mode is dropped instead).
+    pub fn regularisation(&self) -> f64 {
+        self.tau / self.n[0] as f64
     }
 
     /// Bytes held by the factorisation.
@@ -264,15 +281,6 @@ fn transpose(x: &[C64], rows: usize, cols: usize) -> Vec<C64> {
     let mut out = vec![C64::default(); rows * cols];
     transpose_into(x, rows, cols, &mut out);
     out
-}
-
-/// `x` (rows × cols, row-major) transposed into `out` (cols × rows).
-fn transpose_into(x: &[C64], rows: usize, cols: usize, out: &mut [C64]) {
-    out.par_chunks_mut(rows).enumerate().for_each(|(c, o)| {
-        for (r, z) in o.iter_mut().enumerate() {
-            *z = x[r * cols + c];
-        }
-    });
 }
 
 /// A ← (A + Aᴴ)/2 (the probed block is Hermitian up to round-off).

@@ -9,6 +9,9 @@
 //!   Cahouet–Chabard preconditioner, or exactly by [`direct`].
 //! - [`direct`]: the pressure Schur complement factorised by Fourier
 //!   transforms (x periodic) and solved without iteration.
+//! - [`fourier`]: the doubly periodic saddle system in one pass of 2D FFTs.
+//! - [`capacitance`]: non-periodic ends as a low-rank change of a periodic
+//!   problem (the capacitance-matrix method).
 //! - [`advection`]: the wave-like equation method for the advection sub-step.
 //! - [`dlm`]: rigid bodies by distributed Lagrange multipliers (collocation
 //!   points, C and Cᵀ); the one-shot Uzawa solve is in [`uzawa`].
@@ -23,9 +26,11 @@
 
 pub mod advection;
 pub mod boundary;
+pub mod capacitance;
 pub mod direct;
 pub mod dlm;
 pub mod elliptic;
+pub mod fourier;
 pub mod mesh;
 pub mod parallel;
 pub mod uzawa;

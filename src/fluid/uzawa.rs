@@ -29,11 +29,14 @@ use rayon::prelude::*;
 
 use super::parallel::{PAR_ELEMS, rows_per_task};
 
+use super::boundary::{Boundary, XBoundary};
+use super::capacitance::{Capacitance, Field};
 use super::direct::{FactorError, SchurFactor};
 use super::dlm::{
     GREEN_MAX_POINTS, GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows,
 };
 use super::elliptic::FastSolver;
+use super::fourier::FourierSaddle;
 use super::mesh::Mesh;
 
 /// How the saddle system is solved.
@@ -42,9 +45,13 @@ pub enum Solver {
     /// Uzawa PCG on the pressure (the seed's; every boundary set).
     #[default]
     Uzawa,
-    /// The Schur complement factorised by Fourier transforms and solved
-    /// exactly (`super::direct`; x periodic). With rigid bodies, the
-    /// one-shot CG with the exact pressure block as its preconditioner.
+    /// The saddle system solved exactly: by Fourier transforms where x is
+    /// periodic (`super::fourier` for the doubly periodic box, the
+    /// factorised Schur complement of `super::direct` between walls), by
+    /// the capacitance correction of a periodic embedding for non-periodic
+    /// ends between walls (`super::capacitance`). With rigid bodies (x
+    /// periodic), the one-shot CG with the exact pressure block as its
+    /// preconditioner; non-periodic ends with bodies stay with Uzawa.
     Direct,
 }
 
@@ -125,6 +132,21 @@ pub struct StokesSolver {
     green_cache: Vec<Option<GreenCached>>,
     /// The factorised Schur complement of the `Direct` solver.
     direct: Option<SchurFactor>,
+    /// Doubly periodic: the whole saddle system in one pass of 2D FFTs
+    /// (`Direct` without bodies).
+    fourier: Option<FourierSaddle>,
+    /// Non-periodic ends: the periodic embedding and its capacitance
+    /// system (`Direct` without bodies).
+    ends: Option<Box<EndSolve>>,
+}
+
+/// The exact solve of a window with non-periodic ends (`super::capacitance`).
+struct EndSolve {
+    /// The x-periodic solver of the window embedded in two more columns.
+    periodic: StokesSolver,
+    capacitance: Capacitance,
+    z: Field,
+    scratch: Field,
 }
 
 /// A `Green` factorisation and the geometry it is of (`None`: that
@@ -175,16 +197,24 @@ impl StokesSolver {
             lift_of: None,
             green_cache: Vec::new(),
             direct: None,
+            fourier: None,
+            ends: None,
             mesh,
         }
     }
 
-    /// Factorises the Schur complement S = B H⁻¹ Bᵀ for the `Direct`
-    /// solver: a column of velocity solves and the transforms (see
-    /// `super::direct`). Fails unless x is periodic.
+    /// Factorises for the `Direct` solver: the Schur complement
+    /// S = B H⁻¹ Bᵀ by a column of velocity solves and the transforms
+    /// (`super::direct`) where x is periodic, the 2D Fourier saddle solve
+    /// too where y is (`super::fourier`), the periodic embedding and its
+    /// capacitance system for non-periodic ends (`super::capacitance`).
+    /// Fails for non-periodic ends without walls.
     pub fn factorise(&mut self) -> Result<(), FactorError> {
-        if self.direct.is_some() {
+        if self.direct.is_some() || self.ends.is_some() {
             return Ok(());
+        }
+        if self.mesh.boundary.x != XBoundary::Periodic {
+            return self.factorise_ends();
         }
         let mesh = &self.mesh;
         let (velocity, grad, ubar, comp, fine) = (
@@ -201,12 +231,128 @@ impl StokesSolver {
             mesh.divergence(ubar, out, fine);
         })?;
         self.direct = Some(factor);
+        if mesh.periodic() == [true, true] {
+            let (h, alpha, nu) = (mesh.h, self.alpha, self.nu);
+            self.fourier = Some(
+                FourierSaddle::new(mesh.cells, h, alpha * h * h, nu).map_err(FactorError::Probe)?,
+            );
+        }
         Ok(())
+    }
+
+    /// Non-periodic ends: the window embedded in an x-periodic grid of two
+    /// more columns, factorised, and the capacitance system of the
+    /// difference (`super::capacitance`). Needs walls in y.
+    fn factorise_ends(&mut self) -> Result<(), FactorError> {
+        let mesh = &self.mesh;
+        if mesh.boundary.periodic_y {
+            return Err(FactorError::NotPeriodic);
+        }
+        let (h, alpha, nu) = (mesh.h, self.alpha, self.nu);
+        let embedding = Mesh::new(
+            h,
+            [mesh.cells[0] + 2, mesh.cells[1]],
+            Boundary {
+                x: XBoundary::Periodic,
+                ..mesh.boundary
+            },
+        );
+        let mut periodic = StokesSolver::new(embedding, alpha, nu);
+        periodic.factorise()?;
+        let c = periodic
+            .direct
+            .as_ref()
+            .map_or(0.0, SchurFactor::regularisation);
+        let capacitance = Capacitance::new(mesh, alpha * h * h, nu, c, |z| {
+            periodic.apply_inverse(&mut z.u, &mut z.p)
+        })
+        .map_err(FactorError::Probe)?;
+        self.ends = Some(Box::new(EndSolve {
+            periodic,
+            capacitance,
+            z: Field::default(),
+            scratch: Field::default(),
+        }));
+        Ok(())
+    }
+
+    /// K̃⁻¹ in place, on an x-periodic mesh with walls, factorised: on entry
+    /// `u` holds F (zero on the walls) and `p` holds g; on exit they hold
+    /// the solution of H u − G p = F, B u + c 11ᵀ p = g (c the factor's
+    /// [`SchurFactor::regularisation`]), with u zero on the walls.
+    pub fn apply_inverse(&mut self, u: &mut [DVec2], p: &mut [f64]) {
+        let factor = self.direct.as_mut().expect("factorised");
+        let mesh = &self.mesh;
+        self.rhs.copy_from_slice(u);
+        u.iter_mut().for_each(|v| *v = DVec2::ZERO);
+        solve_velocity(mesh, &mut self.velocity, &self.rhs, u, &mut self.comp);
+        mesh.divergence(u, &mut self.r, &mut self.fine);
+        self.r
+            .iter_mut()
+            .zip(p.iter())
+            .for_each(|(r, g)| *r = g - *r);
+        factor.solve(&self.r, p);
+        mesh.gradient(p, &mut self.grad, &mut self.fine);
+        self.grad
+            .iter_mut()
+            .zip(&self.rhs)
+            .for_each(|(g, f)| *g += *f);
+        solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+    }
+
+    /// The exact solve of a window with non-periodic ends: the right-hand
+    /// side (the lifted F on the unknowns, −B g of the Dirichlet values g)
+    /// embedded, solved periodically and corrected by the capacitance
+    /// system.
+    fn solve_ends(&mut self, u: &mut [DVec2], p: &mut [f64]) {
+        let mesh = &self.mesh;
+        let ends = self.ends.as_mut().expect("factorised");
+        for (k, g) in self.ubar.iter_mut().enumerate() {
+            let (i, j) = (k % mesh.nodes[0], k / mesh.nodes[0]);
+            *g = if mesh.is_dirichlet(i, j) {
+                u[k]
+            } else {
+                DVec2::ZERO
+            };
+        }
+        mesh.divergence(&self.ubar, &mut self.r, &mut self.fine);
+        let e = ends.periodic.mesh.clone();
+        ends.z.u.clear();
+        ends.z.u.resize(e.len(), DVec2::ZERO);
+        for j in 0..mesh.nodes[1] {
+            for i in 0..mesh.nodes[0] {
+                if !mesh.is_dirichlet(i, j) {
+                    ends.z.u[e.idx(i, j)] = self.rhs[mesh.idx(i, j)];
+                }
+            }
+        }
+        ends.z.p.clear();
+        ends.z.p.extend(self.r.iter().map(|d| -d));
+        let EndSolve {
+            periodic,
+            capacitance,
+            z,
+            scratch,
+        } = &mut **ends;
+        periodic.apply_inverse(&mut z.u, &mut z.p);
+        capacitance.correct(z, scratch, |f| periodic.apply_inverse(&mut f.u, &mut f.p));
+        for j in 0..mesh.nodes[1] {
+            for i in 0..mesh.nodes[0] {
+                if !mesh.is_dirichlet(i, j) {
+                    u[mesh.idx(i, j)] = z.u[e.idx(i, j)];
+                }
+            }
+        }
+        p.copy_from_slice(&z.p);
     }
 
     /// The bytes the `Direct` factorisation holds (0 before [`Self::factorise`]).
     pub fn factor_memory(&self) -> usize {
-        self.direct.as_ref().map_or(0, SchurFactor::memory)
+        self.ends
+            .as_ref()
+            .map_or(0, |e| e.periodic.factor_memory() + e.capacitance.memory())
+            + self.direct.as_ref().map_or(0, SchurFactor::memory)
+            + self.fourier.as_ref().map_or(0, FourierSaddle::memory)
     }
 
     pub fn alpha(&self) -> f64 {
@@ -264,10 +410,11 @@ impl StokesSolver {
         dt: f64,
         settings: &SolverSettings,
     ) -> SolveReport {
-        let direct = settings.solver == Solver::Direct && self.direct.is_some();
-        if direct && bodies.is_empty() {
+        let exact = self.direct.is_some() || self.ends.is_some();
+        if settings.solver == Solver::Direct && exact && bodies.is_empty() {
             return self.solve_direct(u, p, f, settings);
         }
+        let direct = settings.solver == Solver::Direct && self.direct.is_some();
         if settings.extrapolate && !direct {
             self.extrapolate_pressure(p);
         }
@@ -314,6 +461,17 @@ impl StokesSolver {
         settings: &SolverSettings,
     ) -> SolveReport {
         self.assemble_rhs(u, f);
+        if let Some(fourier) = self.fourier.as_mut() {
+            fourier.solve(&self.rhs, u, p);
+            return self.direct_report(u, settings);
+        }
+        if self.ends.is_some() {
+            self.solve_ends(u, p);
+            if self.mesh.boundary.pressure_has_constant_mode() {
+                self.fix_gauge(p);
+            }
+            return self.direct_report(u, settings);
+        }
         let mesh = &self.mesh;
         solve_velocity(mesh, &mut self.velocity, &self.rhs, u, &mut self.comp);
         mesh.divergence(u, &mut self.r, &mut self.fine);
@@ -331,7 +489,13 @@ impl StokesSolver {
             .zip(&self.rhs)
             .for_each(|(g, r)| *g += *r);
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
-        // the divergence left, relative to the flow's scale (as Uzawa's)
+        self.direct_report(u, settings)
+    }
+
+    /// The report of an exact solve: the divergence left, relative to the
+    /// flow's scale (as Uzawa's), and no iterations.
+    fn direct_report(&mut self, u: &[DVec2], settings: &SolverSettings) -> SolveReport {
+        let mesh = &self.mesh;
         mesh.divergence(u, &mut self.r, &mut self.fine);
         let (grad, speed) = flow_scales(mesh, u, 0.0);
         let scale = grad.max(speed);

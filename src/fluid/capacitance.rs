@@ -1,0 +1,431 @@
+//! Non-periodic ends solved exactly: the window's saddle system as a
+//! low-rank change of a periodic one, inverted by the capacitance-matrix
+//! method (SPEC Appendix B.1; Buzbee, Dorr, George & Golub 1971;
+//! Proskurowski & Widlund 1976).
+//!
+//! The window W (x ends Dirichlet, or do-nothing on the left) is embedded
+//! in the x-periodic grid E of two more fine columns: W's columns 0..=cx
+//! are E's, E's column cx + 1 is a padding strip, and the coarse columns
+//! are the same (cx/2 + 1 of them). On E's unknowns define T, the window's
+//! operator: the window's momentum and continuity rows on its own
+//! unknowns, identity rows on the others (the Dirichlet end columns and
+//! the padding). T differs from the x-periodic operator K of E only in the
+//! rows near the two ends, so T = K + U Vᵀ with U, V of rank r = O(N_y).
+//! With K⁻¹ exact and cheap (`super::direct`), Woodbury gives
+//!
+//! ```text
+//! T⁻¹ b = z₀ − K⁻¹ U (I + Vᵀ K⁻¹ U)⁻¹ Vᵀ z₀,   z₀ = K⁻¹ b,
+//! ```
+//!
+//! two periodic solves a step and one dense solve with the capacitance
+//! matrix I + Vᵀ K⁻¹ U, factorised once (r periodic solves at set-up).
+//!
+//! Nothing is derived by hand: D = T − K is probed column by column from
+//! the meshes' own operators (mass, stiffness, gradient, divergence) on a
+//! small window of the same height and spacing, where the two ends are far
+//! enough apart to tell apart, and mapped onto the real window by column
+//! offset from each end. K carries the periodic solver's regularisation
+//! c 11ᵀ of the pressure (its constant mode); T carries it too where the
+//! window's pressure has a constant mode (Dirichlet at both ends), so it
+//! cancels, and not where it has none (a do-nothing end), where −c 11ᵀ is
+//! one more (dense) column of U.
+
+use glam::DVec2;
+
+use super::boundary::{Boundary, XBoundary};
+use super::mesh::Mesh;
+
+/// A vector on E's unknowns: velocity at every fine node (zero on the
+/// walls), pressure at every coarse node.
+#[derive(Clone, Debug, Default)]
+pub struct Field {
+    pub u: Vec<DVec2>,
+    pub p: Vec<f64>,
+}
+
+/// Where a flat index of E's unknowns points: component `c` of fine node
+/// `k` is 2k + c, coarse node q is 2 N + q.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    fine: usize,
+}
+
+impl Layout {
+    fn get(&self, z: &Field, at: usize) -> f64 {
+        if at < 2 * self.fine {
+            let v = z.u[at / 2];
+            if at.is_multiple_of(2) { v.x } else { v.y }
+        } else {
+            z.p[at - 2 * self.fine]
+        }
+    }
+
+    fn add(&self, z: &mut Field, at: usize, value: f64) {
+        if at < 2 * self.fine {
+            let v = &mut z.u[at / 2];
+            if at.is_multiple_of(2) {
+                v.x += value;
+            } else {
+                v.y += value;
+            }
+        } else {
+            z.p[at - 2 * self.fine] += value;
+        }
+    }
+}
+
+/// The window and its periodic embedding, and the operators on them.
+struct Pair {
+    w: Mesh,
+    e: Mesh,
+    alpha_h2: f64,
+    nu: f64,
+}
+
+impl Pair {
+    fn new(window: &Mesh, cx: usize, alpha_h2: f64, nu: f64) -> Self {
+        let w = Mesh::new(window.h, [cx, window.cells[1]], window.boundary);
+        let periodic = Boundary {
+            x: XBoundary::Periodic,
+            ..window.boundary
+        };
+        let e = Mesh::new(window.h, [cx + 2, window.cells[1]], periodic);
+        Pair { w, e, alpha_h2, nu }
+    }
+
+    fn wall(&self, j: usize) -> bool {
+        !self.e.boundary.periodic_y && (j == 0 || j == self.e.cells[1])
+    }
+
+    /// Whether E's fine node (i, j) is one of the window's unknowns.
+    fn window_unknown(&self, i: usize, j: usize) -> bool {
+        i <= self.w.cells[0] && !self.w.is_dirichlet(i, j)
+    }
+
+    /// H u − G p, B u on `mesh` (mass and stiffness with its weights).
+    fn saddle(
+        mesh: &Mesh,
+        alpha_h2: f64,
+        nu: f64,
+        u: &[DVec2],
+        p: &[f64],
+    ) -> (Vec<DVec2>, Vec<f64>) {
+        let mut fine = Vec::new();
+        let mut a = vec![DVec2::ZERO; mesh.len()];
+        mesh.stiffness(u, &mut a);
+        let mut g = vec![DVec2::ZERO; mesh.len()];
+        mesh.gradient(p, &mut g, &mut fine);
+        let h2 = mesh.h * mesh.h;
+        let mom = (0..mesh.len())
+            .map(|k| {
+                let (i, j) = (k % mesh.nodes[0], k / mesh.nodes[0]);
+                u[k] * (alpha_h2 * mesh.mass(i, j) / h2) + a[k] * nu - g[k]
+            })
+            .collect();
+        let mut div = vec![0.0; mesh.coarse_len()];
+        mesh.divergence(u, &mut div, &mut fine);
+        (mom, div)
+    }
+
+    /// T z without the regularisation: the window's rows on its unknowns,
+    /// identity rows on E's other unknowns.
+    fn apply_t(&self, z: &Field) -> Field {
+        let (w, e) = (&self.w, &self.e);
+        let mut uw = vec![DVec2::ZERO; w.len()];
+        for j in 0..w.nodes[1] {
+            for i in 0..w.nodes[0] {
+                if self.window_unknown(i, j) {
+                    uw[w.idx(i, j)] = z.u[e.idx(i, j)];
+                }
+            }
+        }
+        let (mom, div) = Self::saddle(w, self.alpha_h2, self.nu, &uw, &z.p);
+        let mut out = Field {
+            u: z.u.clone(),
+            p: div,
+        };
+        for j in 0..e.nodes[1] {
+            for i in 0..e.nodes[0] {
+                if self.window_unknown(i, j) {
+                    out.u[e.idx(i, j)] = mom[w.idx(i, j)];
+                }
+            }
+        }
+        out
+    }
+
+    /// K z without the regularisation: E's periodic rows on its unknowns.
+    fn apply_k(&self, z: &Field) -> Field {
+        let e = &self.e;
+        let mut u = z.u.clone();
+        for j in 0..e.nodes[1] {
+            if self.wall(j) {
+                for i in 0..e.nodes[0] {
+                    u[e.idx(i, j)] = DVec2::ZERO;
+                }
+            }
+        }
+        let (mom, div) = Self::saddle(e, self.alpha_h2, self.nu, &u, &z.p);
+        let mut out = Field {
+            u: z.u.clone(),
+            p: div,
+        };
+        for j in 0..e.nodes[1] {
+            if !self.wall(j) {
+                for i in 0..e.nodes[0] {
+                    out.u[e.idx(i, j)] = mom[e.idx(i, j)];
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The probe window's width: its ends' regions (three fine columns and
+/// the padding at each) stay apart.
+const PROBE_CELLS: usize = 12;
+
+/// A sparse row of D: (flat row index, its (column, entry) pairs).
+type SparseRow = (usize, Vec<(usize, f64)>);
+
+/// The factorised capacitance system of one window.
+pub struct Capacitance {
+    layout: Layout,
+    /// The rows of D = T − K (flat E indices) with their entries.
+    rows: Vec<SparseRow>,
+    /// −c where the window's pressure has no constant mode (the dense
+    /// column of U and row of Vᵀ), else None.
+    dense: Option<f64>,
+    /// The LU factors (row-major, unit lower) and pivots of I + Vᵀ K⁻¹ U.
+    lu: Vec<f64>,
+    pivots: Vec<usize>,
+}
+
+impl Capacitance {
+    /// The capacitance system of `window` (x not periodic, y walled) for
+    /// H = αM + νA (`alpha_h2` = αh²), whose periodic embedding's solver
+    /// `solve` applies K⁻¹ in place (with its regularisation `c` of the
+    /// pressure's constant).
+    pub fn new(
+        window: &Mesh,
+        alpha_h2: f64,
+        nu: f64,
+        c: f64,
+        mut solve: impl FnMut(&mut Field),
+    ) -> Result<Self, String> {
+        let cx = window.cells[0];
+        if window.boundary.x == XBoundary::Periodic || window.boundary.periodic_y {
+            return Err("the capacitance solve is for non-periodic x ends between walls".into());
+        }
+        let small = cx.min(PROBE_CELLS);
+        let probe = Pair::new(window, small, alpha_h2, nu);
+        let big = Pair::new(window, cx, alpha_h2, nu);
+        let rows = probe_rows(&probe, &big)?;
+        let layout = Layout { fine: big.e.len() };
+        let dense = (!window.boundary.pressure_has_constant_mode()).then_some(-c);
+        let m = rows.len() + usize::from(dense.is_some());
+        let empty = Field {
+            u: vec![DVec2::ZERO; big.e.len()],
+            p: vec![0.0; big.e.coarse_len()],
+        };
+        let mut cap = Capacitance {
+            layout,
+            rows,
+            dense,
+            lu: vec![0.0; m * m],
+            pivots: Vec::new(),
+        };
+        for col in 0..m {
+            let mut z = empty.clone();
+            cap.put_u(col, 1.0, &mut z);
+            solve(&mut z);
+            let v = cap.apply_vt(&z);
+            for (row, x) in v.iter().enumerate() {
+                cap.lu[row * m + col] = x + if row == col { 1.0 } else { 0.0 };
+            }
+        }
+        cap.pivots = lu_factor(&mut cap.lu, m)?;
+        Ok(cap)
+    }
+
+    /// r (+ 1 with the dense column): the size of the capacitance matrix.
+    pub fn rank(&self) -> usize {
+        self.rows.len() + usize::from(self.dense.is_some())
+    }
+
+    /// Bytes held.
+    pub fn memory(&self) -> usize {
+        let entries: usize = self.rows.iter().map(|(_, r)| r.len()).sum();
+        self.lu.len() * 8 + entries * 16 + self.pivots.len() * 8
+    }
+
+    /// z += y times column `col` of U.
+    fn put_u(&self, col: usize, y: f64, z: &mut Field) {
+        if col < self.rows.len() {
+            self.layout.add(z, self.rows[col].0, y);
+        } else {
+            z.p.iter_mut().for_each(|p| *p += y);
+        }
+    }
+
+    /// Vᵀ z.
+    fn apply_vt(&self, z: &Field) -> Vec<f64> {
+        let mut v: Vec<f64> = self
+            .rows
+            .iter()
+            .map(|(_, entries)| {
+                entries
+                    .iter()
+                    .map(|&(at, d)| d * self.layout.get(z, at))
+                    .sum()
+            })
+            .collect();
+        if let Some(c) = self.dense {
+            v.push(c * z.p.iter().sum::<f64>());
+        }
+        v
+    }
+
+    /// T⁻¹ b in place, given z = K⁻¹ b in `z` and the periodic solve.
+    pub fn correct(&self, z: &mut Field, scratch: &mut Field, mut solve: impl FnMut(&mut Field)) {
+        let mut y = self.apply_vt(z);
+        lu_solve(&self.lu, &self.pivots, &mut y);
+        scratch.u.clear();
+        scratch.u.resize(z.u.len(), DVec2::ZERO);
+        scratch.p.clear();
+        scratch.p.resize(z.p.len(), 0.0);
+        for (col, &v) in y.iter().enumerate() {
+            self.put_u(col, v, scratch);
+        }
+        solve(scratch);
+        z.u.iter_mut().zip(&scratch.u).for_each(|(a, b)| *a -= *b);
+        z.p.iter_mut().zip(&scratch.p).for_each(|(a, b)| *a -= *b);
+    }
+}
+
+/// The rows of D = T − K, probed on the small pair's columns near its ends
+/// and mapped onto the big pair's indices.
+fn probe_rows(probe: &Pair, big: &Pair) -> Result<Vec<SparseRow>, String> {
+    let (e, cx) = (&probe.e, probe.w.cells[0]);
+    let shift = big.w.cells[0] - cx;
+    let layout = Layout { fine: e.len() };
+    // a probe column is near an end when its fine column is within 3 of
+    // either end (the padding included), its coarse column within 1
+    let near_fine = |i: usize| i <= 3 || i + 3 >= cx;
+    let near_coarse = |i: usize| i <= 1 || i + 1 >= cx / 2;
+    let map_fine = |i: usize| if i <= cx / 2 { i } else { i + shift };
+    let map_coarse = |i: usize| if i <= cx / 4 { i } else { i + shift / 2 };
+    let map = |at: usize| -> usize {
+        if at < 2 * e.len() {
+            let (k, c) = (at / 2, at % 2);
+            let (i, j) = (k % e.nodes[0], k / e.nodes[0]);
+            2 * big.e.idx(map_fine(i), j) + c
+        } else {
+            let q = at - 2 * e.len();
+            let (i, j) = (q % e.coarse[0], q / e.coarse[0]);
+            2 * big.e.len() + big.e.coarse_idx(map_coarse(i), j)
+        }
+    };
+    let mut columns: Vec<usize> = Vec::new();
+    for j in 0..e.nodes[1] {
+        if probe.wall(j) {
+            continue;
+        }
+        for i in (0..e.nodes[0]).filter(|&i| near_fine(i)) {
+            columns.extend([2 * e.idx(i, j), 2 * e.idx(i, j) + 1]);
+        }
+    }
+    for j in 0..e.coarse[1] {
+        for i in (0..e.coarse[0]).filter(|&i| near_coarse(i)) {
+            columns.push(2 * e.len() + e.coarse_idx(i, j));
+        }
+    }
+    let mut z = Field {
+        u: vec![DVec2::ZERO; e.len()],
+        p: vec![0.0; e.coarse_len()],
+    };
+    let mut rows: std::collections::BTreeMap<usize, Vec<(usize, f64)>> = Default::default();
+    for &col in &columns {
+        layout.add(&mut z, col, 1.0);
+        let (t, k) = (probe.apply_t(&z), probe.apply_k(&z));
+        layout.add(&mut z, col, -1.0);
+        let scale = 1e-12
+            * (0..2 * e.len() + e.coarse_len())
+                .map(|at| layout.get(&k, at).abs())
+                .fold(0.0, f64::max);
+        for at in 0..2 * e.len() + e.coarse_len() {
+            let d = layout.get(&t, at) - layout.get(&k, at);
+            if d.abs() > scale {
+                let near = if at < 2 * e.len() {
+                    near_fine((at / 2) % e.nodes[0])
+                } else {
+                    near_coarse((at - 2 * e.len()) % e.coarse[0])
+                };
+                if !near {
+                    return Err(
+                        "the window's operator differs from the periodic one away from its ends"
+                            .into(),
+                    );
+                }
+                rows.entry(map(at)).or_default().push((map(col), d));
+            }
+        }
+    }
+    Ok(rows.into_iter().collect())
+}
+
+/// LU with partial pivoting of the m × m row-major `a`, in place.
+fn lu_factor(a: &mut [f64], m: usize) -> Result<Vec<usize>, String> {
+    let mut piv = vec![0; m];
+    for k in 0..m {
+        let p = (k..m)
+            .max_by(|&x, &y| a[x * m + k].abs().total_cmp(&a[y * m + k].abs()))
+            .unwrap_or(k);
+        if !(a[p * m + k].abs() > 0.0) {
+            return Err("the capacitance matrix is singular".into());
+        }
+        piv[k] = p;
+        if p != k {
+            for c in 0..m {
+                a.swap(k * m + c, p * m + c);
+            }
+        }
+        let d = a[k * m + k];
+        for r in k + 1..m {
+            let f = a[r * m + k] / d;
+            a[r * m + k] = f;
+            if f != 0.0 {
+                let (top, bottom) = a.split_at_mut(r * m);
+                let pivot_row = &top[k * m + k + 1..k * m + m];
+                for (x, y) in bottom[k + 1..m].iter_mut().zip(pivot_row) {
+                    *x -= f * y;
+                }
+            }
+        }
+    }
+    Ok(piv)
+}
+
+/// x ← A⁻¹ x with the factors of [`lu_factor`].
+fn lu_solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
+    let m = x.len();
+    for k in 0..m {
+        x.swap(k, piv[k]);
+    }
+    for r in 0..m {
+        let s: f64 = lu[r * m..r * m + r]
+            .iter()
+            .zip(&x[..r])
+            .map(|(a, b)| a * b)
+            .sum();
+        x[r] -= s;
+    }
+    for r in (0..m).rev() {
+        let s: f64 = lu[r * m + r + 1..r * m + m]
+            .iter()
+            .zip(&x[r + 1..])
+            .map(|(a, b)| a * b)
+            .sum();
+        x[r] = (x[r] - s) / lu[r * m + r];
+    }
+}

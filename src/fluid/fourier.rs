@@ -1,0 +1,438 @@
+//! The doubly periodic saddle system solved in one pass of 2D Fourier
+//! transforms (SPEC Appendix B.1, "with y periodic too").
+//!
+//! On a grid periodic in x and y every operator is diagonal in Fourier
+//! space, up to the aliasing of the pressure's twice coarser grid: a fine
+//! plane wave φ_k, k = (k_x, k_y), is an eigenvector of H = αM + νA with
+//! T(k) = αh² + ν(4 − 2cos θ_x − 2cos θ_y), B maps it to b(k) times the
+//! coarse wave ψ_K of K = k mod (N/2), and Bᵀ-like G maps ψ_K to
+//! Σ_{k ≡ K} ĝ(k) φ_k. Each coarse mode K therefore couples its four fine
+//! aliases k ∈ {K, K + (N₀/2, 0), K + (0, N₁/2), K + (N₀/2, N₁/2)} and one
+//! pressure coefficient:
+//!
+//! ```text
+//! T(k) û(k) − ĝ(k) p̂_K = F̂(k),   Σ_{k ≡ K} b(k)·û(k) = 0
+//! ⇒ p̂_K = −Σ_k b(k)·F̂(k)/T(k) ÷ Σ_k b(k)·ĝ(k)/T(k),   û(k) = (F̂(k) + ĝ(k) p̂_K)/T(k),
+//! ```
+//!
+//! with p̂_0 = 0 (the constant pressure; the zero-mean gauge of the Uzawa
+//! solve) and û(0) = 0 where T(0) = 0 (steady Stokes: the mean-free velocity
+//! the fast solver returns). A solve is a forward real 2D FFT of both force
+//! components, the two per-mode passes and the inverse FFTs of the velocity
+//! and the (coarse) pressure: about the cost of one fast velocity solve.
+//!
+//! The symbols are not derived by hand: b's stencil β(m) = (B e_m)(0, 0)
+//! and G's γ(m) = (G e₀)(m) are probed from the mesh's own `divergence` and
+//! `gradient` on a small periodic mesh of the same h, and G = s Bᵀ is
+//! checked (the FE gradient is the divergence's transpose), so
+//! ĝ(k) = (s/4) conj(b(k)). The answer is the Uzawa solution at zero
+//! tolerance; `tests/direct_solver.rs` holds them to 1e-9.
+//!
+//! Rows, columns and modes are independent and each is computed by one
+//! task in a fixed order: the same bits for any thread count.
+
+use std::sync::Arc;
+
+use glam::DVec2;
+use rayon::prelude::*;
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::{Fft, FftPlanner};
+
+use super::boundary::Boundary;
+use super::mesh::Mesh;
+
+type C64 = Complex<f64>;
+
+/// The factorised doubly periodic saddle system of one (α, ν) and grid.
+pub struct FourierSaddle {
+    /// Fine nodes per direction (= cells, periodic).
+    n: [usize; 2],
+    /// Per stored fine mode (k_x ∈ 0..=N₀/2 by k_y, k_x-major): b(k) and 1/T(k)
+    /// (0 where T = 0).
+    b: Vec<[C64; 2]>,
+    inv_t: Vec<f64>,
+    /// s/4 of ĝ(k) = (s/4) conj(b(k)).
+    g_scale: f64,
+    /// Per coarse mode (K_x ∈ 0..=N₀/4 by K_y ∈ 0..N₁/2): 1 / Σ_k b·ĝ/T
+    /// (0 at K = 0 and where the sum vanishes).
+    inv_d: Vec<f64>,
+    plans: Plans,
+    /// Spectra of the two components, then of the velocity, k_x-major.
+    spec: [Vec<C64>; 2],
+    /// The coarse pressure spectrum, K_x-major.
+    pressure: Vec<C64>,
+    /// Row-major complex scratch of the transposes.
+    rows: Vec<C64>,
+    real: Vec<f64>,
+}
+
+struct Plans {
+    fine_x: (Arc<dyn RealToComplex<f64>>, Arc<dyn ComplexToReal<f64>>),
+    fine_y: (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>),
+    coarse_x: Arc<dyn ComplexToReal<f64>>,
+    coarse_y: Arc<dyn Fft<f64>>,
+}
+
+/// The stencils of B (β_c(m) = (B e_{m,c})(0,0)) and of G (γ(m) = (G e₀)(m))
+/// on the offsets m ∈ [−2, 2]², probed on an 8 × 8 periodic mesh of spacing h.
+fn probe_stencils(h: f64) -> ([[[f64; 5]; 5]; 2], [[DVec2; 5]; 5]) {
+    let mesh = Mesh::new(h, [8, 8], Boundary::at_rest([true, true]));
+    let mut fine = Vec::new();
+    let mut u = vec![DVec2::ZERO; mesh.len()];
+    let mut div = vec![0.0; mesh.coarse_len()];
+    let mut beta = [[[0.0; 5]; 5]; 2];
+    let at = |o: i64| o.rem_euclid(8) as usize;
+    for (c, b) in beta.iter_mut().enumerate() {
+        for my in -2..=2_i64 {
+            for mx in -2..=2_i64 {
+                let k = mesh.idx(at(mx), at(my));
+                u[k] = if c == 0 { DVec2::X } else { DVec2::Y };
+                mesh.divergence(&u, &mut div, &mut fine);
+                u[k] = DVec2::ZERO;
+                b[(my + 2) as usize][(mx + 2) as usize] = div[0];
+            }
+        }
+    }
+    let mut p = vec![0.0; mesh.coarse_len()];
+    p[0] = 1.0;
+    let mut grad = vec![DVec2::ZERO; mesh.len()];
+    mesh.gradient(&p, &mut grad, &mut fine);
+    let mut gamma = [[DVec2::ZERO; 5]; 5];
+    for my in -2..=2_i64 {
+        for mx in -2..=2_i64 {
+            gamma[(my + 2) as usize][(mx + 2) as usize] = grad[mesh.idx(at(mx), at(my))];
+        }
+    }
+    (beta, gamma)
+}
+
+impl FourierSaddle {
+    /// Factorises the saddle system of `H = αM + νA` (`mass` = αh², `nu` =
+    /// ν) on a doubly periodic grid of `n` cells of spacing `h`. Fails if
+    /// the probed gradient is not a multiple of the divergence's transpose.
+    pub fn new(n: [usize; 2], h: f64, mass: f64, nu: f64) -> Result<Self, String> {
+        let (beta, gamma) = probe_stencils(h);
+        // G = s Bᵀ: γ(m) = s β(m)
+        let (mut gb, mut bb, mut big) = (0.0, 0.0, 0.0_f64);
+        for my in 0..5 {
+            for mx in 0..5 {
+                let g = gamma[my][mx];
+                let b = DVec2::new(beta[0][my][mx], beta[1][my][mx]);
+                gb += g.dot(b);
+                bb += b.dot(b);
+                big = big.max(b.abs().max_element());
+            }
+        }
+        let s = gb / bb;
+        for my in 0..5 {
+            for mx in 0..5 {
+                let b = DVec2::new(beta[0][my][mx], beta[1][my][mx]);
+                if (gamma[my][mx] - b * s).abs().max_element() > 1e-12 * big * s.abs() {
+                    return Err("the mesh's gradient is not its divergence's transpose".into());
+                }
+            }
+        }
+        let [n0, n1] = n;
+        let nk = n0 / 2 + 1;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let phase = |k: usize, m: i64, n: usize| {
+            let t = two_pi * (k as f64) * (m as f64) / n as f64;
+            C64::new(t.cos(), t.sin())
+        };
+        let mut b = vec![[C64::default(); 2]; nk * n1];
+        let mut inv_t = vec![0.0; nk * n1];
+        b.par_chunks_mut(n1)
+            .zip(inv_t.par_chunks_mut(n1))
+            .enumerate()
+            .for_each(|(kx, (b, inv_t))| {
+                let ex: Vec<C64> = (-2..=2).map(|m| phase(kx, m, n0)).collect();
+                for ky in 0..n1 {
+                    let ey: Vec<C64> = (-2..=2).map(|m| phase(ky, m, n1)).collect();
+                    let mut s = [C64::default(); 2];
+                    for (c, sc) in s.iter_mut().enumerate() {
+                        for my in 0..5 {
+                            let row = ex
+                                .iter()
+                                .zip(&beta[c][my])
+                                .fold(C64::default(), |a, (e, w)| a + e * *w);
+                            *sc += row * ey[my];
+                        }
+                    }
+                    b[ky] = s;
+                    let tx = (two_pi * kx as f64 / n0 as f64).cos();
+                    let ty = (two_pi * ky as f64 / n1 as f64).cos();
+                    let t = mass + nu * (4.0 - 2.0 * tx - 2.0 * ty);
+                    inv_t[ky] = if t > 0.0 { 1.0 / t } else { 0.0 };
+                }
+            });
+        let g_scale = s / 4.0;
+        let mut saddle = FourierSaddle {
+            n,
+            b,
+            inv_t,
+            g_scale,
+            inv_d: Vec::new(),
+            plans: Plans::new(n),
+            spec: [Vec::new(), Vec::new()],
+            pressure: Vec::new(),
+            rows: Vec::new(),
+            real: Vec::new(),
+        };
+        saddle.inv_d = saddle.denominators();
+        Ok(saddle)
+    }
+
+    /// The bytes the factorisation and its buffers hold.
+    pub fn memory(&self) -> usize {
+        let nk = self.n[0] / 2 + 1;
+        let modes = nk * self.n[1];
+        modes * (32 + 8 + 2 * 16 + 16) + self.inv_d.len() * 8 + self.n[0] * self.n[1] * 8
+    }
+
+    /// The bytes a factorisation of `n` cells will hold.
+    pub fn memory_estimate(n: [usize; 2]) -> usize {
+        (n[0] / 2 + 1) * n[1] * 88 + n[0] * n[1] * 8 + (n[0] / 4 + 1) * (n[1] / 2) * 8
+    }
+
+    /// The four fine aliases of coarse mode (K_x, K_y), each as (stored
+    /// index, whether it is the conjugate of the stored mode).
+    #[inline]
+    fn aliases(&self, kx: usize, ky: usize) -> [(usize, bool); 4] {
+        let [n0, n1] = self.n;
+        let mut out = [(0, false); 4];
+        for (a, o) in out.iter_mut().enumerate() {
+            let fx = kx + (a & 1) * n0 / 2;
+            let fy = ky + (a >> 1) * n1 / 2;
+            *o = if fx <= n0 / 2 {
+                (fx * n1 + fy, false)
+            } else {
+                ((n0 - fx) * n1 + (n1 - fy) % n1, true)
+            };
+        }
+        out
+    }
+
+    /// 1 / Σ_k b(k)·ĝ(k)/T(k) per coarse mode K_x ∈ 0..=N₀/4, K_y ∈ 0..N₁/2.
+    fn denominators(&self) -> Vec<f64> {
+        let [n0, n1] = self.n;
+        let (kxs, kys) = (n0 / 4 + 1, n1 / 2);
+        let mut d = vec![0.0; kxs * kys];
+        d.par_chunks_mut(kys).enumerate().for_each(|(kx, d)| {
+            for (ky, o) in d.iter_mut().enumerate() {
+                let s: f64 = self
+                    .aliases(kx, ky)
+                    .iter()
+                    .map(|&(k, _)| {
+                        let b = self.b[k];
+                        (b[0].norm_sqr() + b[1].norm_sqr()) * self.g_scale * self.inv_t[k]
+                    })
+                    .sum();
+                *o = if kx == 0 && ky == 0 || s.abs() <= 1e-300 {
+                    0.0
+                } else {
+                    1.0 / s
+                };
+            }
+        });
+        d
+    }
+
+    /// Solves H u − G p = `rhs`, B u = 0 for u (every node) and p (every
+    /// coarse node, zero mean).
+    pub fn solve(&mut self, rhs: &[DVec2], u: &mut [DVec2], p: &mut [f64]) {
+        let [n0, n1] = self.n;
+        for c in 0..2 {
+            self.real.clear();
+            self.real
+                .extend(rhs.iter().map(|v| if c == 0 { v.x } else { v.y }));
+            let mut spec = std::mem::take(&mut self.spec[c]);
+            forward_2d(&self.plans, &self.real, self.n, &mut self.rows, &mut spec);
+            self.spec[c] = spec;
+        }
+        self.pressure_modes();
+        self.velocity_modes();
+        let scale = 1.0 / (n0 * n1) as f64;
+        for c in 0..2 {
+            let mut spec = std::mem::take(&mut self.spec[c]);
+            inverse_2d(
+                (&self.plans.fine_x.1, &self.plans.fine_y.1),
+                &mut spec,
+                [n0, n1],
+                &mut self.rows,
+                &mut self.real,
+            );
+            self.spec[c] = spec;
+            u.par_iter_mut().zip(&self.real).for_each(|(v, x)| {
+                if c == 0 {
+                    v.x = x * scale;
+                } else {
+                    v.y = x * scale;
+                }
+            });
+        }
+        let mut pressure = std::mem::take(&mut self.pressure);
+        inverse_2d(
+            (&self.plans.coarse_x, &self.plans.coarse_y),
+            &mut pressure,
+            [n0 / 2, n1 / 2],
+            &mut self.rows,
+            &mut self.real,
+        );
+        self.pressure = pressure;
+        p.par_iter_mut()
+            .zip(&self.real)
+            .for_each(|(q, x)| *q = x * scale);
+    }
+
+    /// p̂_K for K_x ∈ 0..=N₀/4 (the coarse grid's stored half).
+    fn pressure_modes(&mut self) {
+        let [n0, n1] = self.n;
+        let kys = n1 / 2;
+        let mut pressure = std::mem::take(&mut self.pressure);
+        pressure.resize((n0 / 4 + 1) * kys, C64::default());
+        let this = &*self;
+        pressure
+            .par_chunks_mut(kys)
+            .enumerate()
+            .for_each(|(kx, out)| {
+                for (ky, o) in out.iter_mut().enumerate() {
+                    let inv_d = this.inv_d[kx * kys + ky];
+                    let mut num = C64::default();
+                    if inv_d != 0.0 {
+                        for (k, conj) in this.aliases(kx, ky) {
+                            let b = this.b[k];
+                            let f = [this.spec[0][k], this.spec[1][k]];
+                            // b(−k)·F̂(−k) = conj(b(k)·F̂(k)) for the conjugate alias
+                            let s = (b[0] * f[0] + b[1] * f[1]) * this.inv_t[k];
+                            num += if conj { s.conj() } else { s };
+                        }
+                    }
+                    *o = -num * inv_d;
+                }
+            });
+        self.pressure = pressure;
+    }
+
+    /// û(k) = (F̂(k) + ĝ(k) p̂_K)/T(k) for every stored fine mode, in place.
+    fn velocity_modes(&mut self) {
+        let [n0, n1] = self.n;
+        let (half, kys) = (n0 / 2, n1 / 2);
+        let (pressure, b, inv_t, g) = (&self.pressure, &self.b, &self.inv_t, self.g_scale);
+        let [sx, sy] = &mut self.spec;
+        sx.par_chunks_mut(n1)
+            .zip(sy.par_chunks_mut(n1))
+            .enumerate()
+            .for_each(|(kx, (sx, sy))| {
+                let cx = kx % half;
+                for ky in 0..n1 {
+                    let cy = ky % kys;
+                    let p = if cx <= n0 / 4 {
+                        pressure[cx * kys + cy]
+                    } else {
+                        pressure[(half - cx) * kys + (kys - cy) % kys].conj()
+                    };
+                    let k = kx * n1 + ky;
+                    let bk = b[k];
+                    sx[ky] = (sx[ky] + bk[0].conj() * (g * p)) * inv_t[k];
+                    sy[ky] = (sy[ky] + bk[1].conj() * (g * p)) * inv_t[k];
+                }
+            });
+    }
+}
+
+impl Plans {
+    fn new([n0, n1]: [usize; 2]) -> Self {
+        let mut real = RealFftPlanner::<f64>::new();
+        let mut complex = FftPlanner::<f64>::new();
+        Plans {
+            fine_x: (real.plan_fft_forward(n0), real.plan_fft_inverse(n0)),
+            fine_y: (complex.plan_fft_forward(n1), complex.plan_fft_inverse(n1)),
+            coarse_x: real.plan_fft_inverse(n0 / 2),
+            coarse_y: complex.plan_fft_inverse(n1 / 2),
+        }
+    }
+}
+
+/// The unnormalised 2D DFT of the real field `x` (n₀ × n₁, row-major) into
+/// `out`, k_x-major (k_x ∈ 0..=n₀/2, then k_y).
+fn forward_2d(
+    plans: &Plans,
+    x: &[f64],
+    [n0, n1]: [usize; 2],
+    rows: &mut Vec<C64>,
+    out: &mut Vec<C64>,
+) {
+    let nk = n0 / 2 + 1;
+    let f = &plans.fine_x.0;
+    rows.resize(nk * n1, C64::default());
+    rows.par_chunks_mut(nk).zip(x.par_chunks(n0)).for_each_init(
+        || (vec![0.0; n0], vec![C64::default(); f.get_scratch_len()]),
+        |(row, scratch), (spec, x)| {
+            row.copy_from_slice(x);
+            f.process_with_scratch(row, spec, scratch)
+                .expect("the row has the length the plan was made for");
+        },
+    );
+    out.resize(nk * n1, C64::default());
+    transpose_into(rows, n1, nk, out);
+    columns(&plans.fine_y.0, out, n1);
+}
+
+/// The inverse of [`forward_2d`] (unnormalised) on a grid of `n` nodes:
+/// `spec` (k_x-major, destroyed) into the real `out` (row-major).
+fn inverse_2d(
+    (ix, iy): (&Arc<dyn ComplexToReal<f64>>, &Arc<dyn Fft<f64>>),
+    spec: &mut [C64],
+    [n0, n1]: [usize; 2],
+    rows: &mut Vec<C64>,
+    out: &mut Vec<f64>,
+) {
+    let nk = n0 / 2 + 1;
+    columns(iy, spec, n1);
+    rows.resize(nk * n1, C64::default());
+    transpose_into(spec, nk, n1, rows);
+    out.resize(n0 * n1, 0.0);
+    out.par_chunks_mut(n0)
+        .zip(rows.par_chunks_mut(nk))
+        .for_each_init(
+            || vec![C64::default(); ix.get_scratch_len()],
+            |scratch, (o, spec)| {
+                // a real field's k_x = 0 and Nyquist coefficients are real
+                spec[0].im = 0.0;
+                if n0 % 2 == 0 {
+                    spec[nk - 1].im = 0.0;
+                }
+                ix.process_with_scratch(spec, o, scratch)
+                    .expect("the spectrum has the length the plan was made for");
+            },
+        );
+}
+
+/// The FFT `plan` of every length-`n` column of `x` (stored one after the
+/// other), in batches of columns per task with one scratch each.
+fn columns(plan: &Arc<dyn Fft<f64>>, x: &mut [C64], n: usize) {
+    let batch = n * (4096 / n).max(1);
+    x.par_chunks_mut(batch).for_each_init(
+        || vec![C64::default(); plan.get_inplace_scratch_len()],
+        |scratch, cols| plan.process_with_scratch(cols, scratch),
+    );
+}
+
+/// `x` (rows × cols, row-major) transposed into `out` (cols × rows), by
+/// tiles of `TILE` output rows (read `TILE` columns of `x` at a time).
+pub(super) fn transpose_into(x: &[C64], rows: usize, cols: usize, out: &mut [C64]) {
+    const TILE: usize = 16;
+    out.par_chunks_mut(rows * TILE)
+        .enumerate()
+        .for_each(|(t, o)| {
+            let c0 = t * TILE;
+            let width = o.len() / rows;
+            for r in 0..rows {
+                let src = &x[r * cols + c0..r * cols + c0 + width];
+                for (dc, z) in src.iter().enumerate() {
+                    o[dc * rows + r] = *z;
+                }
+            }
+        });
+}
