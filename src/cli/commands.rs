@@ -53,6 +53,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 );
                 match memory_fits(&loaded.setup, &scenario, max_memory)
                     .and_then(|()| step_fits(&loaded.setup, &scenario, strict))
+                    .and_then(|()| set_up(loaded, &scenario))
                 {
                     Ok(()) => ExitCode::SUCCESS,
                     Err(code) => code,
@@ -171,6 +172,31 @@ fn memory_limit(max_memory: Option<u64>) -> (u64, &'static str) {
         Some(kb) => (kb.saturating_mul(1024), "the machine's memory"),
         None => (u64::MAX, "no limit known"),
     }
+}
+
+/// Sets the scenario up as `run` would (every system's `setup`: the fluid
+/// solver's factorisation among them) without stepping it, and prints how
+/// long that took and what the factorisations hold; a set-up error is the
+/// same error (exit 2) that `run` gives.
+fn set_up(loaded: crate::sim::Loaded, file: &Path) -> Result<(), ExitCode> {
+    let t0 = std::time::Instant::now();
+    let sim = Simulation::new(loaded).map_err(|e| {
+        eprintln!("error: {}: {e}", file.display());
+        ExitCode::from(EXIT_BAD_INPUT)
+    })?;
+    println!(
+        "set-up     {:.1} ms (every system's set-up, the fluid solver's factorisation included)",
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    for (name, c) in &sim.res.counters.0 {
+        if let Some(system) = name.strip_suffix(".factor_bytes") {
+            println!(
+                "solver     {system}: Direct, factorisation {}",
+                bytes(c.last as u64)
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Refuses (exit 2) a scenario whose estimated memory is above the limit,
