@@ -72,6 +72,35 @@ impl FluidSolve {
         Ok(())
     }
 
+    /// The bytes a `Direct` factorisation of `setup`'s grid will hold
+    /// (0 without a fluid solve): the transforms' tables, the Schur
+    /// blocks, and for non-periodic ends the embedding's solver and the
+    /// capacitance matrix (rank about 12 N_y).
+    pub fn factor_estimate(setup: &crate::setup::Setup) -> u64 {
+        use crate::fluid::direct::SchurFactor;
+        use crate::fluid::fourier::FourierSaddle;
+        let Some(boundary) = setup.fluid.boundary() else {
+            return 0;
+        };
+        let [cx, cy] = setup.domain.cells;
+        let bytes = match (boundary.periodic(), boundary.periodic_y) {
+            ([true, true], _) => {
+                FourierSaddle::memory_estimate([cx, cy])
+                    + SchurFactor::memory_estimate([cx / 2, cy / 2], [true, true])
+            }
+            ([true, false], _) => SchurFactor::memory_estimate([cx / 2, cy / 2 + 1], [true, false]),
+            (_, false) => {
+                let rank = 12 * (cy + 1) + 16;
+                let embedding = (cx + 3) * (cy + 1) * EMBEDDING_BYTES_PER_NODE;
+                SchurFactor::memory_estimate([cx / 2 + 1, cy / 2 + 1], [true, false])
+                    + embedding
+                    + rank * rank * 8
+            }
+            (_, true) => 0,
+        };
+        bytes as u64
+    }
+
     /// The mesh, once set up.
     pub fn mesh(&self) -> Option<&Mesh> {
         self.solver.as_ref().map(|s| &s.mesh)
@@ -168,6 +197,10 @@ impl FluidSolve {
         }
     }
 }
+
+/// Bytes a grid node of the capacitance solve's periodic embedding costs
+/// (its solver's fields and work arrays, the periodic fast solver).
+const EMBEDDING_BYTES_PER_NODE: usize = 300;
 
 /// The solver parameters both fluid-step systems take.
 pub const SOLVER_PARAMS: [ParamDoc; 4] = [

@@ -191,6 +191,15 @@ pub trait System: Send {
         Access::ALL
     }
 
+    /// The bytes `setup` will allocate beyond the grid, the membranes and
+    /// the particles that [`crate::setup::Setup::memory_estimate`] counts
+    /// (a solver's factorisation), estimated before anything is allocated
+    /// so that a run too large for the machine is refused up front (the
+    /// default: nothing).
+    fn memory_estimate(&self, _setup: &crate::setup::Setup) -> u64 {
+        0
+    }
+
     /// What the system carries from one step to the next beside the world
     /// and the resources (warm starts, histories), for checkpoints. A system
     /// whose `run` depends on anything it kept from earlier steps must save
@@ -359,6 +368,14 @@ impl Pipeline {
             };
         }
         Ok(())
+    }
+
+    /// The systems' [`System::memory_estimate`]s, summed.
+    pub fn memory_estimate(&self, setup: &crate::setup::Setup) -> u64 {
+        self.entries
+            .iter()
+            .map(|e| e.system.memory_estimate(setup))
+            .fold(0, u64::saturating_add)
     }
 
     /// Per-system timing in run order, then the finite check.

@@ -24,6 +24,7 @@ pub use crate::pipeline::{Access, Pipeline, Stage, StepCtx, System};
 pub use crate::query::{cells_mut, followed_x, par_membranes, particles_mut};
 pub use crate::registry::{Configurable, ParamDoc, Registry};
 pub use crate::resources::{Clock, Domain, FluidGrid, Params, Resources, Series};
+pub use crate::setup::Setup;
 pub use crate::sim::Simulation;
 pub use crate::state::State;
 pub use crate::units::Dim;

@@ -195,6 +195,14 @@ impl System for NavierStokesStep {
             | Access::DIAGNOSTICS
     }
 
+    fn memory_estimate(&self, setup: &Setup) -> u64 {
+        if self.solver == Solver::Direct {
+            FluidSolve::factor_estimate(setup)
+        } else {
+            0
+        }
+    }
+
     fn save_state(&self) -> State {
         self.solve.save_state()
     }

@@ -140,6 +140,14 @@ impl System for StokesStep {
             | Access::DIAGNOSTICS
     }
 
+    fn memory_estimate(&self, setup: &Setup) -> u64 {
+        if self.solver == Solver::Direct {
+            FluidSolve::factor_estimate(setup)
+        } else {
+            0
+        }
+    }
+
     fn save_state(&self) -> State {
         let mut s = self.solve.save_state();
         s.put("particles", vec![self.lambda.len() as f64]);

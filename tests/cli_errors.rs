@@ -496,6 +496,22 @@ fn a_run_too_large_for_the_memory_is_refused_before_it_allocates() {
         );
     }
     assert!(!out.join("manifest.json").exists(), "nothing was written");
+    // a Direct factorisation is counted: a tall walled grid whose fields
+    // take 1.8 GiB but whose Schur blocks (65 x-modes of 8193² complex)
+    // take 65 GiB is refused before set-up, and the message says why
+    let tall = dir.join("tall.ron");
+    let text = "Scenario(name: \"tall\", domain: (size: (1.0, 64.0), h: 0.00390625, periodic: (true, false)),
+        fluid: Stokes(viscosity: 1.0, flow: Shear(rate: 1.0)),
+        systems: [StokesStep(solver: SOLVER)], time: (dt: 1e-3, max_steps: 2), outputs: (csv: None))";
+    std::fs::write(&tall, text.replace("SOLVER", "Direct")).unwrap();
+    let r = cellflow(&["check", tall.to_str().unwrap(), "--max-memory", "8G"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("of it a solver's factorisation (solver: Uzawa needs none)"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&r.stdout).contains("memory     about 66.812 GiB"));
     // the estimate is printed by check, and a limit above it passes
     let r = cellflow(&["check", small.to_str().unwrap(), "--max-memory", "1G"]);
     assert_eq!(r.status.code(), Some(0));

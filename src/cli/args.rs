@@ -66,7 +66,9 @@ pub enum Command {
         #[arg(long)]
         strict: bool,
     },
-    /// Validate a scenario and print the resolved setup in SI.
+    /// Validate a scenario, print the resolved setup in SI, and set it up
+    /// (the systems' set-up, a Direct factorisation included) without
+    /// stepping it.
     Check {
         scenario: PathBuf,
         #[arg(long = "set", value_name = "PATH=VALUE")]

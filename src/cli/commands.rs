@@ -48,10 +48,10 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 let (limit, of) = memory_limit(max_memory);
                 println!(
                     "memory     about {} ({} {of})",
-                    bytes(loaded.setup.memory_estimate()),
+                    bytes(need(&loaded)),
                     bytes(limit)
                 );
-                match memory_fits(&loaded.setup, &scenario, max_memory)
+                match memory_fits(&loaded, &scenario, max_memory)
                     .and_then(|()| step_fits(&loaded.setup, &scenario, strict))
                     .and_then(|()| set_up(loaded, &scenario))
                 {
@@ -201,15 +201,38 @@ fn set_up(loaded: crate::sim::Loaded, file: &Path) -> Result<(), ExitCode> {
 
 /// Refuses (exit 2) a scenario whose estimated memory is above the limit,
 /// before anything is allocated.
-fn memory_fits(setup: &Setup, file: &Path, max_memory: Option<u64>) -> Result<(), ExitCode> {
-    let need = setup.memory_estimate();
+/// The run's estimated memory: the grid, membranes, particles and frames
+/// ([`Setup::memory_estimate`]) and what the systems' set-up allocates (a
+/// solver's factorisation).
+fn need(loaded: &crate::sim::Loaded) -> u64 {
+    let setup = &loaded.setup;
+    setup
+        .memory_estimate()
+        .saturating_add(loaded.pipeline.memory_estimate(setup))
+}
+
+fn memory_fits(
+    loaded: &crate::sim::Loaded,
+    file: &Path,
+    max_memory: Option<u64>,
+) -> Result<(), ExitCode> {
+    let (setup, need) = (&loaded.setup, need(loaded));
     let (limit, of) = memory_limit(max_memory);
     if need <= limit {
         return Ok(());
     }
     let n = setup.domain.nodes();
+    let systems = loaded.pipeline.memory_estimate(setup);
+    let factor = if systems > 0 {
+        format!(
+            ", {} of it a solver's factorisation (solver: Uzawa needs none)",
+            bytes(systems)
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "error: {}: the run needs about {} (a grid of {} x {} nodes, {} bodies), above {} ({of}); use a coarser h, a smaller domain or fewer nodes",
+        "error: {}: the run needs about {} (a grid of {} x {} nodes, {} bodies{factor}), above {} ({of}); use a coarser h, a smaller domain or fewer nodes",
         file.display(),
         bytes(need),
         n[0],
@@ -302,7 +325,7 @@ fn run(
                 Ok(l) => l,
                 Err(e) => return bad_input(&e),
             };
-            if let Err(code) = memory_fits(&loaded.setup, &file, max_memory)
+            if let Err(code) = memory_fits(&loaded, &file, max_memory)
                 .and_then(|()| step_fits(&loaded.setup, &file, strict))
             {
                 return code;
@@ -333,7 +356,7 @@ fn run(
             // (a scenario.ron that does not load is the restore's to report)
             let file = dir.join("scenario.ron");
             if let Ok(loaded) = scenario::load(&file, &[], registry)
-                && let Err(code) = memory_fits(&loaded.setup, &file, max_memory)
+                && let Err(code) = memory_fits(&loaded, &file, max_memory)
             {
                 return code;
             }
