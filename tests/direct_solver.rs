@@ -395,3 +395,60 @@ fn a_direct_solver_it_cannot_take_is_a_clear_setup_error() {
         "{e}"
     );
 }
+
+/// `fluid.solver` picks the fluid step's solver: the default system takes
+/// it, an entry in `systems` takes it unless it names its own, and the
+/// positions of that entry's own parameters stay right (an error in them
+/// still points at them).
+#[test]
+fn the_fluid_solver_field_sets_the_fluid_step_solver() {
+    use cellflow::registry::Registry;
+    let scenario = |fluid_solver: &str, systems: &str| {
+        format!(
+            "Scenario(name: \"d\", domain: (size: (4.0, 2.0), h: 0.125, periodic: (true, false)),
+        fluid: Stokes(viscosity: 1.0, flow: Shear(rate: 1.0){fluid_solver}),
+        systems: [{systems}], time: (dt: 1e-3, max_steps: 2), outputs: (csv: None))"
+        )
+    };
+    let pipeline = |text: &str| {
+        let loaded =
+            cellflow::scenario::load_str("d.ron".as_ref(), text, &[], &Registry::builtin())
+                .unwrap();
+        format!("{}", loaded.pipeline)
+    };
+    for (fluid, systems, want) in [
+        (", solver: Direct", "", "solver:Direct"),
+        (
+            ", solver: Direct",
+            "StokesStep(tolerance: 1e-5)",
+            "solver:Direct",
+        ),
+        (
+            ", solver: Direct",
+            "StokesStep(tolerance: 1e-5,)",
+            "solver:Direct",
+        ),
+        (", solver: Direct", "StokesStep()", "solver:Direct"),
+        (
+            ", solver: Direct",
+            "StokesStep(solver: Uzawa)",
+            "solver:Uzawa",
+        ),
+        ("", "", "solver:Uzawa"),
+    ] {
+        let p = pipeline(&scenario(fluid, systems));
+        let line = p.lines().find(|l| l.contains("StokesStep")).unwrap();
+        assert!(
+            line.contains(want),
+            "fluid {fluid:?}, systems {systems:?}: {line}"
+        );
+    }
+    let text = scenario(", solver: Direct", "StokesStep(tolerance: \"x\")");
+    let e = match cellflow::scenario::load_str("d.ron".as_ref(), &text, &[], &Registry::builtin()) {
+        Ok(_) => panic!("loaded"),
+        Err(e) => e.to_string(),
+    };
+    let at = text.find("\"x\"").unwrap();
+    let line = text[..at].lines().count();
+    assert!(e.contains(&format!("d.ron:{line}:")), "{e}");
+}

@@ -91,7 +91,8 @@ pub enum Command {
         /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
         /// compound_vesicle_poiseuille, tank_treading, capillary.
         case: String,
-        /// Output folder [default: out/validate/<case>/, or <case>-quick/ with --quick].
+        /// Output folder [default: out/validate/<case>/, <case>-quick/ with
+        /// --quick, with -uzawa or -direct after it with --solver].
         #[arg(long)]
         out: Option<PathBuf>,
         /// The coarse version (minutes instead of hours).
@@ -106,6 +107,11 @@ pub enum Command {
         /// Worker threads, 1 to 1024 [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
+        /// The fluid solver of every run (Uzawa or Direct, as the
+        /// scenarios' `fluid.solver`) [default: the scenarios' own]; the
+        /// default output folder then ends in -uzawa or -direct.
+        #[arg(long, value_parser = parse_solver)]
+        solver: Option<crate::fluid::Solver>,
     },
     /// Where every run folder below the given folders stands (status, steps,
     /// simulated time against the stop time, wall time, steps/s, the age of
@@ -141,4 +147,13 @@ fn parse_size(text: &str) -> Result<u64, String> {
         return Err(format!("expected a positive size, got `{text}`"));
     }
     Ok((x * scale as f64).min(u64::MAX as f64) as u64)
+}
+
+/// `Uzawa` or `Direct` (any case).
+fn parse_solver(s: &str) -> Result<crate::fluid::Solver, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "uzawa" => Ok(crate::fluid::Solver::Uzawa),
+        "direct" => Ok(crate::fluid::Solver::Direct),
+        _ => Err(format!("expected Uzawa or Direct, got `{s}`")),
+    }
 }

@@ -93,18 +93,18 @@ pub fn main_with(registry: Registry) -> ExitCode {
             quick,
             only,
             threads,
+            solver,
         } => {
             if let Err(code) = set_threads(threads) {
                 return code;
             }
             let out = out.unwrap_or_else(|| {
-                PathBuf::from("out/validate").join(if quick {
-                    format!("{case}-quick")
-                } else {
-                    case.clone()
-                })
+                let quick = if quick { "-quick" } else { "" };
+                let solver = solver.map_or(String::new(), |s| format!("-{s:?}").to_lowercase());
+                PathBuf::from("out/validate").join(format!("{case}{quick}{solver}"))
             });
-            let opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
+            let mut opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
+            opts.solver = solver;
             if let Err(e) = super::validate::check_only(&case, &opts, &registry) {
                 eprintln!("error: validate {case}: {e}");
                 return ExitCode::from(EXIT_BAD_INPUT);

@@ -36,6 +36,7 @@ pub(super) fn resolve_fluid(
             flow,
             left,
             initial,
+            ..
         } => {
             positive(viscosity, loc, fp.clone().key("viscosity"))?;
             let viscosity = u.si(Dim::Viscosity, viscosity);
@@ -51,6 +52,7 @@ pub(super) fn resolve_fluid(
             flow,
             left,
             initial,
+            ..
         } => {
             positive(density, loc, fp.clone().key("density"))?;
             positive(viscosity, loc, fp.clone().key("viscosity"))?;

@@ -6,6 +6,7 @@
 use super::doc::{self, FieldPath, Kind};
 use super::locate::{Locator, root};
 use crate::error::{Location, ScenarioError};
+use crate::fluid::Solver;
 use crate::pipeline::{Pipeline, Stage};
 use crate::registry::Registry;
 use crate::setup::FluidModel;
@@ -13,9 +14,12 @@ use crate::units::Units;
 
 /// The pipeline of a scenario: the defaults (when `use_defaults`), the
 /// `implied` systems, then the file's `systems` (an entry naming a default
-/// replaces it in place), each built from its parameters in `units`.
+/// replaces it in place), each built from its parameters in `units`. The
+/// fluid-step systems (`StokesStep`, `NavierStokesStep`) take `solver`
+/// (the fluid's `solver` field) unless their entry names its own.
 pub(super) fn build_pipeline(
     fluid: &FluidModel,
+    solver: Option<Solver>,
     use_defaults: bool,
     implied: &[&str],
     nan_check: bool,
@@ -68,6 +72,13 @@ pub(super) fn build_pipeline(
             match entries.iter().position(|e| e.0 == name && e.2.is_none()) {
                 Some(k) => entries[k] = entry,
                 None => entries.push(entry),
+            }
+        }
+    }
+    if let Some(solver) = solver {
+        for (name, params, _) in entries.iter_mut() {
+            if FLUID_STEPS.contains(&name.as_str()) {
+                *params = with_solver(params, solver);
             }
         }
     }
@@ -130,4 +141,28 @@ pub(super) fn build_pipeline(
         }
     }
     Ok(pipeline)
+}
+
+/// The systems the fluid's `solver` field is for.
+const FLUID_STEPS: [&str; 2] = ["StokesStep", "NavierStokesStep"];
+
+/// The parameter list `params` (`(...)`) with `solver: <solver>` appended
+/// unless it names a solver already. Appended at the end, so that the
+/// byte offsets of the entry's own parameters (its error positions) stay.
+fn with_solver(params: &str, solver: Solver) -> String {
+    let names_one = params
+        .match_indices("solver")
+        .any(|(k, _)| params[k + 6..].trim_start().starts_with(':'));
+    let body = params.trim_end();
+    match body.strip_suffix(')') {
+        Some(inner) if !names_one => {
+            let sep = if inner.trim_end().ends_with('(') || inner.trim_end().ends_with(',') {
+                ""
+            } else {
+                ", "
+            };
+            format!("{inner}{sep}solver: {solver:?})")
+        }
+        _ => params.to_string(),
+    }
 }

@@ -10,7 +10,7 @@ use super::doc::FieldPath;
 use super::fluid::resolve_fluid;
 use super::locate::{Locator, check, positive, root};
 use super::pipeline::build_pipeline;
-use super::schema::{Every, ScenarioFile, WindowSpec};
+use super::schema::{Every, FluidSpec, ScenarioFile, WindowSpec};
 use crate::components::{CellId, Follow, Material};
 use crate::error::ScenarioError;
 use crate::fluid::Flow;
@@ -33,6 +33,10 @@ pub(super) fn resolve(
     let u = Units::resolve(&f.units)
         .map_err(|(field, msg)| loc.at(&root().key("units").key(field), msg))?;
     let domain = resolve_domain(&f, loc, &u)?;
+    let solver = match &f.fluid {
+        FluidSpec::Stokes { solver, .. } | FluidSpec::NavierStokes { solver, .. } => *solver,
+        FluidSpec::FreeDraining { .. } => None,
+    };
     let fluid = resolve_fluid(f.fluid, &domain, loc, &u)?;
     let materials = resolve_materials(&f, loc, &u)?;
     let bodies = resolve_bodies(&f.bodies, &domain, &materials, loc, &u)?;
@@ -50,6 +54,7 @@ pub(super) fn resolve(
     };
     let pipeline = build_pipeline(
         &fluid,
+        solver,
         f.default_systems,
         implied,
         f.nan_check,

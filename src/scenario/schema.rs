@@ -104,6 +104,10 @@ pub enum FluidSpec {
         left: LeftSpec,
         #[serde(default)]
         initial: InitialSpec,
+        /// The saddle solver of the fluid-step system (`Uzawa`, `Direct`),
+        /// unless its entry in `systems` names its own.
+        #[serde(default)]
+        solver: Option<crate::fluid::Solver>,
     },
     /// Navier–Stokes by the Lie scheme of SPEC §7b: advection (wave-like
     /// equation method), then a quasi-Stokes problem.
@@ -120,6 +124,10 @@ pub enum FluidSpec {
         left: LeftSpec,
         #[serde(default)]
         initial: InitialSpec,
+        /// The saddle solver of the fluid-step system (`Uzawa`, `Direct`),
+        /// unless its entry in `systems` names its own.
+        #[serde(default)]
+        solver: Option<crate::fluid::Solver>,
     },
 }
 

@@ -73,7 +73,7 @@ pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
                     "outputs.png=None".into(),
                     format!("time.max_steps={steps}"),
                 ];
-                let loaded = scenario_text("jeffery_circle", &sets, registry)?;
+                let loaded = scenario_text(opts, "jeffery_circle", &sets, registry)?;
                 let mut sim = Simulation::new(loaded).map_err(|e| e.to_string())?;
                 let t0 = Instant::now();
                 let (mut sum, mut n) = (0.0, 0);

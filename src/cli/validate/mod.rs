@@ -113,6 +113,9 @@ pub struct Options {
     peek: bool,
     /// The run folders the case went through, in order.
     folders: std::cell::RefCell<Vec<String>>,
+    /// The fluid solver every run takes (`--solver`; `fluid.solver`), or
+    /// the scenarios' own.
+    pub solver: Option<crate::fluid::Solver>,
 }
 
 impl Options {
@@ -130,6 +133,7 @@ impl Options {
             interrupt,
             peek: false,
             folders: Default::default(),
+            solver: None,
         }
     }
 
@@ -171,6 +175,7 @@ pub fn check_only(case: &str, opts: &Options, registry: &Registry) -> Result<(),
     }
     let peek = Options {
         peek: true,
+        solver: opts.solver,
         ..Options::new(
             opts.out.clone(),
             opts.quick,
@@ -558,7 +563,17 @@ fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
 }
 
 /// The shipped scenario `name` with overrides `sets`.
-fn scenario_text(name: &str, sets: &[String], registry: &Registry) -> Result<Loaded, String> {
+fn scenario_text(
+    opts: &Options,
+    name: &str,
+    sets: &[String],
+    registry: &Registry,
+) -> Result<Loaded, String> {
+    let mut sets = sets.to_vec();
+    if let Some(solver) = opts.solver {
+        sets.push(format!("fluid.solver={solver:?}"));
+    }
+    let sets = &sets[..];
     let text = SCENARIOS
         .iter()
         .find(|(n, _)| *n == name)
@@ -595,7 +610,7 @@ fn run_folder_to(
     steps: Option<u64>,
     registry: &Registry,
 ) -> Result<Option<Simulation>, String> {
-    let loaded = scenario_text(name, sets, registry)?;
+    let loaded = scenario_text(opts, name, sets, registry)?;
     let want = scenario_hash(&loaded.setup);
     let threads = rayon::current_num_threads();
     let same = std::fs::read(dir.join("scenario.ron"))
