@@ -4,13 +4,16 @@
 //! Proskurowski & Widlund 1976).
 //!
 //! The window W (x ends Dirichlet, or do-nothing on the left) is embedded
-//! in the x-periodic grid E of two more fine columns: W's columns 0..=cx
-//! are E's, E's column cx + 1 is a padding strip, and the coarse columns
-//! are the same (cx/2 + 1 of them). On E's unknowns define T, the window's
-//! operator: the window's momentum and continuity rows on its own
-//! unknowns, identity rows on the others (the Dirichlet end columns and
-//! the padding). T differs from the x-periodic operator K of E only in the
-//! rows near the two ends, so T = K + U Vᵀ with U, V of rank r = O(N_y).
+//! in the x-periodic grid E of `pad` more fine columns (an even number ≥ 2,
+//! chosen so that E's FFT lengths have no prime factor above 13): W's
+//! columns 0..=cx are E's, E's columns cx + 1 … cx + pad − 1 are a padding
+//! strip. On E's unknowns define T, two closed problems side by side: the
+//! window's momentum and continuity rows on its own unknowns, the periodic
+//! rows of the padding strip with the window's end columns as its
+//! Dirichlet walls and its own pressure nodes, and identity rows on the
+//! window's Dirichlet end columns. T differs from the x-periodic operator K
+//! of E only in the rows near the two ends, so T = K + U Vᵀ with U, V of
+//! rank r = O(N_y), whatever the padding's width.
 //! With K⁻¹ exact and cheap (`super::direct`), Woodbury gives
 //!
 //! ```text
@@ -25,10 +28,10 @@
 //! small window of the same height and spacing, where the two ends are far
 //! enough apart to tell apart, and mapped onto the real window by column
 //! offset from each end. K carries the periodic solver's regularisation
-//! c 11ᵀ of the pressure (its constant mode); T carries it too where the
-//! window's pressure has a constant mode (Dirichlet at both ends), so it
-//! cancels, and not where it has none (a do-nothing end), where −c 11ᵀ is
-//! one more (dense) column of U.
+//! c 11ᵀ of the pressure (its constant mode); T carries c 1_W 1_Wᵀ on the
+//! window's pressure where it has a constant mode (Dirichlet at both ends)
+//! and c 1_P 1_Pᵀ on the padding's (always closed); these rank-one terms
+//! are more (dense) columns of U.
 
 use glam::DVec2;
 
@@ -83,14 +86,24 @@ struct Pair {
 }
 
 impl Pair {
-    fn new(window: &Mesh, cx: usize, alpha_h2: f64, nu: f64) -> Self {
+    fn new(window: &Mesh, cx: usize, pad: usize, alpha_h2: f64, nu: f64) -> Self {
         let w = Mesh::new(window.h, [cx, window.cells[1]], window.boundary);
         let periodic = Boundary {
             x: XBoundary::Periodic,
             ..window.boundary
         };
-        let e = Mesh::new(window.h, [cx + 2, window.cells[1]], periodic);
+        let e = Mesh::new(window.h, [cx + pad, window.cells[1]], periodic);
         Pair { w, e, alpha_h2, nu }
+    }
+
+    /// Whether fine column `i` of E is inside the padding strip.
+    fn padding(&self, i: usize) -> bool {
+        i > self.w.cells[0]
+    }
+
+    /// Whether coarse column `i` of E is the padding's.
+    fn padding_coarse(&self, i: usize) -> bool {
+        i > self.w.cells[0] / 2
     }
 
     fn wall(&self, j: usize) -> bool {
@@ -127,8 +140,9 @@ impl Pair {
         (mom, div)
     }
 
-    /// T z without the regularisation: the window's rows on its unknowns,
-    /// identity rows on E's other unknowns.
+    /// T z without the regularisations: the window's rows on its
+    /// unknowns, the padding strip's periodic rows on its own (the window's
+    /// end columns and pressures zero there), identity rows on the rest.
     fn apply_t(&self, z: &Field) -> Field {
         let (w, e) = (&self.w, &self.e);
         let mut uw = vec![DVec2::ZERO; w.len()];
@@ -139,16 +153,45 @@ impl Pair {
                 }
             }
         }
-        let (mom, div) = Self::saddle(w, self.alpha_h2, self.nu, &uw, &z.p);
-        let mut out = Field {
-            u: z.u.clone(),
-            p: div,
+        let pw: Vec<f64> = (0..w.coarse_len())
+            .map(|q| z.p[e.coarse_idx(q % w.coarse[0], q / w.coarse[0])])
+            .collect();
+        let (mom, div) = Self::saddle(w, self.alpha_h2, self.nu, &uw, &pw);
+        // the padding strip: E's operator on the padding's own unknowns
+        let mut zp = Field {
+            u: vec![DVec2::ZERO; e.len()],
+            p: vec![0.0; e.coarse_len()],
         };
+        for j in (0..e.nodes[1]).filter(|&j| !self.wall(j)) {
+            for i in (0..e.nodes[0]).filter(|&i| self.padding(i)) {
+                zp.u[e.idx(i, j)] = z.u[e.idx(i, j)];
+            }
+        }
+        for j in 0..e.coarse[1] {
+            for i in (0..e.coarse[0]).filter(|&i| self.padding_coarse(i)) {
+                zp.p[e.coarse_idx(i, j)] = z.p[e.coarse_idx(i, j)];
+            }
+        }
+        let (pmom, pdiv) = Self::saddle(e, self.alpha_h2, self.nu, &zp.u, &zp.p);
+        let mut out = z.clone();
         for j in 0..e.nodes[1] {
             for i in 0..e.nodes[0] {
+                let k = e.idx(i, j);
                 if self.window_unknown(i, j) {
-                    out.u[e.idx(i, j)] = mom[w.idx(i, j)];
+                    out.u[k] = mom[w.idx(i, j)];
+                } else if self.padding(i) && !self.wall(j) {
+                    out.u[k] = pmom[k];
                 }
+            }
+        }
+        for j in 0..e.coarse[1] {
+            for i in 0..e.coarse[0] {
+                let q = e.coarse_idx(i, j);
+                out.p[q] = if self.padding_coarse(i) {
+                    pdiv[q]
+                } else {
+                    div[w.coarse_idx(i, j)]
+                };
             }
         }
         out
@@ -193,9 +236,9 @@ pub struct Capacitance {
     layout: Layout,
     /// The rows of D = T − K (flat E indices) with their entries.
     rows: Vec<SparseRow>,
-    /// −c where the window's pressure has no constant mode (the dense
-    /// column of U and row of Vᵀ), else None.
-    dense: Option<f64>,
+    /// The rank-one terms γ v vᵀ of D on the pressure (columns of U, rows
+    /// of Vᵀ): γ and the coarse nodes where v is 1 (zero elsewhere).
+    dense: Vec<(f64, Vec<bool>)>,
     /// The LU factors (row-major, unit lower) and pivots of I + Vᵀ K⁻¹ U.
     lu: Vec<f64>,
     pivots: Vec<usize>,
@@ -208,6 +251,7 @@ impl Capacitance {
     /// pressure's constant).
     pub fn new(
         window: &Mesh,
+        pad: usize,
         alpha_h2: f64,
         nu: f64,
         c: f64,
@@ -218,12 +262,23 @@ impl Capacitance {
             return Err("the capacitance solve is for non-periodic x ends between walls".into());
         }
         let small = cx.min(PROBE_CELLS);
-        let probe = Pair::new(window, small, alpha_h2, nu);
-        let big = Pair::new(window, cx, alpha_h2, nu);
+        let probe = Pair::new(window, small, pad, alpha_h2, nu);
+        let big = Pair::new(window, cx, pad, alpha_h2, nu);
         let rows = probe_rows(&probe, &big)?;
         let layout = Layout { fine: big.e.len() };
-        let dense = (!window.boundary.pressure_has_constant_mode()).then_some(-c);
-        let m = rows.len() + usize::from(dense.is_some());
+        // K's c 11ᵀ, T's c 1_W 1_Wᵀ (a closed window) and c 1_P 1_Pᵀ (the padding's)
+        let e = &big.e;
+        let mask = |keep: &dyn Fn(usize) -> bool| -> Vec<bool> {
+            (0..e.coarse_len()).map(|q| keep(q % e.coarse[0])).collect()
+        };
+        let mut dense = vec![(-c, mask(&|_| true))];
+        if window.boundary.pressure_has_constant_mode() {
+            dense.push((c, mask(&|i| !big.padding_coarse(i))));
+        }
+        if (0..e.coarse[0]).any(|i| big.padding_coarse(i)) {
+            dense.push((c, mask(&|i| big.padding_coarse(i))));
+        }
+        let m = rows.len() + dense.len();
         let empty = Field {
             u: vec![DVec2::ZERO; big.e.len()],
             p: vec![0.0; big.e.coarse_len()],
@@ -248,9 +303,9 @@ impl Capacitance {
         Ok(cap)
     }
 
-    /// r (+ 1 with the dense column): the size of the capacitance matrix.
+    /// The size of the capacitance matrix: D's rows and its rank-one terms.
     pub fn rank(&self) -> usize {
-        self.rows.len() + usize::from(self.dense.is_some())
+        self.rows.len() + self.dense.len()
     }
 
     /// Bytes held.
@@ -264,7 +319,11 @@ impl Capacitance {
         if col < self.rows.len() {
             self.layout.add(z, self.rows[col].0, y);
         } else {
-            z.p.iter_mut().for_each(|p| *p += y);
+            let (_, mask) = &self.dense[col - self.rows.len()];
+            z.p.iter_mut()
+                .zip(mask)
+                .filter(|(_, m)| **m)
+                .for_each(|(p, _)| *p += y);
         }
     }
 
@@ -280,8 +339,14 @@ impl Capacitance {
                     .sum()
             })
             .collect();
-        if let Some(c) = self.dense {
-            v.push(c * z.p.iter().sum::<f64>());
+        for (gamma, mask) in &self.dense {
+            let s: f64 =
+                z.p.iter()
+                    .zip(mask)
+                    .filter(|(_, m)| **m)
+                    .map(|(p, _)| p)
+                    .sum();
+            v.push(gamma * s);
         }
         v
     }

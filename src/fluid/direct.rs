@@ -175,6 +175,14 @@ impl SchurFactor {
         self.tau / self.n[0] as f64
     }
 
+    /// x ← Ŝ_K⁻¹ x for the x-wavenumber `k` (walled grids: the blocks).
+    pub fn block_solve(&self, k: usize, x: &mut [C64]) {
+        match &self.kind {
+            Kind::Blocks(factors) => cholesky_solve(&factors[k], self.n[1], x),
+            Kind::Diagonal { .. } => unreachable!("block_solve is for walled grids"),
+        }
+    }
+
     /// Bytes held by the factorisation.
     pub fn memory(&self) -> usize {
         let nk = self.n[0] / 2 + 1;

@@ -10,6 +10,8 @@
 //! - [`direct`]: the pressure Schur complement factorised by Fourier
 //!   transforms (x periodic) and solved without iteration.
 //! - [`fourier`]: the doubly periodic saddle system in one pass of 2D FFTs.
+//! - [`walled`]: the x-periodic saddle system between walls in one pass of
+//!   FFTs in x.
 //! - [`capacitance`]: non-periodic ends as a low-rank change of a periodic
 //!   problem (the capacitance-matrix method).
 //! - [`advection`]: the wave-like equation method for the advection sub-step.
@@ -34,6 +36,7 @@ pub mod fourier;
 pub mod mesh;
 pub mod parallel;
 pub mod uzawa;
+pub mod walled;
 pub mod window;
 
 pub use boundary::{Boundary, Flow, XBoundary};

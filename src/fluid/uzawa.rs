@@ -38,6 +38,7 @@ use super::dlm::{
 use super::elliptic::FastSolver;
 use super::fourier::FourierSaddle;
 use super::mesh::Mesh;
+use super::walled::WalledSaddle;
 
 /// How the saddle system is solved.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -46,8 +47,9 @@ pub enum Solver {
     #[default]
     Uzawa,
     /// The saddle system solved exactly: by Fourier transforms where x is
-    /// periodic (`super::fourier` for the doubly periodic box, the
-    /// factorised Schur complement of `super::direct` between walls), by
+    /// periodic (`super::fourier` for the doubly periodic box,
+    /// `super::walled` with the Schur blocks of `super::direct` between
+    /// walls), by
     /// the capacitance correction of a periodic embedding for non-periodic
     /// ends between walls (`super::capacitance`). With rigid bodies (x
     /// periodic), the one-shot CG with the exact pressure block as its
@@ -135,6 +137,8 @@ pub struct StokesSolver {
     /// Doubly periodic: the whole saddle system in one pass of 2D FFTs
     /// (`Direct` without bodies).
     fourier: Option<FourierSaddle>,
+    /// x periodic between walls: the saddle system in one pass of FFTs in x.
+    walled: Option<WalledSaddle>,
     /// Non-periodic ends: the periodic embedding and its capacitance
     /// system (`Direct` without bodies).
     ends: Option<Box<EndSolve>>,
@@ -198,6 +202,7 @@ impl StokesSolver {
             green_cache: Vec::new(),
             direct: None,
             fourier: None,
+            walled: None,
             ends: None,
             mesh,
         }
@@ -231,6 +236,11 @@ impl StokesSolver {
             mesh.divergence(ubar, out, fine);
         })?;
         self.direct = Some(factor);
+        if mesh.periodic() == [true, false] {
+            let (h, alpha, nu) = (mesh.h, self.alpha, self.nu);
+            self.walled =
+                Some(WalledSaddle::new(mesh, alpha * h * h, nu).map_err(FactorError::Probe)?);
+        }
         if mesh.periodic() == [true, true] {
             let (h, alpha, nu) = (mesh.h, self.alpha, self.nu);
             self.fourier = Some(
@@ -249,9 +259,10 @@ impl StokesSolver {
             return Err(FactorError::NotPeriodic);
         }
         let (h, alpha, nu) = (mesh.h, self.alpha, self.nu);
+        let pad = padding(mesh.cells[0]);
         let embedding = Mesh::new(
             h,
-            [mesh.cells[0] + 2, mesh.cells[1]],
+            [mesh.cells[0] + pad, mesh.cells[1]],
             Boundary {
                 x: XBoundary::Periodic,
                 ..mesh.boundary
@@ -263,7 +274,7 @@ impl StokesSolver {
             .direct
             .as_ref()
             .map_or(0.0, SchurFactor::regularisation);
-        let capacitance = Capacitance::new(mesh, alpha * h * h, nu, c, |z| {
+        let capacitance = Capacitance::new(mesh, pad, alpha * h * h, nu, c, |z| {
             periodic.apply_inverse(&mut z.u, &mut z.p)
         })
         .map_err(FactorError::Probe)?;
@@ -282,6 +293,10 @@ impl StokesSolver {
     /// [`SchurFactor::regularisation`]), with u zero on the walls.
     pub fn apply_inverse(&mut self, u: &mut [DVec2], p: &mut [f64]) {
         let factor = self.direct.as_mut().expect("factorised");
+        if let Some(walled) = self.walled.as_mut() {
+            walled.solve(factor, u, p);
+            return;
+        }
         let mesh = &self.mesh;
         self.rhs.copy_from_slice(u);
         u.iter_mut().for_each(|v| *v = DVec2::ZERO);
@@ -300,22 +315,50 @@ impl StokesSolver {
         solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
     }
 
-    /// The exact solve of a window with non-periodic ends: the right-hand
-    /// side (the lifted F on the unknowns, −B g of the Dirichlet values g)
-    /// embedded, solved periodically and corrected by the capacitance
-    /// system.
-    fn solve_ends(&mut self, u: &mut [DVec2], p: &mut [f64]) {
+    /// The exact solve x periodic between walls: the lifted F on the rows
+    /// between the walls (the walls keep their Dirichlet values), −B g of
+    /// the Dirichlet values g, one pass of [`WalledSaddle`].
+    fn solve_walled(&mut self, u: &mut [DVec2], p: &mut [f64]) {
+        self.dirichlet_divergence(u, p);
         let mesh = &self.mesh;
-        let ends = self.ends.as_mut().expect("factorised");
-        for (k, g) in self.ubar.iter_mut().enumerate() {
+        for (k, (v, f)) in u.iter_mut().zip(&self.rhs).enumerate() {
+            if !mesh.is_dirichlet(k % mesh.nodes[0], k / mesh.nodes[0]) {
+                *v = *f;
+            }
+        }
+        let factor = self.direct.as_ref().expect("factorised");
+        self.walled
+            .as_mut()
+            .expect("factorised")
+            .solve(factor, u, p);
+    }
+
+    /// `g` = −B of the Dirichlet values of `u` (zero elsewhere): the
+    /// continuity equation's right-hand side for the unknowns.
+    fn dirichlet_divergence(&mut self, u: &[DVec2], g: &mut [f64]) {
+        let mesh = &self.mesh;
+        for (k, b) in self.ubar.iter_mut().enumerate() {
             let (i, j) = (k % mesh.nodes[0], k / mesh.nodes[0]);
-            *g = if mesh.is_dirichlet(i, j) {
+            *b = if mesh.is_dirichlet(i, j) {
                 u[k]
             } else {
                 DVec2::ZERO
             };
         }
-        mesh.divergence(&self.ubar, &mut self.r, &mut self.fine);
+        mesh.divergence(&self.ubar, g, &mut self.fine);
+        g.iter_mut().for_each(|x| *x = -*x);
+    }
+
+    /// The exact solve of a window with non-periodic ends: the right-hand
+    /// side (the lifted F on the unknowns, −B g of the Dirichlet values g)
+    /// embedded, solved periodically and corrected by the capacitance
+    /// system.
+    fn solve_ends(&mut self, u: &mut [DVec2], p: &mut [f64]) {
+        let mut g = std::mem::take(&mut self.r);
+        self.dirichlet_divergence(u, &mut g);
+        self.r = g;
+        let mesh = &self.mesh;
+        let ends = self.ends.as_mut().expect("factorised");
         let e = ends.periodic.mesh.clone();
         ends.z.u.clear();
         ends.z.u.resize(e.len(), DVec2::ZERO);
@@ -327,7 +370,11 @@ impl StokesSolver {
             }
         }
         ends.z.p.clear();
-        ends.z.p.extend(self.r.iter().map(|d| -d));
+        ends.z.p.resize(e.coarse_len(), 0.0);
+        for (q, g) in self.r.iter().enumerate() {
+            let (i, j) = (q % mesh.coarse[0], q / mesh.coarse[0]);
+            ends.z.p[e.coarse_idx(i, j)] = *g;
+        }
         let EndSolve {
             periodic,
             capacitance,
@@ -343,7 +390,10 @@ impl StokesSolver {
                 }
             }
         }
-        p.copy_from_slice(&z.p);
+        for (q, v) in p.iter_mut().enumerate() {
+            let (i, j) = (q % mesh.coarse[0], q / mesh.coarse[0]);
+            *v = z.p[e.coarse_idx(i, j)];
+        }
     }
 
     /// The bytes the `Direct` factorisation holds (0 before [`Self::factorise`]).
@@ -353,6 +403,7 @@ impl StokesSolver {
             .map_or(0, |e| e.periodic.factor_memory() + e.capacitance.memory())
             + self.direct.as_ref().map_or(0, SchurFactor::memory)
             + self.fourier.as_ref().map_or(0, FourierSaddle::memory)
+            + self.walled.as_ref().map_or(0, WalledSaddle::memory)
     }
 
     pub fn alpha(&self) -> f64 {
@@ -463,6 +514,13 @@ impl StokesSolver {
         self.assemble_rhs(u, f);
         if let Some(fourier) = self.fourier.as_mut() {
             fourier.solve(&self.rhs, u, p);
+            return self.direct_report(u, settings);
+        }
+        if self.walled.is_some() {
+            self.solve_walled(u, p);
+            if self.mesh.boundary.pressure_has_constant_mode() {
+                self.fix_gauge(p);
+            }
             return self.direct_report(u, settings);
         }
         if self.ends.is_some() {
@@ -855,6 +913,26 @@ impl StokesSolver {
             }
         }
     }
+}
+
+/// The padding of a window of `cx` cells in its periodic embedding: the
+/// smallest even number ≥ 2 that leaves the embedding's coarse FFT length
+/// (cx + pad)/2 without a prime factor above 13 (rustfft's fast kernels;
+/// a larger one falls back to Bluestein's algorithm, several times slower:
+/// 640 + 2 columns = 2 · 3 · 107).
+fn padding(cx: usize) -> usize {
+    let smooth = |mut n: usize| {
+        for p in [2, 3, 5, 7, 11, 13] {
+            while n.is_multiple_of(p) {
+                n /= p;
+            }
+        }
+        n == 1
+    };
+    (1..)
+        .map(|k| 2 * k)
+        .find(|pad| smooth((cx + pad) / 2))
+        .unwrap_or(2)
 }
 
 /// The rms rigid-motion defect of the bodies' blocks relative to `speed`.

@@ -18,8 +18,7 @@ use crate::units::Units;
 /// fluid-step systems (`StokesStep`, `NavierStokesStep`) take `solver`
 /// (the fluid's `solver` field) unless their entry names its own.
 pub(super) fn build_pipeline(
-    fluid: &FluidModel,
-    solver: Option<Solver>,
+    (fluid, solver): (&FluidModel, Option<Solver>),
     use_defaults: bool,
     implied: &[&str],
     nan_check: bool,

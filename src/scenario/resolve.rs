@@ -53,8 +53,7 @@ pub(super) fn resolve(
         &[]
     };
     let pipeline = build_pipeline(
-        &fluid,
-        solver,
+        (&fluid, solver),
         f.default_systems,
         implied,
         f.nan_check,

@@ -1,0 +1,390 @@
+//! The x-periodic saddle system between walls in one pass of Fourier
+//! transforms in x (SPEC Appendix B.1): the walled counterpart of
+//! `super::fourier`, and the periodic solve inside `super::capacitance`.
+//!
+//! A real FFT of each fine row makes H = αM + νA tridiagonal in y per fine
+//! x-wavenumber k (T(k): αh² + ν(4 − 2cos θ) on the diagonal, −ν beside
+//! it, over the rows between the walls), and B couples each coarse
+//! wavenumber K to its two aliases k = K and K + N₀/2. With unnormalised
+//! transforms, per K:
+//!
+//! ```text
+//! T(k) û_k − Ĝ(k) p̂ = F̂_k,   ½ Σ_k B̂(k) û_k = ĝ
+//! ⇒ Ŝ_K p̂ = ĝ − ½ Σ_k B̂(k) T(k)⁻¹ F̂_k,   û_k = T(k)⁻¹ (F̂_k + Ĝ(k) p̂),
+//! ```
+//!
+//! with Ŝ_K the factorised Schur block of `super::direct` (the same S, so
+//! the same regularisation of its constant mode at K = 0), B̂(k) banded in
+//! y: row J couples fine rows 2J − 2 … 2J + 2 through the x-symbol
+//! b(k; m_y) = Σ_{m_x} β(m_x, m_y) e^{iθ m_x} of B's stencil at that row
+//! (one stencil at each wall, one inside), and Ĝ(k) = s B̂(k)ᴴ (the FE
+//! gradient is s times the divergence's transpose, checked when the
+//! stencils are probed from the mesh's own operators). A solve is one
+//! forward and one inverse real FFT per row of each component, four
+//! tridiagonal solves and one block solve per K: about one fast velocity
+//! solve, against two for the two-solve route it replaces.
+//!
+//! Modes are independent and each is computed by one task: the same bits
+//! for any thread count.
+
+use std::sync::Arc;
+
+use glam::DVec2;
+use rayon::prelude::*;
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+
+use super::boundary::{Boundary, XBoundary};
+use super::direct::SchurFactor;
+use super::fourier::transpose_into;
+use super::mesh::Mesh;
+
+type C64 = Complex<f64>;
+
+/// One coarse mode solved: p̂ over the coarse rows, and û over the rows
+/// between the walls per alias (K, K + N₀/2) and component.
+type Mode = (Vec<C64>, [[Vec<C64>; 2]; 2]);
+
+/// B's stencil at one kind of coarse row: β[c][m_y + 2][m_x + 2].
+type Stencil = [[[f64; 5]; 5]; 2];
+
+/// The stencils of B at the bottom wall row, inside and at the top wall
+/// row, probed on a small mesh of the same spacing, and s of G = s Bᵀ.
+fn probe(h: f64, boundary: Boundary) -> Result<([Stencil; 3], f64), String> {
+    let mesh = Mesh::new(h, [8, 8], boundary);
+    let at = |o: i64| o.rem_euclid(8) as usize;
+    let mut fine = Vec::new();
+    let mut u = vec![DVec2::ZERO; mesh.len()];
+    let mut div = vec![0.0; mesh.coarse_len()];
+    let mut out = [[[[0.0; 5]; 5]; 2]; 3];
+    let (mut gb, mut bb) = (0.0, 0.0);
+    let mut pairs = Vec::new();
+    for (t, jc) in [0_i64, 2, 4].into_iter().enumerate() {
+        let mut q = vec![0.0; mesh.coarse_len()];
+        q[mesh.coarse_idx(0, jc as usize)] = 1.0;
+        let mut grad = vec![DVec2::ZERO; mesh.len()];
+        mesh.gradient(&q, &mut grad, &mut fine);
+        for my in -2..=2_i64 {
+            let j = 2 * jc + my;
+            if !(1..=7).contains(&j) {
+                continue; // a wall row (Dirichlet) or outside
+            }
+            for mx in -2..=2_i64 {
+                let k = mesh.idx(at(mx), j as usize);
+                for c in 0..2 {
+                    u[k] = if c == 0 { DVec2::X } else { DVec2::Y };
+                    mesh.divergence(&u, &mut div, &mut fine);
+                    u[k] = DVec2::ZERO;
+                    let b = div[mesh.coarse_idx(0, jc as usize)];
+                    let g = if c == 0 { grad[k].x } else { grad[k].y };
+                    out[t][c][(my + 2) as usize][(mx + 2) as usize] = b;
+                    gb += g * b;
+                    bb += b * b;
+                    pairs.push((g, b));
+                }
+            }
+        }
+    }
+    let s = gb / bb;
+    let big = pairs.iter().fold(0.0_f64, |m, (_, b)| m.max(b.abs()));
+    if pairs
+        .iter()
+        .any(|(g, b)| (g - s * b).abs() > 1e-12 * big * s.abs())
+    {
+        return Err("the mesh's gradient is not its divergence's transpose".into());
+    }
+    Ok((out, s))
+}
+
+/// The factorised walled x-periodic saddle system of one (α, ν) and grid.
+pub struct WalledSaddle {
+    /// Fine columns (periodic) and cells in y.
+    n0: usize,
+    cy: usize,
+    /// Per stored fine mode k_x ∈ 0..=N₀/2, per row kind, per component,
+    /// per m_y + 2: b(k; m_y).
+    symbols: Vec<[[[C64; 5]; 2]; 3]>,
+    /// Per stored fine mode, per row: the Thomas factors of T(k) (the
+    /// multiplier c′ᵢ and 1/βᵢ of its constant tridiagonal (d_k, −ν)).
+    thomas: Vec<Vec<(f64, f64)>>,
+    nu: f64,
+    s: f64,
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+    coarse_inverse: Arc<dyn ComplexToReal<f64>>,
+    coarse_forward: Arc<dyn RealToComplex<f64>>,
+    /// Scratch: the components' spectra by mode (k_x-major over rows
+    /// 1..cy−1), rows, the coarse spectra.
+    spec: [Vec<C64>; 2],
+    rows: Vec<C64>,
+    coarse: Vec<C64>,
+    real: Vec<f64>,
+}
+
+impl WalledSaddle {
+    /// The walled x-periodic saddle system of `mesh` for H = αM + νA
+    /// (`alpha_h2` = αh²).
+    pub fn new(mesh: &Mesh, alpha_h2: f64, nu: f64) -> Result<Self, String> {
+        if mesh.boundary.x != XBoundary::Periodic || mesh.boundary.periodic_y {
+            return Err("the walled Fourier solve is for x periodic between walls".into());
+        }
+        let (stencils, s) = probe(mesh.h, mesh.boundary)?;
+        let [n0, cy] = mesh.cells;
+        let nk = n0 / 2 + 1;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let symbols = (0..nk)
+            .map(|kx| {
+                let e: Vec<C64> = (-2..=2_i64)
+                    .map(|m| {
+                        let t = two_pi * kx as f64 * m as f64 / n0 as f64;
+                        C64::new(t.cos(), t.sin())
+                    })
+                    .collect();
+                let mut out = [[[C64::default(); 5]; 2]; 3];
+                for (t, st) in stencils.iter().enumerate() {
+                    for c in 0..2 {
+                        for my in 0..5 {
+                            out[t][c][my] = st[c][my]
+                                .iter()
+                                .zip(&e)
+                                .fold(C64::default(), |a, (w, z)| a + z * *w);
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        let thomas = (0..nk)
+            .map(|kx| {
+                let d = alpha_h2 + nu * (4.0 - 2.0 * (two_pi * kx as f64 / n0 as f64).cos());
+                let mut beta = d;
+                let mut f = vec![(0.0, 1.0 / d)];
+                for _ in 1..cy - 1 {
+                    let c = -nu / beta;
+                    beta = d + nu * c;
+                    f.push((c, 1.0 / beta));
+                }
+                f
+            })
+            .collect();
+        let mut planner = RealFftPlanner::<f64>::new();
+        Ok(WalledSaddle {
+            n0,
+            cy,
+            symbols,
+            thomas,
+            nu,
+            s,
+            forward: planner.plan_fft_forward(n0),
+            inverse: planner.plan_fft_inverse(n0),
+            coarse_inverse: planner.plan_fft_inverse(n0 / 2),
+            coarse_forward: planner.plan_fft_forward(n0 / 2),
+            spec: [Vec::new(), Vec::new()],
+            rows: Vec::new(),
+            coarse: Vec::new(),
+            real: Vec::new(),
+        })
+    }
+
+    /// Bytes held (tables and scratch).
+    pub fn memory(&self) -> usize {
+        let nk = self.n0 / 2 + 1;
+        nk * (30 * 16 + 8) + 3 * nk * (self.cy + 1) * 16 + self.n0 * (self.cy + 1) * 8
+    }
+
+    /// K̃⁻¹ in place with the Schur blocks `schur` of the same mesh: on
+    /// entry `u` holds F on the rows between the walls (its wall rows are
+    /// left as they are) and `p` holds g; on exit the solution of
+    /// H u − G p = F, B u + c 11ᵀ p = g (c the factor's regularisation).
+    pub fn solve(&mut self, schur: &SchurFactor, u: &mut [DVec2], p: &mut [f64]) {
+        let (n0, cy) = (self.n0, self.cy);
+        let (nk, rows) = (n0 / 2 + 1, cy - 1);
+        let nodes0 = n0;
+        // the components' spectra, by mode over the rows 1..cy−1
+        for c in 0..2 {
+            self.real.clear();
+            self.real.extend(
+                u[nodes0..nodes0 * cy]
+                    .iter()
+                    .map(|v| if c == 0 { v.x } else { v.y }),
+            );
+            forward_rows(&self.forward, &self.real, n0, &mut self.rows);
+            let mut spec = std::mem::take(&mut self.spec[c]);
+            spec.resize(nk * rows, C64::default());
+            transpose_into(&self.rows, rows, nk, &mut spec);
+            self.spec[c] = spec;
+        }
+        let (nc0, nc1) = (n0 / 2, cy / 2 + 1);
+        let nkc = nc0 / 2 + 1;
+        forward_rows(&self.coarse_forward, p, nc0, &mut self.rows);
+        self.coarse.resize(nkc * nc1, C64::default());
+        transpose_into(&self.rows, nc1, nkc, &mut self.coarse);
+        // each coarse mode: its pressure and its two aliases' velocities
+        let this = &*self;
+        let solved: Vec<Mode> = (0..nkc)
+            .into_par_iter()
+            .map(|k| this.mode(schur, k))
+            .collect();
+        for (k, (pk, [a0, a1])) in solved.into_iter().enumerate() {
+            self.coarse[k * nc1..(k + 1) * nc1].copy_from_slice(&pk);
+            let k1 = nc0 - k;
+            for c in 0..2 {
+                let spec = &mut self.spec[c];
+                spec[k * rows..(k + 1) * rows].copy_from_slice(&a0[c]);
+                if k1 != k {
+                    for (o, v) in spec[k1 * rows..(k1 + 1) * rows].iter_mut().zip(&a1[c]) {
+                        *o = v.conj();
+                    }
+                }
+            }
+        }
+        // back to the grid
+        for c in 0..2 {
+            let spec = std::mem::take(&mut self.spec[c]);
+            self.rows.resize(nk * rows, C64::default());
+            transpose_into(&spec, nk, rows, &mut self.rows);
+            self.spec[c] = spec;
+            inverse_rows(&self.inverse, &mut self.rows, n0, &mut self.real);
+            let scale = 1.0 / n0 as f64;
+            u[nodes0..nodes0 * cy]
+                .par_iter_mut()
+                .zip(&self.real)
+                .for_each(|(v, x)| {
+                    if c == 0 {
+                        v.x = x * scale;
+                    } else {
+                        v.y = x * scale;
+                    }
+                });
+        }
+        self.rows.resize(nkc * nc1, C64::default());
+        transpose_into(&self.coarse, nkc, nc1, &mut self.rows);
+        inverse_rows(&self.coarse_inverse, &mut self.rows, nc0, &mut self.real);
+        let scale = 1.0 / nc0 as f64;
+        p.iter_mut()
+            .zip(&self.real)
+            .for_each(|(q, x)| *q = x * scale);
+    }
+
+    /// Coarse mode `k`: p̂ and (alias K, alias K + N₀/2) × component û.
+    fn mode(&self, schur: &SchurFactor, k: usize) -> Mode {
+        let (n0, cy) = (self.n0, self.cy);
+        let rows = cy - 1;
+        let nc1 = cy / 2 + 1;
+        // the aliases: stored mode and whether it is conjugated
+        let aliases = [(k, false), (n0 / 2 - k, true)];
+        let fetch = |c: usize, (kx, conj): (usize, bool)| -> Vec<C64> {
+            let s = &self.spec[c][kx * rows..(kx + 1) * rows];
+            if conj {
+                s.iter().map(|z| z.conj()).collect()
+            } else {
+                s.to_vec()
+            }
+        };
+        let symbol = |kind: usize, c: usize, my: usize, (kx, conj): (usize, bool)| {
+            let b = self.symbols[kx][kind][c][my];
+            if conj { b.conj() } else { b }
+        };
+        let kind = |j: usize| {
+            if j == 0 {
+                0
+            } else if j == nc1 - 1 {
+                2
+            } else {
+                1
+            }
+        };
+        let mut w = [[Vec::new(), Vec::new()], [Vec::new(), Vec::new()]];
+        for (a, &al) in aliases.iter().enumerate() {
+            for c in 0..2 {
+                let mut f = fetch(c, al);
+                self.thomas(al.0, &mut f);
+                w[a][c] = f;
+            }
+        }
+        // r = ĝ − ½ Σ B̂ w
+        let mut r: Vec<C64> = self.coarse[k * nc1..(k + 1) * nc1].to_vec();
+        for (jc, rj) in r.iter_mut().enumerate() {
+            for (a, &al) in aliases.iter().enumerate() {
+                for c in 0..2 {
+                    for my in 0..5 {
+                        let j = 2 * jc as i64 + my as i64 - 2;
+                        if (1..cy as i64).contains(&j) {
+                            *rj -= symbol(kind(jc), c, my, al) * w[a][c][(j - 1) as usize] * 0.5;
+                        }
+                    }
+                }
+            }
+        }
+        schur.block_solve(k, &mut r);
+        // û = w + T⁻¹ Ĝ p̂, Ĝ = s B̂ᴴ
+        for (a, &al) in aliases.iter().enumerate() {
+            for c in 0..2 {
+                let mut gp = vec![C64::default(); rows];
+                for (jc, pj) in r.iter().enumerate() {
+                    for my in 0..5 {
+                        let j = 2 * jc as i64 + my as i64 - 2;
+                        if (1..cy as i64).contains(&j) {
+                            gp[(j - 1) as usize] +=
+                                symbol(kind(jc), c, my, al).conj() * *pj * self.s;
+                        }
+                    }
+                }
+                self.thomas(al.0, &mut gp);
+                for (x, g) in w[a][c].iter_mut().zip(&gp) {
+                    *x += *g;
+                }
+            }
+        }
+        (r, w)
+    }
+
+    /// x ← T(k)⁻¹ x by its Thomas factors (T: the constant tridiagonal
+    /// (d_k, −ν) over the rows between the walls).
+    fn thomas(&self, kx: usize, x: &mut [C64]) {
+        let f = &self.thomas[kx];
+        let off = -self.nu;
+        x[0] *= f[0].1;
+        for i in 1..x.len() {
+            let prev = x[i - 1];
+            x[i] = (x[i] - prev * off) * f[i].1;
+        }
+        for i in (0..x.len() - 1).rev() {
+            let next = x[i + 1];
+            x[i] -= next * f[i + 1].0;
+        }
+    }
+}
+
+/// The real DFT of each length-`n` row of `x` into `out` (rows × (n/2 + 1)).
+fn forward_rows(f: &Arc<dyn RealToComplex<f64>>, x: &[f64], n: usize, out: &mut Vec<C64>) {
+    let nk = n / 2 + 1;
+    out.resize(x.len() / n * nk, C64::default());
+    out.par_chunks_mut(nk).zip(x.par_chunks(n)).for_each_init(
+        || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
+        |(row, scratch), (spec, x)| {
+            row.copy_from_slice(x);
+            f.process_with_scratch(row, spec, scratch)
+                .expect("the row has the length the plan was made for");
+        },
+    );
+}
+
+/// The inverse of [`forward_rows`] (unnormalised), `spec` destroyed.
+fn inverse_rows(f: &Arc<dyn ComplexToReal<f64>>, spec: &mut [C64], n: usize, out: &mut Vec<f64>) {
+    let nk = n / 2 + 1;
+    out.resize(spec.len() / nk * n, 0.0);
+    out.par_chunks_mut(n)
+        .zip(spec.par_chunks_mut(nk))
+        .for_each_init(
+            || vec![C64::default(); f.get_scratch_len()],
+            |scratch, (o, s)| {
+                s[0].im = 0.0;
+                if n.is_multiple_of(2) {
+                    s[nk - 1].im = 0.0;
+                }
+                f.process_with_scratch(s, o, scratch)
+                    .expect("the spectrum has the length the plan was made for");
+            },
+        );
+}
