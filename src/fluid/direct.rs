@@ -37,7 +37,7 @@ use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
-use super::fourier::transpose_into;
+use super::fourier::{forward_rows, inverse_rows, transpose_into};
 
 type C64 = Complex<f64>;
 
@@ -77,9 +77,10 @@ pub struct SchurFactor {
     kind: Kind,
     /// τ of the K = 0 block's τ11ᵀ (0 with y periodic).
     tau: f64,
-    /// r̂ by row (J, K), then by mode (K, J): scratch of a solve.
+    /// r̂ by row (J, K), then by mode (K, J), and p: scratch of a solve.
     rows: Vec<C64>,
     modes: Vec<C64>,
+    real: Vec<f64>,
 }
 
 enum Kind {
@@ -122,7 +123,7 @@ impl SchurFactor {
             let mut c = Vec::new();
             let (f, i) = (&forward, &mut FftPlanner::<f64>::new());
             let (yf, yi) = (i.plan_fft_forward(n1), i.plan_fft_inverse(n1));
-            rows_forward(f, &column, n, &mut c);
+            forward_rows(f, &column, n[0], &mut c);
             let mut m = transpose(&c, n1, nk);
             m.chunks_mut(n1).for_each(|col| yf.process(col));
             let mut eigen: Vec<f64> = m.iter().map(|z| z.re).collect();
@@ -140,7 +141,7 @@ impl SchurFactor {
                 w.iter_mut().for_each(|x| *x = 0.0);
                 w[jc * n0] = 1.0;
                 apply(&w, &mut column);
-                rows_forward(&forward, &column, n, &mut c);
+                forward_rows(&forward, &column, n[0], &mut c);
                 for (k, b) in blocks.iter_mut().enumerate() {
                     for jr in 0..n1 {
                         b[jr * n1 + jc] = c[jr * nk + k];
@@ -164,6 +165,7 @@ impl SchurFactor {
             tau,
             rows: Vec::new(),
             modes: Vec::new(),
+            real: Vec::new(),
         })
     }
 
@@ -211,7 +213,7 @@ impl SchurFactor {
     pub fn solve(&mut self, r: &[f64], p: &mut [f64]) {
         let [n0, n1] = self.n;
         let nk = n0 / 2 + 1;
-        rows_forward(&self.forward, r, self.n, &mut self.rows);
+        forward_rows(&self.forward, r, n0, &mut self.rows);
         self.modes.resize(nk * n1, C64::default());
         transpose_into(&self.rows, n1, nk, &mut self.modes);
         match &self.kind {
@@ -244,44 +246,12 @@ impl SchurFactor {
             }
         }
         transpose_into(&self.modes, nk, n1, &mut self.rows);
-        let inverse = &self.inverse;
+        let mut out = std::mem::take(&mut self.real);
+        inverse_rows(&self.inverse, &mut self.rows, n0, &mut out);
         let scale = 1.0 / n0 as f64;
-        p.par_chunks_mut(n0)
-            .zip(self.rows.par_chunks_mut(nk))
-            .for_each_init(
-                || vec![C64::default(); inverse.get_scratch_len()],
-                |scratch, (out, spec)| {
-                    // a real field's K = 0 and Nyquist coefficients are real
-                    spec[0].im = 0.0;
-                    if n0 % 2 == 0 {
-                        spec[nk - 1].im = 0.0;
-                    }
-                    inverse
-                        .process_with_scratch(spec, out, scratch)
-                        .expect("the spectrum has the length the plan was made for");
-                    out.iter_mut().for_each(|x| *x *= scale);
-                },
-            );
+        p.par_iter_mut().zip(&out).for_each(|(q, x)| *q = x * scale);
+        self.real = out;
     }
-}
-
-/// The real DFT over I of each coarse row J of `x`, into `out` by (J, K).
-fn rows_forward(
-    f: &Arc<dyn RealToComplex<f64>>,
-    x: &[f64],
-    [n0, n1]: [usize; 2],
-    out: &mut Vec<C64>,
-) {
-    let nk = n0 / 2 + 1;
-    out.resize(nk * n1, C64::default());
-    out.par_chunks_mut(nk).zip(x.par_chunks(n0)).for_each_init(
-        || (vec![0.0; n0], vec![C64::default(); f.get_scratch_len()]),
-        |(row, scratch), (spec, x)| {
-            row.copy_from_slice(x);
-            f.process_with_scratch(row, spec, scratch)
-                .expect("the row has the length the plan was made for");
-        },
-    );
 }
 
 /// `x` (rows × cols, row-major) transposed.

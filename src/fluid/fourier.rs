@@ -364,16 +364,7 @@ fn forward_2d(
     out: &mut Vec<C64>,
 ) {
     let nk = n0 / 2 + 1;
-    let f = &plans.fine_x.0;
-    rows.resize(nk * n1, C64::default());
-    rows.par_chunks_mut(nk).zip(x.par_chunks(n0)).for_each_init(
-        || (vec![0.0; n0], vec![C64::default(); f.get_scratch_len()]),
-        |(row, scratch), (spec, x)| {
-            row.copy_from_slice(x);
-            f.process_with_scratch(row, spec, scratch)
-                .expect("the row has the length the plan was made for");
-        },
-    );
+    forward_rows(&plans.fine_x.0, x, n0, rows);
     out.resize(nk * n1, C64::default());
     transpose_into(rows, n1, nk, out);
     columns(&plans.fine_y.0, out, n1);
@@ -392,21 +383,7 @@ fn inverse_2d(
     columns(iy, spec, n1);
     rows.resize(nk * n1, C64::default());
     transpose_into(spec, nk, n1, rows);
-    out.resize(n0 * n1, 0.0);
-    out.par_chunks_mut(n0)
-        .zip(rows.par_chunks_mut(nk))
-        .for_each_init(
-            || vec![C64::default(); ix.get_scratch_len()],
-            |scratch, (o, spec)| {
-                // a real field's k_x = 0 and Nyquist coefficients are real
-                spec[0].im = 0.0;
-                if n0 % 2 == 0 {
-                    spec[nk - 1].im = 0.0;
-                }
-                ix.process_with_scratch(spec, o, scratch)
-                    .expect("the spectrum has the length the plan was made for");
-            },
-        );
+    inverse_rows(ix, rows, n0, out);
 }
 
 /// The FFT `plan` of every length-`n` column of `x` (stored one after the
@@ -435,4 +412,48 @@ pub(super) fn transpose_into(x: &[C64], rows: usize, cols: usize, out: &mut [C64
                 }
             }
         });
+}
+
+/// The real DFT of each length-`n` row of `x` into `out` (rows × (n/2 + 1)).
+pub(super) fn forward_rows(
+    f: &Arc<dyn RealToComplex<f64>>,
+    x: &[f64],
+    n: usize,
+    out: &mut Vec<C64>,
+) {
+    let nk = n / 2 + 1;
+    out.resize(x.len() / n * nk, C64::default());
+    out.par_chunks_mut(nk).zip(x.par_chunks(n)).for_each_init(
+        || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
+        |(row, scratch), (spec, x)| {
+            row.copy_from_slice(x);
+            f.process_with_scratch(row, spec, scratch)
+                .expect("the row has the length the plan was made for");
+        },
+    );
+}
+
+/// The inverse of [`forward_rows`] (unnormalised), `spec` destroyed: a
+/// real field's k = 0 and Nyquist coefficients are taken as real.
+pub(super) fn inverse_rows(
+    f: &Arc<dyn ComplexToReal<f64>>,
+    spec: &mut [C64],
+    n: usize,
+    out: &mut Vec<f64>,
+) {
+    let nk = n / 2 + 1;
+    out.resize(spec.len() / nk * n, 0.0);
+    out.par_chunks_mut(n)
+        .zip(spec.par_chunks_mut(nk))
+        .for_each_init(
+            || vec![C64::default(); f.get_scratch_len()],
+            |scratch, (o, s)| {
+                s[0].im = 0.0;
+                if n.is_multiple_of(2) {
+                    s[nk - 1].im = 0.0;
+                }
+                f.process_with_scratch(s, o, scratch)
+                    .expect("the spectrum has the length the plan was made for");
+            },
+        );
 }

@@ -292,27 +292,9 @@ impl StokesSolver {
     /// the solution of H u − G p = F, B u + c 11ᵀ p = g (c the factor's
     /// [`SchurFactor::regularisation`]), with u zero on the walls.
     pub fn apply_inverse(&mut self, u: &mut [DVec2], p: &mut [f64]) {
-        let factor = self.direct.as_mut().expect("factorised");
-        if let Some(walled) = self.walled.as_mut() {
-            walled.solve(factor, u, p);
-            return;
-        }
-        let mesh = &self.mesh;
-        self.rhs.copy_from_slice(u);
-        u.iter_mut().for_each(|v| *v = DVec2::ZERO);
-        solve_velocity(mesh, &mut self.velocity, &self.rhs, u, &mut self.comp);
-        mesh.divergence(u, &mut self.r, &mut self.fine);
-        self.r
-            .iter_mut()
-            .zip(p.iter())
-            .for_each(|(r, g)| *r = g - *r);
-        factor.solve(&self.r, p);
-        mesh.gradient(p, &mut self.grad, &mut self.fine);
-        self.grad
-            .iter_mut()
-            .zip(&self.rhs)
-            .for_each(|(g, f)| *g += *f);
-        solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
+        let factor = self.direct.as_ref().expect("factorised");
+        let walled = self.walled.as_mut().expect("x periodic between walls");
+        walled.solve(factor, u, p);
     }
 
     /// The exact solve x periodic between walls: the lifted F on the rows
@@ -503,7 +485,8 @@ impl StokesSolver {
         }
     }
 
-    /// The exact solve without bodies: u₀ = H⁻¹F, S p = −B u₀, u = H⁻¹(F + Bᵀp).
+    /// The exact solve without bodies: one pass of the doubly periodic, the
+    /// walled or the capacitance solve.
     fn solve_direct(
         &mut self,
         u: &mut [DVec2],
@@ -518,35 +501,12 @@ impl StokesSolver {
         }
         if self.walled.is_some() {
             self.solve_walled(u, p);
-            if self.mesh.boundary.pressure_has_constant_mode() {
-                self.fix_gauge(p);
-            }
-            return self.direct_report(u, settings);
-        }
-        if self.ends.is_some() {
+        } else {
             self.solve_ends(u, p);
-            if self.mesh.boundary.pressure_has_constant_mode() {
-                self.fix_gauge(p);
-            }
-            return self.direct_report(u, settings);
         }
-        let mesh = &self.mesh;
-        solve_velocity(mesh, &mut self.velocity, &self.rhs, u, &mut self.comp);
-        mesh.divergence(u, &mut self.r, &mut self.fine);
-        self.r.iter_mut().for_each(|x| *x = -*x);
-        let factor = self.direct.as_mut().expect("factorised");
-        factor.solve(&self.r, p);
-        if mesh.boundary.pressure_has_constant_mode() {
+        if self.mesh.boundary.pressure_has_constant_mode() {
             self.fix_gauge(p);
         }
-        let mesh = &self.mesh;
-        mesh.gradient(p, &mut self.grad, &mut self.fine);
-        self.grad
-            .par_iter_mut()
-            .with_min_len(PAR_ELEMS)
-            .zip(&self.rhs)
-            .for_each(|(g, r)| *g += *r);
-        solve_velocity(mesh, &mut self.velocity, &self.grad, u, &mut self.comp);
         self.direct_report(u, settings)
     }
 

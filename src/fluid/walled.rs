@@ -36,7 +36,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use super::boundary::{Boundary, XBoundary};
 use super::direct::SchurFactor;
-use super::fourier::transpose_into;
+use super::fourier::{forward_rows, inverse_rows, transpose_into};
 use super::mesh::Mesh;
 
 type C64 = Complex<f64>;
@@ -354,37 +354,4 @@ impl WalledSaddle {
             x[i] -= next * f[i + 1].0;
         }
     }
-}
-
-/// The real DFT of each length-`n` row of `x` into `out` (rows × (n/2 + 1)).
-fn forward_rows(f: &Arc<dyn RealToComplex<f64>>, x: &[f64], n: usize, out: &mut Vec<C64>) {
-    let nk = n / 2 + 1;
-    out.resize(x.len() / n * nk, C64::default());
-    out.par_chunks_mut(nk).zip(x.par_chunks(n)).for_each_init(
-        || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
-        |(row, scratch), (spec, x)| {
-            row.copy_from_slice(x);
-            f.process_with_scratch(row, spec, scratch)
-                .expect("the row has the length the plan was made for");
-        },
-    );
-}
-
-/// The inverse of [`forward_rows`] (unnormalised), `spec` destroyed.
-fn inverse_rows(f: &Arc<dyn ComplexToReal<f64>>, spec: &mut [C64], n: usize, out: &mut Vec<f64>) {
-    let nk = n / 2 + 1;
-    out.resize(spec.len() / nk * n, 0.0);
-    out.par_chunks_mut(n)
-        .zip(spec.par_chunks_mut(nk))
-        .for_each_init(
-            || vec![C64::default(); f.get_scratch_len()],
-            |scratch, (o, s)| {
-                s[0].im = 0.0;
-                if n.is_multiple_of(2) {
-                    s[nk - 1].im = 0.0;
-                }
-                f.process_with_scratch(s, o, scratch)
-                    .expect("the spectrum has the length the plan was made for");
-            },
-        );
 }
