@@ -452,3 +452,24 @@ fn the_fluid_solver_field_sets_the_fluid_step_solver() {
     let line = text[..at].lines().count();
     assert!(e.contains(&format!("d.ron:{line}:")), "{e}");
 }
+
+/// The periodic box's solve returns ‖∇u‖² from its spectrum (Parseval on
+/// the stiffness symbol), which the report uses instead of a pass over the
+/// grid: it equals the mesh's own Σ_T |T| |∇u_T|² to 1e-12 relative (both
+/// exact forms of uᵀAu; round-off only). Counting the half spectrum's
+/// interior modes once instead of twice misses by 43 %.
+#[test]
+fn the_box_solve_gives_the_gradient_norm_of_its_answer() {
+    use cellflow::fluid::fourier::FourierSaddle;
+    for (cells, mass) in [([32, 24], 0.0), ([30, 20], 0.3)] {
+        let mesh = Mesh::new(1.0 / 32.0, cells, Boundary::at_rest([true, true]));
+        let f = field(&mesh, 1.0, 13);
+        let mut saddle = FourierSaddle::new(mesh.cells, mesh.h, mass, 1.0).unwrap();
+        let (mut u, mut p) = (vec![DVec2::ZERO; mesh.len()], vec![0.0; mesh.coarse_len()]);
+        let spectral = saddle.solve(&f, &mut u, &mut p);
+        let direct = mesh.gradient_norm_sq(&u);
+        let err = (spectral - direct).abs() / direct;
+        println!("{cells:?}: spectral {spectral:.15e}, mesh {direct:.15e}, {err:.1e}");
+        assert!(err < 1e-12, "{cells:?}: {err:.3e}");
+    }
+}

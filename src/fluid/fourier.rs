@@ -239,8 +239,10 @@ impl FourierSaddle {
     }
 
     /// Solves H u − G p = `rhs`, B u = 0 for u (every node) and p (every
-    /// coarse node, zero mean).
-    pub fn solve(&mut self, rhs: &[DVec2], u: &mut [DVec2], p: &mut [f64]) {
+    /// coarse node, zero mean), and returns ‖∇u‖² = uᵀAu, summed over the
+    /// modes (Parseval; the same value as `Mesh::gradient_norm_sq` to
+    /// round-off, without a pass over the grid).
+    pub fn solve(&mut self, rhs: &[DVec2], u: &mut [DVec2], p: &mut [f64]) -> f64 {
         let [n0, n1] = self.n;
         for c in 0..2 {
             self.real.clear();
@@ -251,7 +253,7 @@ impl FourierSaddle {
             self.spec[c] = spec;
         }
         self.pressure_modes();
-        self.velocity_modes();
+        let grad_sq = self.velocity_modes();
         let scale = 1.0 / (n0 * n1) as f64;
         for c in 0..2 {
             let mut spec = std::mem::take(&mut self.spec[c]);
@@ -283,6 +285,7 @@ impl FourierSaddle {
         p.par_iter_mut()
             .zip(&self.real)
             .for_each(|(q, x)| *q = x * scale);
+        grad_sq
     }
 
     /// p̂_K for K_x ∈ 0..=N₀/4 (the coarse grid's stored half).
@@ -314,16 +317,28 @@ impl FourierSaddle {
         self.pressure = pressure;
     }
 
-    /// û(k) = (F̂(k) + ĝ(k) p̂_K)/T(k) for every stored fine mode, in place.
-    fn velocity_modes(&mut self) {
+    /// û(k) = (F̂(k) + ĝ(k) p̂_K)/T(k) for every stored fine mode, in
+    /// place; returns ‖∇u‖² = (1/N) Σ_k |ũ(k)|² λ(k) over all N modes (ũ
+    /// the unnormalised coefficients, λ = 4 − 2cos θ_x − 2cos θ_y the symbol
+    /// of A; a stored k_x other than 0 and N₀/2 stands for itself and its
+    /// conjugate), summed per k_x and then in k_x order.
+    fn velocity_modes(&mut self) -> f64 {
         let [n0, n1] = self.n;
         let (half, kys) = (n0 / 2, n1 / 2);
         let (pressure, b, inv_t, g) = (&self.pressure, &self.b, &self.inv_t, self.g_scale);
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let cos_y: Vec<f64> = (0..n1)
+            .map(|k| (two_pi * k as f64 / n1 as f64).cos())
+            .collect();
         let [sx, sy] = &mut self.spec;
+        let mut energy = vec![0.0; sx.len() / n1];
         sx.par_chunks_mut(n1)
             .zip(sy.par_chunks_mut(n1))
+            .zip(energy.par_iter_mut())
             .enumerate()
-            .for_each(|(kx, (sx, sy))| {
+            .for_each(|(kx, ((sx, sy), e))| {
+                let cos_x = (two_pi * kx as f64 / n0 as f64).cos();
+                let weight = if kx == 0 || 2 * kx == n0 { 1.0 } else { 2.0 };
                 let cx = kx % half;
                 for ky in 0..n1 {
                     let cy = ky % kys;
@@ -336,8 +351,11 @@ impl FourierSaddle {
                     let bk = b[k];
                     sx[ky] = (sx[ky] + bk[0].conj() * (g * p)) * inv_t[k];
                     sy[ky] = (sy[ky] + bk[1].conj() * (g * p)) * inv_t[k];
+                    let lambda = 4.0 - 2.0 * cos_x - 2.0 * cos_y[ky];
+                    *e += weight * lambda * (sx[ky].norm_sqr() + sy[ky].norm_sqr());
                 }
             });
+        energy.iter().sum::<f64>() / (n0 * n1) as f64
     }
 }
 

@@ -496,8 +496,8 @@ impl StokesSolver {
     ) -> SolveReport {
         self.assemble_rhs(u, f);
         if let Some(fourier) = self.fourier.as_mut() {
-            fourier.solve(&self.rhs, u, p);
-            return self.direct_report(u, settings);
+            let grad_sq = fourier.solve(&self.rhs, u, p);
+            return self.direct_report(u, settings, Some(grad_sq));
         }
         if self.walled.is_some() {
             self.solve_walled(u, p);
@@ -507,15 +507,24 @@ impl StokesSolver {
         if self.mesh.boundary.pressure_has_constant_mode() {
             self.fix_gauge(p);
         }
-        self.direct_report(u, settings)
+        self.direct_report(u, settings, None)
     }
 
     /// The report of an exact solve: the divergence left, relative to the
-    /// flow's scale (as Uzawa's), and no iterations.
-    fn direct_report(&mut self, u: &[DVec2], settings: &SolverSettings) -> SolveReport {
+    /// flow's scale (as Uzawa's), and no iterations; `grad_sq`: ‖∇u‖²
+    /// where the solve has it already (else computed here).
+    fn direct_report(
+        &mut self,
+        u: &[DVec2],
+        settings: &SolverSettings,
+        grad_sq: Option<f64>,
+    ) -> SolveReport {
         let mesh = &self.mesh;
         mesh.divergence(u, &mut self.r, &mut self.fine);
-        let (grad, speed) = flow_scales(mesh, u, 0.0);
+        let (grad, speed) = match grad_sq {
+            Some(g) => (g.sqrt(), u.iter().fold(0.0_f64, |m, x| m.max(x.length()))),
+            None => flow_scales(mesh, u, 0.0),
+        };
         let scale = grad.max(speed);
         let scale = if scale > 0.0 { scale } else { 1.0 };
         let residual = self.divergence_norm() / scale;
