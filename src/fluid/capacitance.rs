@@ -303,11 +303,6 @@ impl Capacitance {
         Ok(cap)
     }
 
-    /// The size of the capacitance matrix: D's rows and its rank-one terms.
-    pub fn rank(&self) -> usize {
-        self.rows.len() + self.dense.len()
-    }
-
     /// Bytes held.
     pub fn memory(&self) -> usize {
         let entries: usize = self.rows.iter().map(|(_, r)| r.len()).sum();
