@@ -319,9 +319,16 @@ fn validate_only_names_a_run_folder_of_the_case() {
     };
     refused(
         &["validate", "tank_treading", "--quick"],
-        "--only nosuch: case `tank_treading` --quick has no run folder of that name; its folders: II_s0.70",
+        "--only nosuch: case `tank_treading` --quick has no run folder of that name; its folders: s=0.6, s=0.7, s=0.8, s=0.9",
     );
-    assert!(!dir.join("II_s0.70").exists(), "a run folder was made");
+    assert!(!dir.join("s=0.7").exists(), "a run folder was made");
+    // the full case's folders are the points of its shipped sweeps
+    refused(
+        &["validate", "tank_treading"],
+        "its folders: case=II_s=0.6, case=II_s=0.7, case=II_s=0.8, case=II_s=0.9, case=I_s=0.6, \
+         case=I_s=0.7, case=I_s=0.8, case=I_s=0.9, case=III_s=0.6, case=III_s=0.7, case=III_s=0.8, \
+         case=III_s=0.9, s=0.7_dt=1e-5, s=0.99_dt=2e-5",
+    );
     refused(
         &["validate", "jeffery_circle"],
         "--only nosuch: case `jeffery_circle` has no run folders",

@@ -98,7 +98,7 @@ pub enum Command {
         /// The coarse version (minutes instead of hours).
         #[arg(long)]
         quick: bool,
-        /// Run only this run folder of the case (e.g. II_s0.70); the others
+        /// Run only this run folder of the case (e.g. case=II_s=0.7); the others
         /// that have ended are still tabulated, before the run starts. Lets
         /// several processes share a case's runs. A name that is not one of
         /// the case's folders is an error that lists them.
@@ -112,6 +112,60 @@ pub enum Command {
         /// default output folder then ends in -uzawa or -direct.
         #[arg(long, value_parser = parse_solver)]
         solver: Option<crate::fluid::Solver>,
+    },
+    /// Run a sweep: a base scenario over axes of `--set` overrides, each
+    /// point in a run folder of its own under the sweep's folder (format:
+    /// scenarios/README.md). Running it again skips the points that have
+    /// ended and continues the checkpointed ones. Ends with the table of
+    /// `collect`.
+    ///
+    /// Exit codes: 0 every point ended, 1 a point failed (the others still
+    /// ran), 2 bad input, 130 or 143 stopped by a signal (continue by
+    /// running the sweep again).
+    Sweep {
+        /// The sweep file (RON).
+        file: PathBuf,
+        /// The sweep's folder [default: out/sweeps/<sweep file name>/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Points run at once, in this process, each on one thread.
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        jobs: usize,
+        /// Run point K alone (0 to points − 1, in the order of sweep.json):
+        /// what a Slurm array task runs, with K = $SLURM_ARRAY_TASK_ID.
+        #[arg(long, value_name = "K", conflicts_with = "slurm")]
+        point: Option<usize>,
+        /// Write sweep.sbatch (a job array, one task per point) and
+        /// collect.sbatch (the table, after every task has succeeded) into
+        /// the sweep's folder, print the command that submits them, and run
+        /// nothing.
+        #[arg(long)]
+        slurm: bool,
+        /// With --point: the point's worker threads [default: all cores].
+        #[arg(long, requires = "point")]
+        threads: Option<usize>,
+        /// Only a line per point (no progress lines).
+        #[arg(long)]
+        quiet: bool,
+        /// The most memory the points running at once may take together
+        /// [default: the machine's].
+        #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+        max_memory: Option<u64>,
+    },
+    /// Gather a sweep's points into one table, sweep.md and sweep.csv in its
+    /// folder (a row per point: axis values, status, metrics, wall time),
+    /// and plot a metric against an axis (sweep.png). Reads the folders
+    /// only, so it runs beside a sweep that is still going.
+    Collect {
+        /// The sweep's folder (holding sweep.json).
+        dir: PathBuf,
+        /// The metric to plot [default: the sweep file's `plot`].
+        #[arg(long, value_name = "METRIC")]
+        plot: Option<String>,
+        /// The axis to plot it against [default: the sweep file's `plot`,
+        /// else the first axis].
+        #[arg(long, value_name = "AXIS", requires = "plot")]
+        against: Option<String>,
     },
     /// Where every run folder below the given folders stands (status, steps,
     /// simulated time against the stop time, wall time, steps/s, the age of

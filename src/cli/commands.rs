@@ -37,6 +37,34 @@ pub fn main_with(registry: Registry) -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Status { dirs } => status(dirs),
+        Command::Sweep {
+            file,
+            out,
+            jobs,
+            point,
+            slurm,
+            threads,
+            quiet,
+            max_memory,
+        } => {
+            let sweep = match super::sweep::file::load(&file, &registry) {
+                Ok(s) => s,
+                Err(e) => return bad_input(&e),
+            };
+            let dir = super::sweep::folder(&sweep, out);
+            let how = SweepRun {
+                file: &file,
+                dir: &dir,
+                quiet,
+                max_memory,
+            };
+            match (slurm, point) {
+                (true, _) => sweep_slurm(&sweep, &how),
+                (false, Some(k)) => sweep_point(&sweep, &how, k, threads, &registry),
+                (false, None) => sweep_local(&sweep, &how, jobs, &registry),
+            }
+        }
+        Command::Collect { dir, plot, against } => collect(&dir, plot, against),
         Command::Check {
             scenario,
             sets,
@@ -406,6 +434,219 @@ fn run(
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: simulation failed: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// Where and how a sweep runs.
+struct SweepRun<'a> {
+    file: &'a Path,
+    dir: &'a Path,
+    quiet: bool,
+    max_memory: Option<u64>,
+}
+
+/// `sweep --slurm`: the job scripts, and the command that submits them.
+fn sweep_slurm(sweep: &super::sweep::Sweep, how: &SweepRun) -> ExitCode {
+    let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("cellflow"));
+    let written = super::sweep::write_expanded(sweep, how.dir)
+        .and_then(|()| super::sweep::slurm::write(sweep, how.file, how.dir, &exe));
+    match written {
+        Ok(command) => {
+            eprintln!(
+                "{} points: sweep.sbatch and collect.sbatch in {}; submit both with:",
+                sweep.points.len(),
+                how.dir.display()
+            );
+            println!("{command}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}
+
+/// `sweep --point K`: point K alone, on `threads` threads.
+fn sweep_point(
+    sweep: &super::sweep::Sweep,
+    how: &SweepRun,
+    k: usize,
+    threads: Option<usize>,
+    registry: &Registry,
+) -> ExitCode {
+    use super::sweep::Outcome;
+    let Some(p) = sweep.points.get(k) else {
+        eprintln!(
+            "error: {}: --point {k}: the sweep has {} points, 0 to {}",
+            how.file.display(),
+            sweep.points.len(),
+            sweep.points.len() - 1
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    };
+    if let Err(code) =
+        set_threads(threads).and_then(|()| sweep_memory_fits(sweep, how, 1, registry))
+    {
+        return code;
+    }
+    if !how.dir.join(super::sweep::SWEEP_JSON).exists()
+        && let Err(e) = super::sweep::write_expanded(sweep, how.dir)
+    {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_FAILED);
+    }
+    signals::install();
+    let mut progress = Progress::new(0, how.quiet, Duration::from_secs(10));
+    let what = format!("point {k} ({})", super::sweep::describe(sweep, p));
+    match super::sweep::run_point(
+        sweep,
+        how.dir,
+        p,
+        &signals::INTERRUPT,
+        &mut progress,
+        registry,
+    ) {
+        Outcome::Before => {
+            eprintln!("{what}: ended before, not run again");
+            ExitCode::SUCCESS
+        }
+        Outcome::Ended(_) => ExitCode::SUCCESS,
+        Outcome::Interrupted => {
+            eprintln!("{what}: interrupted; run it again to continue");
+            ExitCode::from(signals::exit_code())
+        }
+        Outcome::Failed(e) => {
+            eprintln!("error: {what}: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// Refuses (exit 2) a sweep whose `jobs` largest points, running at once,
+/// are estimated above the memory limit.
+fn sweep_memory_fits(
+    sweep: &super::sweep::Sweep,
+    how: &SweepRun,
+    jobs: usize,
+    registry: &Registry,
+) -> Result<(), ExitCode> {
+    let mut needs: Vec<u64> = sweep
+        .points
+        .iter()
+        .filter_map(|p| {
+            scenario::load_str(&sweep.scenario, &sweep.base_text, &p.sets, registry).ok()
+        })
+        .map(|l| need(&l))
+        .collect();
+    needs.sort_unstable_by(|a, b| b.cmp(a));
+    let together: u64 = needs.iter().take(jobs).sum();
+    let (limit, of) = memory_limit(how.max_memory);
+    if together <= limit {
+        return Ok(());
+    }
+    eprintln!(
+        "error: {}: {jobs} points at once need about {}, above {} ({of}); use fewer --jobs",
+        how.file.display(),
+        bytes(together),
+        bytes(limit)
+    );
+    Err(ExitCode::from(EXIT_BAD_INPUT))
+}
+
+/// `sweep --jobs N`: every point, N at a time here, then the table.
+fn sweep_local(
+    sweep: &super::sweep::Sweep,
+    how: &SweepRun,
+    jobs: usize,
+    registry: &Registry,
+) -> ExitCode {
+    use super::sweep::Outcome;
+    if !(1..=MAX_THREADS).contains(&jobs) {
+        eprintln!("error: --jobs {jobs}: expected from 1 to {MAX_THREADS}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if let Err(code) = sweep_memory_fits(sweep, how, jobs, registry) {
+        return code;
+    }
+    if let Err(e) = super::sweep::write_expanded(sweep, how.dir) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if !how.quiet {
+        eprintln!(
+            "sweep {}: {} points in {}, {jobs} at a time, one thread each",
+            sweep.name,
+            sweep.points.len(),
+            how.dir.display()
+        );
+    }
+    signals::install();
+    let tally = super::sweep::run_local(
+        sweep,
+        how.dir,
+        jobs,
+        how.quiet,
+        Duration::from_secs(10),
+        &signals::INTERRUPT,
+        registry,
+    );
+    if let Err(e) = super::sweep::collect::collect(sweep, how.dir, None) {
+        eprintln!("error: collecting {}: {e}", how.dir.display());
+        return ExitCode::from(EXIT_FAILED);
+    }
+    let failed = tally.count(|o| matches!(o, Outcome::Failed(_)));
+    eprintln!(
+        "sweep {}: {} ended ({} before), {failed} failed, {} not run; table in {}",
+        sweep.name,
+        tally.count(|o| matches!(o, Outcome::Ended(_) | Outcome::Before)),
+        tally.count(|o| *o == Outcome::Before),
+        sweep.points.len() - tally.0.len() + tally.count(|o| *o == Outcome::Interrupted),
+        how.dir.join("sweep.md").display()
+    );
+    if signals::INTERRUPT.load(Ordering::SeqCst) {
+        eprintln!("interrupted; run the sweep again to continue");
+        ExitCode::from(signals::exit_code())
+    } else if failed > 0 {
+        ExitCode::from(EXIT_FAILED)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// `collect DIR`: the table (printed, and written with the plot).
+fn collect(dir: &Path, plot: Option<String>, against: Option<String>) -> ExitCode {
+    use super::sweep::file::PlotSpec;
+    let sweep = match super::sweep::read_expanded(dir) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let spec = plot.map(|y| PlotSpec {
+        y,
+        x: against
+            .or_else(|| sweep.plot.as_ref().map(|p| p.x.clone()))
+            .unwrap_or_else(|| sweep.axes[0].name.clone()),
+    });
+    if let Some(p) = &spec
+        && let Err((field, e)) = super::sweep::file::check_plot(&sweep.axes, &sweep.metrics, p)
+    {
+        let flag = if field == "x" { "--against" } else { "--plot" };
+        eprintln!("error: {flag}: {e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    match super::sweep::collect::collect(&sweep, dir, spec.as_ref()) {
+        Ok(rows) => {
+            print!("{}", super::sweep::collect::table(&sweep, &rows).md);
+            eprintln!("tables and plot in {}", dir.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
             ExitCode::from(EXIT_FAILED)
         }
     }

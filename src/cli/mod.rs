@@ -9,7 +9,10 @@ mod args;
 mod commands;
 mod print;
 pub mod progress;
+mod report;
+mod shipped;
 pub mod signals;
+pub mod sweep;
 pub mod validate;
 
 pub use commands::{main, main_with};

@@ -15,6 +15,18 @@ const CELLS_HEADER: &str =
 const PARTICLES_HEADER: &str = "t,step,particle,gx,gy,theta,vx,vy,omega";
 const DOMAIN_HEADER: &str = "t,step,x_origin,shifts,max_speed,fluid_iterations,fluid_residual";
 
+/// The header of a CSV file every run writes when it has something for it
+/// (`cells.csv`, `particles.csv`, `domain.csv`); `None` for another name
+/// (a system's own series).
+pub fn header(file: &str) -> Option<&'static str> {
+    match file {
+        "cells.csv" => Some(CELLS_HEADER),
+        "particles.csv" => Some(PARTICLES_HEADER),
+        "domain.csv" => Some(DOMAIN_HEADER),
+        _ => None,
+    }
+}
+
 pub struct CsvFiles {
     cells: Option<Appended>,
     particles: Option<Appended>,

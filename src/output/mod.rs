@@ -22,6 +22,7 @@ use crate::error::{ScenarioError, SimError};
 use crate::scenario::Schedule;
 use crate::sim::{OutputWriter, Simulation, Status};
 
+pub use csv::header as csv_header;
 pub use summary::{Manifest, Summary, fnv1a64, utc_timestamp};
 
 /// The fingerprint of a setup's resolved scenario text (manifest.json, checkpoints).

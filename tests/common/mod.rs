@@ -49,8 +49,8 @@ fn run_args(scenario: &Path, out: &Path, extra: &[&str]) -> Vec<String> {
     args
 }
 
-/// Runs `cellflow` with `args` and asserts it exits 0.
-pub fn ok(args: &[&str]) {
+/// Runs `cellflow` with `args` and asserts it exits 0; returns its stdout.
+pub fn ok(args: &[&str]) -> String {
     let r = cellflow(args);
     assert_eq!(
         r.status.code(),
@@ -58,6 +58,7 @@ pub fn ok(args: &[&str]) {
         "{args:?}: {}",
         String::from_utf8_lossy(&r.stderr)
     );
+    String::from_utf8_lossy(&r.stdout).into_owned()
 }
 
 /// `cellflow run SCENARIO --quiet --out OUT [extra]`, which must succeed.

@@ -3,19 +3,21 @@
 //! meniscus, the hematocrit in the strips behind it, the effective viscosity
 //! and the advancing velocity that follow.
 //!
-//! The runs, each a checkpointed run folder (continued when the validation
-//! is run again; `--only FOLDER` runs one):
+//! The runs, each a checkpointed run folder `run=<name>/` (continued when
+//! the validation is run again; `--only FOLDER` runs one), are the points of
+//! the shipped sweeps scenarios/sweeps/capillary.ron and capillary_68.ron
+//! (`--quick`: capillary_quick.ron):
 //!
-//! - `n12_h64/`: `scenarios/capillary_12.ron` as shipped, 64 points per
+//! - `n12_h64`: `scenarios/capillary_12.ron` as shipped, 64 points per
 //!   10 µm, to 6.25 ms;
-//! - `n12_tol1e-6/`: the same at the fluid solve's tolerance 1e-6 (the
+//! - `n12_tol1e-6`: the same at the fluid solve's tolerance 1e-6 (the
 //!   default is 1e-8), a third of the cost: the check for
 //!   `capillary_68.ron` and the next two, which run at 1e-6;
-//! - `n12_kr2/`: as `n12_tol1e-6` with the cell–cell and cell–wall
+//! - `n12_kr2`: as `n12_tol1e-6` with the cell–cell and cell–wall
 //!   repulsion kr doubled (Fig. 3.9);
-//! - `n12_h80/`: as `n12_tol1e-6` at 80 points per 10 µm, to 4 ms (the seed
+//! - `n12_h80`: as `n12_tol1e-6` at 80 points per 10 µm, to 4 ms (the seed
 //!   compares the two grids over the first 4 ms);
-//! - `n68/`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
+//! - `n68`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
 //!   to 10 ms (Fig. 3.6).
 //!
 //! The table (`capillary.md`/`.csv`) gives per run the final hematocrit in
@@ -39,67 +41,59 @@ use std::path::Path;
 use super::{Options, Table, cell, read_columns, run_folder};
 use crate::prelude::*;
 
-/// A run of the validation: folder, shipped scenario, overrides.
+/// Each run (a level of the `run` axis of the shipped sweeps
+/// scenarios/sweeps/capillary.ron, capillary_68.ron and capillary_quick.ron)
+/// and the run it differs from by one thing, compared in
+/// `capillary_differences.md`: `n12_tol1e-6` runs the 12 cells at fluid
+/// tolerance 1e-6 instead of the default 1e-8, as `capillary_68.ron` does,
+/// and shows at full resolution that this changes the cells' positions by
+/// far less than the grid does (3 times fewer Uzawa iterations); the runs
+/// that change kr or the grid use it and are compared with it.
+const RUNS: [(&str, Option<&str>); 8] = [
+    ("n12_h64", None),
+    ("n12_tol1e-6", Some("n12_h64")),
+    ("n12_kr2", Some("n12_tol1e-6")),
+    ("n12_h80", Some("n12_tol1e-6")),
+    ("n68", None),
+    ("n12_h32", None),
+    ("n12_h32_kr2", Some("n12_h32")),
+    ("n12_h40", Some("n12_h32")),
+];
+
+/// A run of the validation: its name and comparison ([`RUNS`]), shipped
+/// scenario, folder and overrides.
 struct Spec {
     name: &'static str,
-    scenario: &'static str,
-    sets: Vec<String>,
-    /// The run it differs from by one thing, compared in
-    /// `capillary_differences.md`.
     against: Option<&'static str>,
+    scenario: String,
+    folder: String,
+    sets: Vec<String>,
 }
 
-fn specs(quick: bool) -> Vec<Spec> {
-    let spec = |name, scenario, sets: &[&str], against| Spec {
-        name,
-        scenario,
-        sets: sets.iter().map(|s| s.to_string()).collect(),
-        against,
+fn specs(quick: bool, registry: &Registry) -> Result<Vec<Spec>, String> {
+    let names: &[&str] = if quick {
+        &["capillary_quick"]
+    } else {
+        &["capillary", "capillary_68"]
     };
-    if quick {
-        let coarse = ["time.dt=4e-5", "time.stop=1.5", "outputs.png=None"];
-        let with = |extra: &[&'static str]| [&coarse[..], extra].concat();
-        return vec![
-            spec("n12_h32", "capillary_12", &with(&["domain.h=0.3125"]), None),
-            spec(
-                "n12_h32_kr2",
-                "capillary_12",
-                &with(&["domain.h=0.3125", "systems[0].kr=2e-9"]),
-                Some("n12_h32"),
-            ),
-            spec(
-                "n12_h40",
-                "capillary_12",
-                &with(&["domain.h=0.25"]),
-                Some("n12_h32"),
-            ),
-        ];
-    }
-    vec![
-        spec("n12_h64", "capillary_12", &[], None),
-        spec("n12_tol1e-6", "capillary_12", &[TOL6], Some("n12_h64")),
-        spec(
-            "n12_kr2",
-            "capillary_12",
-            &[TOL6, "systems[0].kr=2e-9"],
-            Some("n12_tol1e-6"),
-        ),
-        spec(
-            "n12_h80",
-            "capillary_12",
-            &[TOL6, "domain.h=0.125", "time.stop=4.0"],
-            Some("n12_tol1e-6"),
-        ),
-        spec("n68", "capillary_68", &[], None),
-    ]
+    super::planned(names, registry)?
+        .into_iter()
+        .map(|p| {
+            let label = p.label("run").unwrap_or("");
+            let &(name, against) = RUNS
+                .iter()
+                .find(|r| r.0 == label)
+                .ok_or_else(|| format!("capillary: run `{label}` is not one of the case's"))?;
+            Ok(Spec {
+                name,
+                against,
+                scenario: p.scenario,
+                folder: p.folder,
+                sets: p.sets,
+            })
+        })
+        .collect()
 }
-
-/// The 12-cell pipeline with the fluid solve's tolerance at 1e-6 instead
-/// of the default 1e-8, as `capillary_68.ron` runs: `n12_tol1e-6` shows at
-/// full resolution that this changes the cells' positions by far less than
-/// the grid does (3 times fewer Uzawa iterations), and the runs that change
-/// kr or the grid use it and are compared with it.
-const TOL6: &str = "systems=[MorseRepulsion(kr: 1e-9), Hematocrit(widths: [4.0, 6.0, 8.0]), OverlapCheck(every: 100), NavierStokesStep(tolerance: 1e-6)]";
 
 /// The strip widths of the shipped scenarios' `Hematocrit` [µm].
 const WIDTHS: [u32; 3] = [4, 6, 8];
@@ -163,9 +157,9 @@ struct Row {
 
 pub fn capillary(opts: &Options, registry: &Registry) -> Result<(), String> {
     let mut rows: Vec<Row> = Vec::new();
-    for spec in specs(opts.quick) {
-        let dir = opts.out.join(spec.name);
-        let Some(sim) = run_folder(opts, &dir, spec.scenario, &spec.sets, registry)? else {
+    for spec in specs(opts.quick, registry)? {
+        let dir = opts.out.join(&spec.folder);
+        let Some(sim) = run_folder(opts, &dir, &spec.scenario, &spec.sets, registry)? else {
             continue;
         };
         let row = analyse(spec.name, spec.against, &dir, &sim)?;

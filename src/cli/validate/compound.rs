@@ -2,9 +2,10 @@
 //! a vesicle with a rigid disk at its centre tank-treads at an inclination
 //! that falls as the disk's filling fraction φ grows.
 //!
-//! Each (s*, φ) is a run folder (`s0.84_phi0.10/`, checkpointed, continued
-//! when the validation is run again) of `scenarios/compound_vesicle_shear.ron`
-//! with `SteadyState` (window one strain unit, three windows within 0.5° and
+//! Each (s*, φ) is a run folder (`s=0.84_phi=0.1/`, checkpointed, continued
+//! when the validation is run again) of `scenarios/compound_vesicle_shear.ron`,
+//! a point of the shipped sweep scenarios/sweeps/compound_vesicle_shear.ron
+//! (`--quick`: compound_vesicle_shear_quick.ron), with `SteadyState` (window one strain unit, three windows within 0.5° and
 //! 2 %, not before three strain units) and `OverlapCheck`; the run stops when
 //! steady or at its 10 strain units. The reported ψ, v_tt and the disk's
 //! Ω/Gs are means over the last three strain units, with the range of ψ over
@@ -53,31 +54,24 @@ struct Row {
 }
 
 pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
-    let (swelling, fractions, extra): (&[f64], &[f64], &[&str]) = if opts.quick {
-        (&[0.84], &[0.05, 0.2], &["domain.h=0.25", "time.stop=100.0"])
+    let name = if opts.quick {
+        "compound_vesicle_shear_quick"
     } else {
-        (&[0.84, 0.95], &[0.05, 0.1, 0.15, 0.2], &[])
+        "compound_vesicle_shear"
     };
     let mut rows = Vec::new();
-    for &s in swelling {
-        for &phi in fractions {
-            let dir = opts.out.join(format!("s{s:.2}_phi{phi:.2}"));
-            let mut sets = vec![
-                format!("bodies[0].swelling_ratio={s}"),
-                format!("bodies[0].filling_fraction={phi}"),
-                "systems=[StokesStep(tolerance: 1e-5, max_iterations: 3000), \
-                 SteadyState(windows: 3, angle_tolerance: 0.008726646259971648, \
-                 velocity_tolerance: 0.02, min_time: 60.0), OverlapCheck(every: 200)]"
-                    .to_string(),
-            ];
-            sets.extend(extra.iter().map(|x| x.to_string()));
-            let Some(sim) = run_folder(opts, &dir, "compound_vesicle_shear", &sets, registry)?
-            else {
-                continue;
-            };
-            let row = analyse(s, phi, &dir, &sim)?;
-            let r = reference(s, phi);
-            opts.say(format_args!(
+    for p in super::planned(&[name], registry)? {
+        let (s, phi) = (
+            p.number("bodies[0].swelling_ratio", f64::NAN)?,
+            p.number("bodies[0].filling_fraction", f64::NAN)?,
+        );
+        let dir = opts.out.join(&p.folder);
+        let Some(sim) = run_folder(opts, &dir, &p.scenario, &p.sets, registry)? else {
+            continue;
+        };
+        let row = analyse(s, phi, &dir, &sim)?;
+        let r = reference(s, phi);
+        opts.say(format_args!(
                 "compound_vesicle_shear s* = {s}, phi = {phi}: psi = {:.2} deg [{:.2}, {:.2}] (reference {:.2} at Ca = 10), v_tt = {:.3}, Omega/Gs = {:.3}, Ca = {:.1}, {:.1} strain units{}",
                 row.settled.psi,
                 row.settled.psi_lo,
@@ -89,9 +83,8 @@ pub fn shear(opts: &Options, registry: &Registry) -> Result<(), String> {
                 row.settled.strain,
                 if row.settled.steady { " (steady)" } else { "" }
             ));
-            rows.push(row);
-            opts.tabulate(|| write_tables(&opts.out, &rows))?;
-        }
+        rows.push(row);
+        opts.tabulate(|| write_tables(&opts.out, &rows))?;
     }
     super::save_plot(&opts.out.join("compound_vesicle_shear.png"), |path| {
         plot(path, &rows)

@@ -5,6 +5,17 @@
 //! folders of their own under the output folder, checkpointed like any run:
 //! running the same validation again continues them where they stopped.
 //!
+//! The run lists of the cases with run folders are the shipped sweeps of
+//! scenarios/sweeps/ (`<case>.ron`, `<case>_quick.ron`), built into the
+//! binary: each point is a run folder named by its axis values, run by the
+//! same code as `cellflow sweep` ([`super::sweep::point`]), so `cellflow
+//! sweep scenarios/sweeps/<case>.ron --jobs N` (or `--slurm`) runs a case's
+//! runs side by side, and `validate` pointed at the same folder (`--out`)
+//! then tabulates them. The Jeffery cases keep their lists here:
+//! `jeffery_circle` runs in memory with no folders, and `jeffery_ellipse`
+//! ends runs at step counts of its own (`--steps`), which leave the
+//! scenario, and so the folder, that of the whole orbit.
+//!
 //! Cases:
 //! - `jeffery_circle`: the rotation rate of a circle centred between walls in
 //!   shear against confinement (seed Fig. 2.3; reference/validation.md §1),
@@ -31,8 +42,10 @@
 //!   s* = 0.6–0.9 (and 0.99 against the rigid cylinder) for the seed's
 //!   boundary cases I–III (seed Fig. 3.4; validation.md §4), each run
 //!   stopped by `SteadyState`, at twice the seed's Δt (case II, s* = 0.7
-//!   also at the seed's: the check). `--quick`: case II at s* = 0.7 on a grid
-//!   twice as coarse in a 20 µm window.
+//!   also at the seed's: the check); the run lists are the sweeps
+//!   scenarios/sweeps/tank_treading.ron and tank_treading_checks.ron.
+//!   `--quick`: case II at s* = 0.6–0.9 on a grid twice as coarse in a 20 µm
+//!   window (tank_treading_quick.ron).
 //! - `capillary`: red blood cells behind an interface advancing in a
 //!   capillary (seed Figs. 3.5–3.9; SPEC §11 rows 7–9): 12 cells at 64 and
 //!   80 points per 10 µm and with doubled repulsion, 68 cells in a 20 µm
@@ -48,7 +61,10 @@ mod tank_treading;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use crate::output::{Outputs, scenario_hash};
+pub(super) use super::report::{
+    PALETTE, Table, canvas, cell, chart, histories, legend, read_columns, save_plot, stats,
+};
+use super::sweep::point::{Folder, folder_state, run_in_folder};
 use crate::prelude::*;
 use crate::scenario::Loaded;
 
@@ -62,38 +78,6 @@ pub const CASES: &[&str] = &[
     "compound_vesicle_poiseuille",
     "tank_treading",
     "capillary",
-];
-
-/// The shipped scenarios the cases start from, built into the binary.
-const SCENARIOS: &[(&str, &str)] = &[
-    (
-        "jeffery_circle",
-        include_str!("../../../scenarios/jeffery_circle.ron"),
-    ),
-    (
-        "jeffery_ellipse",
-        include_str!("../../../scenarios/jeffery_ellipse.ron"),
-    ),
-    (
-        "compound_vesicle_shear",
-        include_str!("../../../scenarios/compound_vesicle_shear.ron"),
-    ),
-    (
-        "compound_vesicle_poiseuille",
-        include_str!("../../../scenarios/compound_vesicle_poiseuille.ron"),
-    ),
-    (
-        "tank_treading",
-        include_str!("../../../scenarios/tank_treading.ron"),
-    ),
-    (
-        "capillary_12",
-        include_str!("../../../scenarios/capillary_12.ron"),
-    ),
-    (
-        "capillary_68",
-        include_str!("../../../scenarios/capillary_68.ron"),
-    ),
 ];
 
 /// What a validation run is asked to do.
@@ -224,131 +208,6 @@ pub fn run(case: &str, opts: &Options, registry: &Registry) -> Result<(), String
     }
 }
 
-/// The columns `cols` (by header name) of the rows of CSV file `path`, as
-/// numbers: every row, or with `filter = Some((key, value))` those whose
-/// column `key` reads `value` (e.g. the rows of cell 0).
-fn read_columns(
-    path: &Path,
-    filter: Option<(&str, &str)>,
-    cols: &[&str],
-) -> Result<Vec<Vec<f64>>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let index = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| format!("{}: no column `{name}`", path.display()))
-    };
-    let key = filter.map(|(k, v)| index(k).map(|i| (i, v))).transpose()?;
-    let idx: Vec<usize> = cols.iter().map(|c| index(c)).collect::<Result<_, _>>()?;
-    let mut out = Vec::new();
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != header.len() || key.is_some_and(|(k, v)| f[k] != v) {
-            continue;
-        }
-        let row = idx
-            .iter()
-            .map(|i| {
-                f[*i]
-                    .parse::<f64>()
-                    .map_err(|e| format!("{}: {e} in `{line}`", path.display()))
-            })
-            .collect::<Result<Vec<f64>, String>>()?;
-        out.push(row);
-    }
-    Ok(out)
-}
-
-/// A Markdown and a CSV table built together, so their columns cannot
-/// drift apart: a column is (Markdown header, CSV header) and a cell
-/// (Markdown text, CSV text); an empty header leaves the column out of that
-/// format.
-struct Table {
-    md: String,
-    csv: String,
-    columns: Vec<(bool, bool)>,
-}
-
-/// A table cell: `md` shown in the Markdown table, `csv` written to the CSV.
-fn cell(md: impl std::fmt::Display, csv: impl std::fmt::Display) -> (String, String) {
-    (md.to_string(), csv.to_string())
-}
-
-impl Table {
-    /// A table under the Markdown `preamble` (title and notes).
-    fn new(preamble: &str, columns: &[(&str, &str)]) -> Self {
-        let md_cols: Vec<&str> = columns
-            .iter()
-            .map(|c| c.0)
-            .filter(|h| !h.is_empty())
-            .collect();
-        let csv_cols: Vec<&str> = columns
-            .iter()
-            .map(|c| c.1)
-            .filter(|h| !h.is_empty())
-            .collect();
-        Table {
-            md: format!(
-                "{preamble}| {} |\n|{}\n",
-                md_cols.join(" | "),
-                "---|".repeat(md_cols.len())
-            ),
-            csv: format!("{}\n", csv_cols.join(",")),
-            columns: columns
-                .iter()
-                .map(|c| (!c.0.is_empty(), !c.1.is_empty()))
-                .collect(),
-        }
-    }
-
-    fn row(&mut self, cells: &[(String, String)]) {
-        let pick = |md: bool| -> Vec<&str> {
-            cells
-                .iter()
-                .zip(&self.columns)
-                .filter(|(_, c)| if md { c.0 } else { c.1 })
-                .map(|(v, _)| if md { v.0.as_str() } else { v.1.as_str() })
-                .collect()
-        };
-        let (m, c) = (pick(true).join(" | "), pick(false).join(","));
-        self.md.push_str(&format!("| {m} |\n"));
-        self.csv.push_str(&format!("{c}\n"));
-    }
-
-    /// `dir/name.md` and `dir/name.csv`, atomically.
-    fn write(&self, dir: &Path, name: &str) -> Result<(), String> {
-        for (ext, text) in [("md", &self.md), ("csv", &self.csv)] {
-            let path = dir.join(format!("{name}.{ext}"));
-            crate::output::write_atomic(&path, text.as_bytes())
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-        }
-        Ok(())
-    }
-}
-
-/// Draws a plot into `path` atomically ([`crate::output::replace_atomic`]):
-/// `draw` renders into the file it is given. Errors name `path`.
-fn save_plot(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
-    crate::output::replace_atomic(path, |tmp| draw(tmp).map_err(std::io::Error::other))
-        .map_err(|e| format!("{}: {e}", path.display()))
-}
-
-/// The mean, smallest and largest of `values` (NaN for none).
-fn stats(values: impl Iterator<Item = f64>) -> (f64, f64, f64) {
-    let (sum, n, lo, hi) = values.fold(
-        (0.0, 0usize, f64::INFINITY, f64::NEG_INFINITY),
-        |(s, n, lo, hi), x| (s + x, n + 1, lo.min(x), hi.max(x)),
-    );
-    if n == 0 {
-        (f64::NAN, f64::NAN, f64::NAN)
-    } else {
-        (sum / n as f64, lo, hi)
-    }
-}
-
 /// How a tank-treading cell settled: the last `strain_units` of cell 0's
 /// rows in cells.csv, for the shear cases.
 struct Settled {
@@ -452,116 +311,6 @@ fn capillary_number(sim: &Simulation) -> f64 {
     ca
 }
 
-/// Line colours of the plots' history panels.
-const PALETTE: [plotters::style::RGBColor; 8] = [
-    plotters::style::RED,
-    plotters::style::BLUE,
-    plotters::style::GREEN,
-    plotters::style::MAGENTA,
-    plotters::style::CYAN,
-    plotters::style::BLACK,
-    plotters::style::RGBColor(255, 128, 0),
-    plotters::style::RGBColor(128, 0, 255),
-];
-
-/// A panel of time histories on `area`: one line per (label, points), from
-/// t = 0 to the longest, colours from [`PALETTE`], legend lower right.
-fn histories<DB: plotters::prelude::DrawingBackend>(
-    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
-    caption: &str,
-    y: std::ops::Range<f64>,
-    axes: (&str, &str),
-    series: &[(String, Vec<(f64, f64)>)],
-) -> Result<(), String> {
-    use plotters::prelude::*;
-    let end = series
-        .iter()
-        .filter_map(|s| s.1.last().map(|p| p.0))
-        .fold(1.0_f64, f64::max);
-    let mut chart = chart(area, caption, 0.0..end, y, axes)?;
-    for (k, (label, points)) in series.iter().enumerate() {
-        let c = PALETTE[k % PALETTE.len()];
-        chart
-            .draw_series(LineSeries::new(points.iter().copied(), c))
-            .map_err(|e| e.to_string())?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-    }
-    legend(&mut chart, SeriesLabelPosition::LowerRight)
-}
-
-/// A white PNG canvas of `size` pixels at `path`, fonts registered.
-fn canvas(
-    path: &Path,
-    size: (u32, u32),
-) -> Result<
-    plotters::prelude::DrawingArea<plotters::prelude::BitMapBackend<'_>, plotters::coord::Shift>,
-    String,
-> {
-    use plotters::prelude::*;
-    crate::output::png::register_font();
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    Ok(root)
-}
-
-/// The plots' chart: caption, margins, axes `x` × `y` with their labels, grid.
-fn chart<'a, DB: plotters::prelude::DrawingBackend + 'a>(
-    area: &'a plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
-    caption: &str,
-    x: std::ops::Range<f64>,
-    y: std::ops::Range<f64>,
-    (x_desc, y_desc): (&str, &str),
-) -> Result<
-    plotters::prelude::ChartContext<
-        'a,
-        DB,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
-    String,
-> {
-    use plotters::prelude::*;
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x, y)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(chart)
-}
-
-/// The legend box of `chart` at `position`.
-fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
-    chart: &mut plotters::prelude::ChartContext<
-        'a,
-        DB,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
-    position: plotters::prelude::SeriesLabelPosition,
-) -> Result<(), String> {
-    use plotters::prelude::*;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .position(position)
-        .draw()
-        .map_err(|e| e.to_string())
-}
-
 /// The shipped scenario `name` with overrides `sets`.
 fn scenario_text(
     opts: &Options,
@@ -574,13 +323,92 @@ fn scenario_text(
         sets.push(format!("fluid.solver={solver:?}"));
     }
     let sets = &sets[..];
-    let text = SCENARIOS
+    let file = PathBuf::from(format!("scenarios/{name}.ron"));
+    let text =
+        super::shipped::scenario(&file).ok_or_else(|| format!("no shipped scenario `{name}`"))?;
+    crate::scenario::load_str(&file, text, sets, registry).map_err(|e| e.to_string())
+}
+
+/// The shipped sweep `name` (`scenarios/sweeps/<name>.ron`), on the
+/// shipped scenarios.
+fn shipped_sweep(name: &str, registry: &Registry) -> Result<super::sweep::Sweep, String> {
+    let text = super::shipped::SWEEPS
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, t)| *t)
-        .ok_or_else(|| format!("no shipped scenario `{name}`"))?;
-    let file = PathBuf::from(format!("scenarios/{name}.ron"));
-    crate::scenario::load_str(&file, text, sets, registry).map_err(|e| e.to_string())
+        .ok_or_else(|| format!("no shipped sweep `{name}`"))?;
+    let dir = Path::new("scenarios/sweeps");
+    super::sweep::file::load_str(
+        &dir.join(format!("{name}.ron")),
+        text,
+        name,
+        dir,
+        super::sweep::file::Base::Shipped(super::shipped::scenario),
+        registry,
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// A run of a case: a point of one of its shipped sweeps.
+struct Planned {
+    /// The shipped scenario it runs (`capillary_12`).
+    scenario: String,
+    /// Its run folder under the case's folder.
+    folder: String,
+    sets: Vec<String>,
+    /// (axis, label) of each of its sweep's axes.
+    labels: Vec<(String, String)>,
+}
+
+impl Planned {
+    /// Its label on axis `axis`.
+    fn label(&self, axis: &str) -> Option<&str> {
+        self.labels
+            .iter()
+            .find(|(a, _)| a == axis)
+            .map(|(_, l)| l.as_str())
+    }
+
+    /// The number it sets scenario field `path` to (its last `--set` of
+    /// it), else `default`.
+    fn number(&self, path: &str, default: f64) -> Result<f64, String> {
+        let set = self
+            .sets
+            .iter()
+            .rev()
+            .find_map(|s| s.strip_prefix(path).and_then(|r| r.strip_prefix('=')));
+        set.map_or(Ok(default), |t| {
+            t.parse()
+                .map_err(|e| format!("{}: {path}={t}: {e}", self.folder))
+        })
+    }
+}
+
+/// The points of the shipped sweeps `names`, in order: a case's run list.
+fn planned(names: &[&str], registry: &Registry) -> Result<Vec<Planned>, String> {
+    let mut v = Vec::new();
+    for name in names {
+        let sweep = shipped_sweep(name, registry)?;
+        let scenario = sweep
+            .scenario
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        for p in &sweep.points {
+            v.push(Planned {
+                scenario: scenario.clone(),
+                folder: p.folder.clone(),
+                sets: p.sets.clone(),
+                labels: sweep
+                    .axes
+                    .iter()
+                    .zip(&p.labels)
+                    .map(|(a, l)| (a.name.clone(), l.clone()))
+                    .collect(),
+            });
+        }
+    }
+    Ok(v)
 }
 
 /// Runs the shipped scenario `name` with `sets` to its stop in run folder
@@ -611,49 +439,33 @@ fn run_folder_to(
     registry: &Registry,
 ) -> Result<Option<Simulation>, String> {
     let loaded = scenario_text(opts, name, sets, registry)?;
-    let want = scenario_hash(&loaded.setup);
-    let threads = rayon::current_num_threads();
-    let same = std::fs::read(dir.join("scenario.ron"))
-        .is_ok_and(|t| format!("{:016x}", crate::output::fnv1a64(&t)) == want);
-    let resumable = same && dir.join(crate::output::checkpoint::FILE).exists();
-    // a run that already ended there (done, or stopped by SteadyState) is
-    // only read back, not continued
-    let ended = resumable
-        && std::fs::read(dir.join("summary.json"))
-            .ok()
-            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-            .is_some_and(|v| v["status"] == "done" || v["status"].get("stopped").is_some());
+    let state = folder_state(dir, &loaded);
     let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
     opts.folders.borrow_mut().extend(folder.clone());
-    if ended {
+    if state == Folder::Ended {
         let (sim, _) = crate::output::checkpoint::restore(dir, registry)?;
         return Ok(Some(sim));
     }
     if opts.peek || (opts.only.is_some() && opts.only != folder) {
         return Ok(None);
     }
-    let (mut sim, mut outputs) = if resumable {
-        let (sim, o) = crate::output::checkpoint::resume(dir, threads, registry)?;
-        eprintln!(
-            "{name}: continuing {} at step {}",
-            dir.display(),
-            sim.res.clock.step
-        );
-        (sim, o)
-    } else {
-        let sim = Simulation::new(loaded).map_err(|e| e.to_string())?;
-        // a folder of the case's that cannot be continued (another scenario,
-        // no checkpoint) is the harness's own to start over
-        let o = Outputs::create(dir, &sim, threads, crate::output::Existing::Overwrite)
-            .map_err(|e| e.to_string())?;
-        (sim, o)
-    };
-    let total = steps.unwrap_or_else(|| sim.setup.time.total_steps());
+    if state == Folder::Resumable {
+        eprintln!("{name}: continuing {}", dir.display());
+    }
+    // a folder of the case's that holds another scenario is the harness's
+    // own to start over
+    let total = steps.unwrap_or_else(|| loaded.setup.time.total_steps());
     let mut progress =
         crate::cli::progress::Progress::new(total, false, std::time::Duration::from_secs(30));
-    let status = sim
-        .run(total, Some(&mut outputs), opts.interrupt, &mut progress)
-        .map_err(|e| e.to_string())?;
+    let (sim, status) = run_in_folder(
+        dir,
+        loaded,
+        state,
+        steps,
+        opts.interrupt,
+        &mut progress,
+        registry,
+    )?;
     if status == crate::sim::Status::Interrupted {
         return Err(format!(
             "interrupted at step {} of {}; run the validation again to continue",
@@ -662,18 +474,4 @@ fn run_folder_to(
         ));
     }
     Ok(Some(sim))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A column with one empty header appears in the other format only.
-    #[test]
-    fn table_keeps_markdown_and_csv_columns_apart() {
-        let mut t = Table::new("# t\n\n", &[("a", "a"), ("", "b_raw"), ("c", "")]);
-        t.row(&[cell("1.0", 1.0), cell("", 2.5), cell("+3 %", "")]);
-        assert_eq!(t.md, "# t\n\n| a | c |\n|---|---|\n| 1.0 | +3 % |\n");
-        assert_eq!(t.csv, "a,b_raw\n1,2.5\n");
-    }
 }

@@ -6,9 +6,11 @@
 //! membrane pulled to the centre and a large disk to its own off-centre
 //! equilibrium, oscillating between the two symmetric positions.
 //!
-//! One run folder per φ = 0.2, 0.3, 0.4 and model (`phi0.20_tol1e-4/` for
-//! Stokes, `ns_phi0.20/` for Navier–Stokes; checkpointed) of
-//! `scenarios/compound_vesicle_poiseuille.ron`. The table gives the heights
+//! One run folder per φ = 0.2, 0.3, 0.4 and model
+//! (`model=Stokes_tol1e-4_phi=0.2/`, `model=NavierStokes_phi=0.2/`;
+//! checkpointed) of `scenarios/compound_vesicle_poiseuille.ron`: the points
+//! of the shipped sweep scenarios/sweeps/compound_vesicle_poiseuille.ron
+//! (`--quick`: compound_vesicle_poiseuille_quick.ron). The table gives the heights
 //! of the disk and of the membrane's centroid at the end, the disk's range
 //! of heights over the last 2 ms (an oscillation shows there), the time the
 //! disk takes to come within 0.5 µm of the centre line, its final
@@ -30,6 +32,21 @@ enum Model {
 }
 
 impl Model {
+    /// From a level of the sweeps' `model` axis: `Stokes_tol1e-4`,
+    /// `NavierStokes`.
+    fn of(label: &str) -> Result<Self, String> {
+        if label == "NavierStokes" {
+            return Ok(Model::NavierStokes);
+        }
+        label
+            .strip_prefix("Stokes_tol")
+            .and_then(|t| t.parse().ok())
+            .map(Model::Stokes)
+            .ok_or_else(|| {
+                format!("model `{label}`: expected Stokes_tol<tolerance> or NavierStokes")
+            })
+    }
+
     fn label(self) -> String {
         match self {
             Model::Stokes(tol) => format!("Stokes, tolerance {tol:e}"),
@@ -59,53 +76,17 @@ struct Row {
 }
 
 pub fn poiseuille(opts: &Options, registry: &Registry) -> Result<(), String> {
-    // the quick tier also repeats φ = 0.2 at a looser tolerance: the
-    // solver tolerance's effect on the migration (φ = 0.4 does not fit its
-    // coarse grid: the disk would come within 2h of the membrane)
-    use Model::*;
-    let runs: &[(f64, Model)] = if opts.quick {
-        &[
-            (0.2, Stokes(1e-4)),
-            (0.2, Stokes(1e-3)),
-            (0.3, Stokes(1e-4)),
-            (0.2, NavierStokes),
-        ]
+    let name = if opts.quick {
+        "compound_vesicle_poiseuille_quick"
     } else {
-        &[
-            (0.2, Stokes(1e-4)),
-            (0.3, Stokes(1e-4)),
-            (0.4, Stokes(1e-4)),
-            (0.2, NavierStokes),
-            (0.3, NavierStokes),
-            (0.4, NavierStokes),
-        ]
+        "compound_vesicle_poiseuille"
     };
-    let extra: &[&str] = if opts.quick { &["domain.h=0.25"] } else { &[] };
     let mut rows = Vec::new();
-    for &(phi, model) in runs {
-        let (folder, systems) = match model {
-            Stokes(tol) => (
-                format!("phi{phi:.2}_tol{tol:.0e}"),
-                format!(
-                    "systems=[StokesStep(tolerance: {tol:e}, max_iterations: 3000), OverlapCheck(every: 200)]"
-                ),
-            ),
-            NavierStokes => (
-                format!("ns_phi{phi:.2}"),
-                "systems=[OverlapCheck(every: 200)]".to_string(),
-            ),
-        };
-        let dir = opts.out.join(folder);
-        let mut sets = vec![format!("bodies[0].filling_fraction={phi}"), systems];
-        if model == NavierStokes {
-            sets.push(
-                "fluid=NavierStokes(density: 1.0, viscosity: 1.0, flow: Poiseuille(centre_speed: 1.0))"
-                    .into(),
-            );
-        }
-        sets.extend(extra.iter().map(|x| x.to_string()));
-        let Some(sim) = run_folder(opts, &dir, "compound_vesicle_poiseuille", &sets, registry)?
-        else {
+    for p in super::planned(&[name], registry)? {
+        let phi = p.number("bodies[0].filling_fraction", f64::NAN)?;
+        let model = Model::of(p.label("model").unwrap_or(""))?;
+        let dir = opts.out.join(&p.folder);
+        let Some(sim) = run_folder(opts, &dir, &p.scenario, &p.sets, registry)? else {
             continue;
         };
         let row = analyse(phi, model, &dir, &sim)?;

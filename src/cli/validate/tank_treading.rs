@@ -3,25 +3,27 @@
 //! velocity against the swelling ratio s*, for the seed's three boundary
 //! cases of the window's ends.
 //!
-//! Each run is a run folder `<case>_s<s*>[_dt<Δt>]/` of
-//! `scenarios/tank_treading.ron` (checkpointed, continued when the
-//! validation is run again; `--only FOLDER` runs one of them, so two
-//! processes can share the list). `SteadyState` in the scenario ends each
-//! run once ψ and v_tt have settled; the reported values are the mean over
-//! the last strain unit, with the range of ψ there.
+//! The runs are the points of shipped sweeps (scenarios/sweeps/), each a
+//! run folder of `scenarios/tank_treading.ron` named by its axis values
+//! (checkpointed, continued when the validation is run again; `--only
+//! FOLDER` runs one of them, so two processes can share the list; `cellflow
+//! sweep` runs the same files, on a cluster too). `SteadyState` in the
+//! scenario ends each run once ψ and v_tt have settled; the reported values
+//! are the mean over the last strain unit, with the range of ψ there.
 //!
-//! The full runs use Δt = 2e-5 ms, twice the seed's ([`FULL_DT`]; folders
-//! `..._dt2e-5`). In order: case II at s* = 0.7, the same at the seed's
-//! Δt = 1e-5 ms (the check that the larger step changes nothing; folder
-//! `II_s0.70`), case II for s* = 0.6, 0.8, 0.9 and the nearly circular 0.99
-//! (which should turn like the rigid cylinder, v_tt/(γ̇R0/2) = 0.511),
-//! cases I and III at s* = 0.7, then cases I and III at the other s*. The
-//! plot shows the runs at Δt = 2e-5 ms, the seed-Δt run as a cross. Under
-//! the table: the Δt check and, for each s* that case II and another case
-//! have both finished, how closely the other case follows case II
-//! ([`case_agreement`]).
-//! `--quick` is the coarse tier of `tests/tank_treading.rs`: h = 0.25 µm, a
-//! 20 µm window, Δt = 4e-5 ms, 4 strain units, case II at s* = 0.7.
+//! `tank_treading.ron` is Fig. 3.4: cases II, I, III, each at s* = 0.6,
+//! 0.7, 0.8, 0.9, at Δt = 2e-5 ms, twice the seed's ([`FULL_DT`]; folders
+//! `case=II_s=0.7`). `tank_treading_checks.ron` then runs case II at
+//! s* = 0.7 at the seed's Δt = 1e-5 ms (the check that the larger step
+//! changes nothing; folder `s=0.7_dt=1e-5`) and the nearly circular
+//! s* = 0.99 (which should turn like the rigid cylinder,
+//! v_tt/(γ̇R0/2) = 0.511). The plot shows the runs at Δt = 2e-5 ms, the
+//! seed-Δt run as a cross. Under the table: the Δt check and, for each s*
+//! that case II and another case have both finished, how closely the other
+//! case follows case II ([`case_agreement`]).
+//! `--quick` is `tank_treading_quick.ron`, the coarse tier of
+//! `tests/tank_treading.rs` (h = 0.25 µm, a 20 µm window, Δt = 4e-5 ms,
+//! 4 strain units, case II) over s* = 0.6, 0.7, 0.8, 0.9.
 
 use std::path::Path;
 
@@ -51,54 +53,58 @@ fn reference(s: f64) -> (f64, f64) {
         .map_or((f64::NAN, f64::NAN), |r| (r.1, r.2))
 }
 
-/// A boundary case's overrides of the scenario (case II is the file).
-fn case_sets(case: &str, quick: bool) -> Vec<String> {
-    match (case, quick) {
-        ("I", false) => vec![
-            "domain.size=(112.0, 7.0)".into(),
-            "bodies[0].centre=(56.0, 3.5)".into(),
-        ],
-        ("III", _) => vec!["fluid.left=DoNothing".into()],
-        _ => vec![],
-    }
-}
-
-/// The Δt [ms] of the full runs: twice the seed's 1e-5 ms, which halves
-/// their cost (a run is 1–2 million steps). Case II at s* = 0.7 is also
-/// run at the seed's Δt, the check that the larger step changes nothing
-/// beyond the stated tolerances. Δt = 3e-5 ms is at the stability edge and
-/// 4e-5 ms blows up at h = 0.125 µm (explicit membrane forces). The springs
-/// set that limit: at 4e-5 ms the seed's membrane blows up at step 148, and
-/// so it does with the area stiffness ks or the bending kb cut tenfold
-/// (steps 133 and 66), while with the spring kl cut tenfold it runs 3000
-/// steps unharmed. A semi-implicit area penalty would not lengthen the step;
-/// implicit springs would need the fluid and membrane solved together.
+/// The Δt [ms] of the full runs (scenarios/sweeps/tank_treading.ron):
+/// twice the seed's 1e-5 ms, which halves their cost (a run is 1–2 million
+/// steps). Case II at s* = 0.7 is also run at the seed's Δt
+/// (tank_treading_checks.ron), the check that the larger step changes
+/// nothing beyond the stated tolerances. Δt = 3e-5 ms is at the stability
+/// edge and 4e-5 ms blows up at h = 0.125 µm (explicit membrane forces).
+/// The springs set that limit: at 4e-5 ms the seed's membrane blows up at
+/// step 148, and so it does with the area stiffness ks or the bending kb
+/// cut tenfold (steps 133 and 66), while with the spring kl cut tenfold it
+/// runs 3000 steps unharmed. A semi-implicit area penalty would not
+/// lengthen the step; implicit springs would need the fluid and membrane
+/// solved together.
 const FULL_DT: f64 = 2e-5;
 
-/// The seed's Δt [ms].
+/// The seed's Δt [ms] (the scenario file's).
 const SEED_DT: f64 = 1e-5;
 
-/// (case, s*, Δt [ms]) of every run, in the order they are run.
-fn runs(quick: bool) -> Vec<(&'static str, f64, f64)> {
-    if quick {
-        return vec![("II", 0.7, 4e-5)];
-    }
-    let mut v = vec![
-        ("II", 0.7, FULL_DT),
-        ("II", 0.7, SEED_DT),
-        ("II", 0.6, FULL_DT),
-        ("II", 0.8, FULL_DT),
-        ("II", 0.9, FULL_DT),
-        ("II", 0.99, FULL_DT),
-        ("I", 0.7, FULL_DT),
-        ("III", 0.7, FULL_DT),
-    ];
-    for case in ["I", "III"] {
-        for s in [0.6, 0.8, 0.9] {
-            v.push((case, s, FULL_DT));
-        }
-    }
-    v
+/// One run of the case: its boundary case, s*, Δt [ms], folder and
+/// overrides.
+struct Run {
+    case: &'static str,
+    s: f64,
+    dt: f64,
+    folder: String,
+    sets: Vec<String>,
+}
+
+/// Every run, in the order they are run: the points of the shipped sweeps
+/// `tank_treading` (Fig. 3.4) and `tank_treading_checks`, or with `--quick`
+/// `tank_treading_quick` (the coarse tier over s*).
+fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
+    let names: &[&str] = if quick {
+        &["tank_treading_quick"]
+    } else {
+        &["tank_treading", "tank_treading_checks"]
+    };
+    super::planned(names, registry)?
+        .into_iter()
+        .map(|p| {
+            Ok(Run {
+                case: match p.label("case") {
+                    Some("I") => "I",
+                    Some("III") => "III",
+                    _ => "II",
+                },
+                s: p.number("bodies[0].swelling_ratio", 0.7)?,
+                dt: p.number("time.dt", SEED_DT)?,
+                folder: p.folder,
+                sets: p.sets,
+            })
+        })
+        .collect()
 }
 
 struct Row {
@@ -118,29 +124,15 @@ struct Row {
 
 pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> {
     let mut rows = Vec::new();
-    for (case, s, dt) in runs(opts.quick) {
-        // the folder names the Δt when it is not the seed's (or the quick tier's)
-        let plain_dt = if opts.quick { 4e-5 } else { SEED_DT };
-        let name = if dt == plain_dt {
-            format!("{case}_s{s:.2}")
-        } else {
-            format!("{case}_s{s:.2}_dt{dt:.0e}")
-        };
-        let dir = opts.out.join(&name);
-        let mut sets = vec![format!("bodies[0].swelling_ratio={s}")];
-        sets.extend(case_sets(case, opts.quick));
-        if dt != SEED_DT {
-            sets.push(format!("time.dt={dt:e}"));
-        }
-        if opts.quick {
-            sets.extend([
-                "domain.h=0.25".to_string(),
-                "domain.size=(20.0, 7.0)".into(),
-                "bodies[0].centre=(10.0, 3.5)".into(),
-                "time.stop=14.6".into(),
-                "outputs.png=None".into(),
-            ]);
-        }
+    for Run {
+        case,
+        s,
+        dt,
+        folder,
+        sets,
+    } in runs(opts.quick, registry)?
+    {
+        let dir = opts.out.join(&folder);
         let Some(sim) = run_folder(opts, &dir, "tank_treading", &sets, registry)? else {
             continue;
         };
