@@ -6,7 +6,6 @@ mod common;
 use common::*;
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 /// Two cells in a sheared Navier–Stokes channel, CSV every 7 steps (so a
 /// stop between samples leaves a final row that the resumed run must drop),
@@ -132,17 +131,24 @@ fn a_stopped_particle_run_resumes_to_the_same_bytes() {
 
 /// `run SCENARIO --out OUT` in the background, returned once its first
 /// checkpoint is written.
-fn spawn_until_checkpoint(scenario: &Path, out: &Path) -> std::process::Child {
-    let child = spawn_run(scenario, out);
-    let t0 = Instant::now();
-    while !out.join("checkpoint.bin").exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no checkpoint appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+fn spawn_until_checkpoint(scenario: &Path, out: &Path) -> Reaper {
+    let mut child = spawn_run(scenario, out);
+    let ckpt = out.join("checkpoint.bin");
+    wait_until(&mut child, "its first checkpoint", || ckpt.exists());
     child
+}
+
+/// The step of the last complete row of CSV file `path` (0 for none).
+fn last_row_step(path: &Path) -> u64 {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let complete = text.rsplit_once('\n').map_or("", |(rows, _)| rows);
+    complete
+        .lines()
+        .skip(1)
+        .last()
+        .and_then(|r| r.split(',').nth(1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0)
 }
 
 /// The step a checkpoint file is at (its JSON header, the second line).
@@ -154,7 +160,10 @@ fn checkpoint_step(ckpt: &Path) -> u64 {
 }
 
 /// SIGKILL leaves rows past the last checkpoint; the resumed run cuts them
-/// back and rewrites them identically.
+/// back and rewrites them identically. The run is frozen (SIGSTOP) to look
+/// at its files, and killed only once cells.csv holds a row past the
+/// checkpoint's step (else let go on, SIGCONT, and looked at again), so
+/// the rows to cut back are there by construction, not by timing.
 #[test]
 fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     let dir = temp_dir("resume_killed");
@@ -164,14 +173,23 @@ fn a_killed_run_resumes_from_its_last_checkpoint_to_the_same_bytes() {
     run_into(&f, &full, &[]);
     let part = dir.join("part");
     let mut child = spawn_until_checkpoint(&f, &part);
-    let ckpt = part.join("checkpoint.bin");
-    std::thread::sleep(Duration::from_millis(30));
+    let (ckpt, csv) = (part.join("checkpoint.bin"), part.join("cells.csv"));
+    let (pid, mut frozen) = (child.id(), false);
+    wait_until(&mut child, "a row past the checkpoint", || {
+        if frozen {
+            signal(pid, "-CONT");
+        }
+        signal(pid, "-STOP");
+        frozen = true;
+        last_row_step(&csv) > checkpoint_step(&ckpt)
+    });
     child.kill().unwrap();
     child.wait().unwrap();
     let at = checkpoint_step(&ckpt);
+    let past = last_row_step(&csv);
     assert!(
-        at < total,
-        "killed before the end (checkpoint at step {at})"
+        at < past && past < total,
+        "killed before the end with rows past the checkpoint (checkpoint at step {at}, last row {past})"
     );
     ok(&["run", "--resume", part.to_str().unwrap(), "--quiet"]);
     assert_same_outputs(&full, &part, &["cells.csv", "domain.csv"]);
@@ -252,60 +270,46 @@ fn a_live_run_keeps_its_folder_to_itself() {
 }
 
 /// Fifty runs started together into one folder: exactly one runs, the
-/// other 49 are refused (exit 2, the folder in use). The lock is an
-/// exclusive flock, so this holds by construction; before, a just-created,
-/// still-empty run.lock was taken as stale and deleted, and two of about 35
-/// simultaneous starts both ran.
+/// other 49 are refused (exit 2: the folder in use, or, once the run has
+/// ended, holding a run). The lock is an exclusive flock, so this holds by
+/// construction; before, a just-created, still-empty run.lock was taken as
+/// stale and deleted, and two of about 35 simultaneous starts both ran.
+/// Each start ends by itself (the run is 20 000 free-draining steps, under
+/// a second), so the test waits for all of them, with no clock.
 #[test]
 fn of_fifty_simultaneous_starts_on_one_folder_exactly_one_runs() {
     use std::process::{Command, Stdio};
     let dir = temp_dir("lock_race");
-    let f = write(
-        &dir,
-        &scenario(ONE_CELL, "", "dt: 1e-7, max_steps: 1000000000"),
-    );
+    let f = write(&dir, &scenario(ONE_CELL, "", "dt: 1e-7, max_steps: 20000"));
     let out = dir.join("out");
-    let mut children: Vec<_> = (0..50)
+    let children: Vec<Reaper> = (0..50)
         .map(|_| {
-            Command::new(env!("CARGO_BIN_EXE_cellflow"))
-                .args([
-                    "run",
-                    f.to_str().unwrap(),
-                    "--quiet",
-                    "--out",
-                    out.to_str().unwrap(),
-                ])
-                .stderr(Stdio::piped())
-                .spawn()
-                .unwrap()
+            Reaper(
+                Command::new(env!("CARGO_BIN_EXE_cellflow"))
+                    .args([
+                        "run",
+                        f.to_str().unwrap(),
+                        "--quiet",
+                        "--out",
+                        out.to_str().unwrap(),
+                    ])
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap(),
+            )
         })
         .collect();
-    // the refused ones end by themselves, the one that runs never would:
-    // wait until all but one have ended (60 s guards a hang)
-    let mut refused = 0;
-    let t0 = Instant::now();
-    while children.len() > 1 && t0.elapsed() < Duration::from_secs(60) {
-        let mut k = 0;
-        while k < children.len() {
-            if let Some(s) = children[k].try_wait().unwrap() {
-                let c = children.swap_remove(k);
-                let err =
-                    String::from_utf8_lossy(&c.wait_with_output().unwrap().stderr).to_string();
-                assert_eq!(s.code(), Some(2), "a start that ended: {err}");
-                assert!(err.contains("in use by"), "{err}");
-                refused += 1;
-            } else {
-                k += 1;
-            }
+    let (mut ran, mut refused) = (0, 0);
+    for mut c in children {
+        let mut err = String::new();
+        std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut err).unwrap();
+        match c.wait().unwrap().code() {
+            Some(0) => ran += 1,
+            Some(2) if err.contains("in use by") || err.contains("holds a run") => refused += 1,
+            other => panic!("a start ended with {other:?}: {err}"),
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    let n = children.len();
-    for c in &mut children {
-        let _ = c.kill();
-        let _ = c.wait();
-    }
-    assert_eq!((n, refused), (1, 49), "one run, the others refused");
+    assert_eq!((ran, refused), (1, 49), "one run, the others refused");
 }
 
 /// A checkpoint damaged by one flipped bit is refused (exit 2, naming the

@@ -1,6 +1,6 @@
-//! Whole runs through the CLI: every shipped scenario passes `check`, results
-//! do not depend on the thread count, Ctrl-C leaves intact outputs, a user
-//! system plugs in.
+//! Whole runs through the CLI: every shipped scenario passes `check` and
+//! takes a few steps, Ctrl-C leaves intact outputs, a user system plugs in.
+//! (Thread-count independence: tests/determinism.rs.)
 
 mod common;
 use common::*;
@@ -34,109 +34,64 @@ fn every_shipped_scenario_passes_check() {
     assert!(n >= 1, "no scenarios found");
 }
 
-const THREE_CELLS: &str = r#"Cell(material: "rbc", radius: 2.0, nodes: 50, swelling_ratio: 0.7, centre: (4.0, 5.0), angle: 0.3, stretch: (1.1, 0.9)),
-    Cell(material: "rbc", radius: 2.2, nodes: 60, swelling_ratio: 0.8, centre: (10.0, 5.0), angle: -1.0),
-    Cell(material: "rbc", radius: 1.8, nodes: 40, centre: (16.0, 5.0), stretch: (1.2, 0.8))"#;
-
-/// Runs `text` with 1 and 2 threads and checks that cells.csv and
-/// domain.csv are byte-identical.
-fn identical_for_threads(name: &str, text: &str) {
-    let dir = temp_dir(name);
-    let f = dir.join("s.ron");
-    std::fs::write(&f, text).unwrap();
-    let mut outs = Vec::new();
-    for threads in ["1", "2"] {
-        let o = dir.join(format!("out{threads}"));
-        let r = cellflow(&[
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            threads,
-            "--out",
-            o.to_str().unwrap(),
-        ]);
-        assert_eq!(
-            r.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&r.stderr)
-        );
-        outs.push(o);
-    }
-    let series = ["interface.csv"]
-        .into_iter()
-        .filter(|f| outs[0].join(f).exists());
-    for file in ["cells.csv", "domain.csv"].into_iter().chain(series) {
-        let a = std::fs::read(outs[0].join(file)).unwrap();
-        let b = std::fs::read(outs[1].join(file)).unwrap();
-        assert!(a.len() > 1000, "{name}: {file} has rows");
-        assert!(a == b, "{name}: {file} differs between 1 and 2 threads");
-    }
-    // and the cells did move (the test would be empty otherwise)
-    let csv = std::fs::read_to_string(outs[0].join("cells.csv")).unwrap();
-    let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
-    let last: Vec<&str> = csv.lines().rev().nth(2).unwrap().split(',').collect();
-    assert_ne!(
-        first[9], last[9],
-        "{name}: max strain changes during the run"
-    );
-}
-
+/// Every shipped scenario runs as shipped (full resolution, its own
+/// outputs) for two steps: each ends `done` with finite diagnostics, so a
+/// scenario that sets up but cannot step (a system that fails on its first
+/// call, a blow-up) is caught here rather than hours into a validation.
 #[test]
-fn csv_outputs_are_identical_for_one_and_two_threads() {
-    // stretched cells relax back: every force system is at work
-    identical_for_threads(
-        "threads_free",
-        &scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 400"),
-    );
-    // the same cells in a sheared Navier–Stokes channel: spreading, the fluid
-    // solver (FFT, tridiagonal, Uzawa) and interpolation
-    let ns = scenario(THREE_CELLS, "", "dt: 1e-5, max_steps: 200").replace(
-        "fluid: FreeDraining(drag: 1.0),",
-        "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
-    );
-    identical_for_threads("threads_ns", &ns);
-    // twelve cells behind an advancing interface on a coarse grid: the
-    // window shifts, repulsion between cells, the hematocrit series
-    let capillary = include_str!("../scenarios/capillary_12.ron")
-        .replace("h: 0.15625", "h: 0.3125")
-        .replace("dt: 1e-5, stop: 6.25", "dt: 5e-5, stop: 0.03")
-        .replace("csv: (every: Steps(1000))", "csv: (every: Steps(20))")
-        .replace("png: (every: Time(0.25), width: 1600, highlight: 1),", "");
-    identical_for_threads("threads_capillary", &capillary);
-    let domain = std::fs::read_to_string(
-        Path::new(env!("CARGO_TARGET_TMPDIR")).join("threads_capillary/out1/domain.csv"),
-    )
-    .unwrap();
-    let shifts: f64 = domain
-        .lines()
-        .last()
+fn every_shipped_scenario_takes_two_steps() {
+    let dir = temp_dir("shipped_steps");
+    let mut n = 0;
+    let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut files: Vec<_> = std::fs::read_dir(scenarios)
         .unwrap()
-        .split(',')
-        .nth(3)
-        .unwrap()
-        .parse()
-        .unwrap();
-    assert!(shifts > 0.0, "the window shifted during the run");
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    files.sort();
+    for p in files {
+        let out = dir.join(p.file_stem().unwrap());
+        ok(&[
+            "run",
+            p.to_str().unwrap(),
+            "--quiet",
+            "--steps",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let s = read_json(&out.join("summary.json"));
+        assert_eq!(s["status"], "done", "{}", p.display());
+        assert_eq!(s["steps"], 2, "{}", p.display());
+        for c in s["cells"].as_array().unwrap() {
+            assert!(
+                c["cx"].as_f64().is_some_and(f64::is_finite),
+                "{}: {c}",
+                p.display()
+            );
+        }
+        n += 1;
+    }
+    assert!(n >= 13, "{n} scenarios");
 }
 
 #[test]
 fn ctrl_c_leaves_a_valid_summary_and_complete_rows() {
     let text =
         scenario(THREE_CELLS, "", "dt: 1e-7, max_steps: 100000000").replace("Steps(5)", "Steps(1)");
-    interrupt_and_check("interrupt", &text, 300, None);
+    interrupt_and_check("interrupt", &text, 300, false);
 }
 
 /// `timeout -s INT` signals the process and then its process group: the
 /// same interrupt can arrive twice, moments apart, and must stop the run as
 /// one Ctrl-C does (a true second Ctrl-C, a second or more later, exits at
-/// once, leaving the last checkpoint). Here the two come 50 ms apart,
-/// during a step of a 1000 × 500 Navier–Stokes grid (0.7 s on the 2-core
-/// machine beside two runs; one 14 times faster would end it within the gap),
-/// so the second arrives while the first is being honoured. Tried with the
-/// handler that took any second signal for a second Ctrl-C, the run exits
-/// at once and its summary still says `running`.
+/// once, leaving the last checkpoint). Here the second is sent as soon as
+/// the first has been delivered (no longer pending in /proc/PID/status, so
+/// the two are not merged into one), during a step of a 1000 × 500
+/// Navier–Stokes grid (0.7 s on the 2-core machine beside two runs), so it
+/// arrives while the first is being honoured. Tried with the handler that took any second signal
+/// for a second Ctrl-C, the run exits at once and its summary still says
+/// `running`.
 #[test]
 fn an_interrupt_delivered_twice_stops_the_run_as_one_does() {
     let text = scenario(THREE_CELLS, "", "dt: 1e-5, max_steps: 100000000")
@@ -146,53 +101,57 @@ fn an_interrupt_delivered_twice_stops_the_run_as_one_does() {
             "NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0))",
         )
         .replace("Steps(5)", "Steps(1)");
-    let gap = std::time::Duration::from_millis(50);
     // the header and the first two samples (steps 0 and 1) of the three cells
-    interrupt_and_check("interrupt_twice", &text, 1 + 3 * 2, Some(gap));
+    interrupt_and_check("interrupt_twice", &text, 1 + 3 * 2, true);
 }
 
-/// Runs scenario `text`, sends SIGINT once cells.csv has `lines` lines (and
-/// again `again` later), and checks the clean stop: exit 130, summary
-/// `interrupted`, every row complete, the last sample (of the three cells)
-/// at the last step.
-fn interrupt_and_check(name: &str, text: &str, lines: usize, again: Option<std::time::Duration>) {
+/// Whether process `pid` has a SIGINT pending (not yet delivered): bit 2 of
+/// the SigPnd (thread) or ShdPnd (process) mask of /proc/PID/status.
+fn sigint_pending(pid: u32) -> bool {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status.lines().any(|l| {
+        let mask = l
+            .strip_prefix("SigPnd:")
+            .or_else(|| l.strip_prefix("ShdPnd:"));
+        mask.and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+            .is_some_and(|m| m & (1 << (2 - 1)) != 0)
+    })
+}
+
+/// Runs scenario `text`, sends SIGINT once cells.csv has `lines` lines
+/// (`twice`: a second once the first is delivered), and
+/// checks the clean stop: exit 130, summary `interrupted`, every row
+/// complete, the last sample (of the three cells) at the last step.
+fn interrupt_and_check(name: &str, text: &str, lines: usize, twice: bool) {
     use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
     let dir = temp_dir(name);
     let f = dir.join("s.ron");
     std::fs::write(&f, text).unwrap();
     let o = dir.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cellflow"))
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            o.to_str().unwrap(),
-        ])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = Reaper(
+        Command::new(env!("CARGO_BIN_EXE_cellflow"))
+            .args([
+                "run",
+                f.to_str().unwrap(),
+                "--quiet",
+                "--out",
+                o.to_str().unwrap(),
+            ])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let csv = o.join("cells.csv");
-    let t0 = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < lines {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "the run did not start"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let kill = || {
-        let sent = Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(sent.success());
-    };
-    kill();
-    if let Some(gap) = again {
-        std::thread::sleep(gap);
-        kill();
+    wait_until(&mut child, "its first rows", || {
+        std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) >= lines
+    });
+    let pid = child.id();
+    signal(pid, "-INT");
+    if twice {
+        wait_until(&mut child, "the first SIGINT delivered", || {
+            !sigint_pending(pid)
+        });
+        signal(pid, "-INT");
     }
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));

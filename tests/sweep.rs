@@ -5,7 +5,7 @@ mod common;
 use common::*;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 
 /// A Navier–Stokes channel with one cell: about a thousand steps a second,
 /// CSV every 5 steps, a checkpoint every 10; `max_steps` per point.
@@ -330,30 +330,6 @@ fn the_slurm_array_gives_the_table_of_a_local_sweep() {
     assert!(slurm.join("sweep.png").exists() && slurm.join("sweep.md").exists());
 }
 
-/// Kills its child when dropped, so that a failing test leaves nothing
-/// running.
-struct Reaper(Child);
-
-impl Drop for Reaper {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Waits, polling, until `marker` exists; fails if the child ends first.
-fn wait_for(child: &mut Reaper, marker: &Path) {
-    while !marker.exists() {
-        if let Some(status) = child.0.try_wait().unwrap() {
-            panic!(
-                "the sweep ended ({status}) before {} appeared",
-                marker.display()
-            );
-        }
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-}
-
 /// A sweep killed (SIGKILL) while its second point runs, then run again,
 /// ends with every point once: the first is not rerun (its files
 /// untouched), the second continues from its checkpoint to the bytes of an
@@ -378,7 +354,10 @@ fn a_killed_sweep_run_again_finishes_every_point_once() {
         out.join("s=0.8_max_steps=2000"),
         out.join("s=0.9_max_steps=30"),
     );
-    wait_for(&mut child, &second.join("checkpoint.bin"));
+    let marker = second.join("checkpoint.bin");
+    wait_until(&mut child, "the second point's checkpoint", || {
+        marker.exists()
+    });
     child.0.kill().unwrap();
     child.0.wait().unwrap();
     let summary = read_json(&second.join("summary.json"));

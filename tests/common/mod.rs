@@ -67,19 +67,67 @@ pub fn run_into(scenario: &Path, out: &Path, extra: &[&str]) {
     ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
 }
 
+/// A child process that is killed (and reaped) when dropped, so that a
+/// failing test leaves nothing running.
+pub struct Reaper(pub std::process::Child);
+
+impl Drop for Reaper {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl std::ops::Deref for Reaper {
+    type Target = std::process::Child;
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Reaper {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.0
+    }
+}
+
+/// Polls `ready` (a marker the child writes: a file, a row count) until it
+/// holds; fails, rather than waiting on, a child that ends first. No clock
+/// is involved: the child's own progress ends the wait.
+pub fn wait_until(child: &mut std::process::Child, what: &str, mut ready: impl FnMut() -> bool) {
+    while !ready() {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the process ended ({status}) before {what}");
+        }
+        std::thread::yield_now();
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+/// Sends `signal` (`-STOP`, `-CONT`, `-INT`, …) to process `pid`.
+pub fn signal(pid: u32, signal: &str) {
+    let sent = Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success(), "kill {signal} {pid}");
+}
+
 /// `cellflow run SCENARIO --quiet --out OUT` in the background.
-pub fn spawn_run(scenario: &Path, out: &Path) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_cellflow"))
-        .args([
-            "run",
-            scenario.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap()
+pub fn spawn_run(scenario: &Path, out: &Path) -> Reaper {
+    Reaper(
+        Command::new(env!("CARGO_BIN_EXE_cellflow"))
+            .args([
+                "run",
+                scenario.to_str().unwrap(),
+                "--quiet",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
 }
 
 /// [`run_scenario`], asserting exit code 0; returns the run folder.
@@ -124,6 +172,11 @@ pub fn scenario(bodies: &str, systems: &str, time: &str) -> String {
         .replace("{SYSTEMS}", systems)
         .replace("{TIME}", time)
 }
+
+/// Three cells, two of them stretched, of 40–60 nodes.
+pub const THREE_CELLS: &str = r#"Cell(material: "rbc", radius: 2.0, nodes: 50, swelling_ratio: 0.7, centre: (4.0, 5.0), angle: 0.3, stretch: (1.1, 0.9)),
+    Cell(material: "rbc", radius: 2.2, nodes: 60, swelling_ratio: 0.8, centre: (10.0, 5.0), angle: -1.0),
+    Cell(material: "rbc", radius: 1.8, nodes: 40, centre: (16.0, 5.0), stretch: (1.2, 0.8))"#;
 
 pub const ONE_CELL: &str = r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (10.0, 5.0))"#;
 
