@@ -102,6 +102,33 @@ fn steady_couette_and_poiseuille_are_exact_for_every_boundary() {
                     "divergence after the step {:e}",
                     rep.residual
                 );
+                // the pressure: a linear field, which P1 holds exactly, of
+                // slope −G = µ u'' = −8µU/H² where the ends drive the
+                // Poiseuille flow, 0 where a body force does (periodic x)
+                // and for Couette; between coarse neighbours along x
+                let g = match (x, flow) {
+                    (XBoundary::Periodic, _) => 0.0,
+                    (_, Flow::Poiseuille { centre_speed }) => {
+                        8.0 * mu * centre_speed / (size.y * size.y)
+                    }
+                    _ => 0.0,
+                };
+                let scale = 8.0 * mu * 1e-2 / (size.y * size.y) * 2.0 * mesh.h;
+                let mut perr = 0.0_f64;
+                for cj in 0..mesh.coarse[1] {
+                    for ci in 0..mesh.coarse[0] - 1 {
+                        let dp = p[mesh.coarse_idx(ci + 1, cj)] - p[mesh.coarse_idx(ci, cj)];
+                        perr = perr.max((dp + g * 2.0 * mesh.h).abs() / scale);
+                    }
+                }
+                // measured ≤ 5.2e-9 (the pressure of an Uzawa solve to 1e-11
+                // on the divergence); 5e-8, which a gradient off by 1e-7
+                // relative, a sign or a missing body force all exceed
+                println!("    pressure step error {perr:.2e} of G·2h");
+                assert!(
+                    perr < 5e-8,
+                    "{x:?} {flow:?}: pressure gradient off −G by {perr:e}"
+                );
             }
         }
     }
@@ -194,11 +221,15 @@ fn manufactured(n: usize, x: XBoundary, periodic_y: bool, alpha: f64) -> (f64, f
     (emax, e2.sqrt(), ep2.sqrt(), rep.iterations)
 }
 
-/// Second order for the velocity and at least first for the pressure, over
+/// Second order for the velocity and at least 1.5 for the pressure, over
 /// four grids, for Stokes (α = 0) and quasi-Stokes (α = 100), walled and
-/// periodic. The orders asserted are the theory's for P1-iso-P2/P1 (velocity
-/// 2 in L² and at the nodes; pressure 1 in L²), less 0.15 for the
-/// pre-asymptotic spread measured between the coarsest grids.
+/// periodic. The velocity's is the theory's for P1-iso-P2/P1 (2 in L² and
+/// at the nodes), less 0.15 for the pre-asymptotic spread between the
+/// coarsest grids. The pressure's theory is 1 in L², the worst case; on
+/// these uniform grids it converges faster, 1.56–2.03 between the finer
+/// grids (walls: 1.64, 1.56, 1.94, 1.74; periodic x: 1.68, 1.58, 2.00,
+/// 1.87; doubly periodic: 2.01–2.03), and the README states ≥ 1.5: the
+/// bound, which a pressure error of order h fails.
 #[test]
 fn manufactured_stokes_converges_at_second_order() {
     for (x, py) in [
@@ -238,7 +269,7 @@ fn manufactured_stokes_converges_at_second_order() {
                             o(p.0, e.0) > 1.85 && o(p.1, e.1) > 1.85,
                             "velocity order at n = {n}"
                         );
-                        assert!(o(p.2, e.2) > 0.85, "pressure order at n = {n}");
+                        assert!(o(p.2, e.2) > 1.5, "pressure order at n = {n}");
                     }
                 }
             }
@@ -360,6 +391,17 @@ fn startup_couette_follows_the_series_solution() {
         );
         assert!(e < 5e-3, "Couette start-up at step {steps}: error {e:e} U");
     }
+    // at t = 12 H²/ν every mode has decayed (backward Euler damps mode 2 by
+    // (1 + λΔt)^−n, e^−460 here): the linear profile, which the P1 velocity
+    // holds exactly, to round-off (7.1e-16 U measured)
+    let end = (12.0 * hgt * hgt / nu / 1e-7).round() as u64;
+    sim.proceed(end - sim.res.clock.step).unwrap();
+    let e = profile_error(&sim, |y, _| rate * (y - 0.5 * hgt), big_u);
+    println!(
+        "Couette t = {:.1e} s (12 H²/ν): max error {e:.2e} U",
+        sim.res.clock.time
+    );
+    assert!(e < 1e-12, "Couette at 12 H²/ν: error {e:e} U");
 }
 
 /// Start-up Poiseuille from rest under the body force G follows

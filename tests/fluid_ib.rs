@@ -26,8 +26,13 @@ fn cell(sim: &Simulation) -> (Vec<DVec2>, Vec<DVec2>) {
 /// A ring of springs stretched 5 % beyond rest (no bending, no area
 /// penalty) in a closed box of Stokes fluid: the tension T = k_l (l − l0)/l0²
 /// is balanced by a pressure jump T/R and the exact flow is at rest. Reports
-/// the spurious velocity and the jump for two grids; the jump must be within
-/// 3 % of T/R on the finer grid and the spurious velocity must shrink with h.
+/// the spurious velocity and the jump for two grids. The jump, the mean
+/// pressure inside less the mean outside (beyond the kernel's smearing), is
+/// −0.27 % off T/R at h = 0.3125 µm and −0.01 % at 0.15625: within 0.5 %
+/// and 0.1 % of T/R there, bounds that a spring force 0.5 % off (a seeded
+/// fault: +0.49 % at 0.15625) exceeds. The spurious velocity, the IB method's error, falls at
+/// first order (8.998e-2 to 4.771e-2 m/s, 0.53 when h halves): it must fall
+/// by at least a third, which a method with no convergence in h fails.
 #[test]
 fn pressurised_ring_balances_its_tension_with_a_pressure_jump() {
     let (r0, kl, mu) = (2.8e-6, 5e-8, 1.2e-3);
@@ -74,25 +79,28 @@ fn pressurised_ring_balances_its_tension_with_a_pressure_jump() {
             umax / (t / mu)
         );
         spurious.push(umax);
-        if h < 0.2 {
-            assert!(
-                (jump / (t / r) - 1.0).abs() < 0.03,
-                "pressure jump {jump} vs T/R {}",
-                t / r
-            );
-        }
+        let tolerance = if h < 0.2 { 1e-3 } else { 5e-3 };
+        assert!(
+            (jump / (t / r) - 1.0).abs() < tolerance,
+            "h = {h}: pressure jump {jump} vs T/R {} (tolerance {tolerance})",
+            t / r
+        );
     }
     assert!(
-        spurious[1] < spurious[0],
-        "spurious velocity does not shrink with h: {spurious:?}"
+        spurious[1] < spurious[0] * (2.0 / 3.0),
+        "spurious velocity does not fall at first order with h: {spurious:?}"
     );
 }
 
 /// A relaxed circular membrane (s* = 1, the seed's constants, at its energy
-/// minimum) in quiescent Navier–Stokes fluid stays at rest: its residual node
-/// forces F_i are at the rest-shape tolerance, and the flow they can drive is
-/// bounded by that of their sum as one regularised 2D Stokeslet,
-/// Σ|F_i| (ln(L/h) + 1)/(4πµ); the nodes move by less than that speed times t.
+/// minimum) in quiescent Navier–Stokes fluid stays at rest. Its node forces
+/// F_i must be at the rest-shape tolerance, |F_i| ≤ tol · k_l/R0 (the
+/// minimiser's guarantee, not what the force systems produce: a force
+/// system 1 % off leaves forces of 1 % of k_l/R0 and fails here), and the
+/// flow they can drive is bounded by that of their most, N · tol · k_l/R0,
+/// as one regularised 2D Stokeslet, (ln(L/h) + 1)/(4πµ) times it; the nodes
+/// move by less than that speed times t. Measured: Σ|F_i| = 7.3e-11 N/m
+/// against the 1.36e-10 allowed, speed 1.3e-9 m/s against 4.7e-8.
 #[test]
 fn relaxed_circle_in_quiescent_fluid_stays_at_rest() {
     let text = r#"Scenario(name: "still", units: (base: Seed), domain: (size: (20.0, 20.0), h: 0.3125),
@@ -112,8 +120,12 @@ fn relaxed_circle_in_quiescent_fluid_stays_at_rest() {
         .zip(&x1)
         .map(|(a, b)| (*a - *b).length())
         .fold(0.0_f64, f64::max);
-    let bound =
-        force_sum * ((20.0_f64 / 0.3125).ln() + 1.0) / (4.0 * std::f64::consts::PI * 1.2e-3);
+    let allowed = 76.0 * cellflow::membrane::REST_SHAPE_TOLERANCE * 5e-8 / 2.8e-6;
+    assert!(
+        force_sum <= allowed,
+        "residual forces {force_sum:e} N/m above the rest-shape tolerance's {allowed:e}"
+    );
+    let bound = allowed * ((20.0_f64 / 0.3125).ln() + 1.0) / (4.0 * std::f64::consts::PI * 1.2e-3);
     println!(
         "largest spurious speed {umax:.3e} m/s (bound {bound:.3e}); largest node displacement {moved:.3e} m after 200 steps"
     );

@@ -337,10 +337,17 @@ fn stencil_operators_match_their_triangle_assembly() {
 
 /// At the seed's moving-window grid (640 × 56 cells, h = 0.125 µm), for
 /// every x end: the velocity operator at Δt = 2e-5 ms (m = ρh²/Δt, s = µ)
-/// and the pressure Laplacian (m = 0) are solved to round-off, relative
-/// residual below 1e-12 as on the small grids above. The large n is where
-/// the half-length DST-I's running sum (error growing like √n) would show:
-/// it gives 2.3e-13 on the Laplacian, against 2.1e-14 for the padded DST.
+/// and the pressure Laplacian (m = 0) are solved to round-off. The large n
+/// is where the DST-I's error shows: it is computed by one half-length FFT
+/// and a running sum over the odd coefficients (elliptic.rs `dst1`, chosen
+/// for its speed, 0.88 against 1.40 ms per solve), whose rounding error
+/// grows like √n. Measured relative residuals: 2.3e-13 for the Laplacian
+/// with Dirichlet ends in x (the padded DST gave 2.1e-14), 4.2e-14 for the
+/// velocity operator there, at most 2.6e-14 for the other ends (cosine and
+/// Fourier transforms, no running sum). Asserted: below 5e-13 with a sine
+/// transform in x, 1e-13 otherwise; a running sum that loses precision
+/// (accumulated in f32, a seeded fault: 8.1e-6) or a transform that is not
+/// the operator's eigenbasis fails.
 #[test]
 fn fast_solver_residual_at_the_seed_grid() {
     let mut rng = Rng(11);
@@ -351,7 +358,13 @@ fn fast_solver_residual_at_the_seed_grid() {
             let ey = Ends::Dirichlet;
             let b: Vec<f64> = (0..n[0] * n[1]).map(|_| rng.uniform(-1.0, 1.0)).collect();
             let (_, rel) = fast_solve(n, [ex, ey], m, s, &b);
-            assert!(rel < 1e-12, "{ex:?}, m = {m:e}: residual {rel:e}");
+            println!("{ex:?}, m = {m:e}: residual {rel:e}");
+            let bound = if matches!(ex, Ends::Dirichlet) {
+                5e-13
+            } else {
+                1e-13
+            };
+            assert!(rel < bound, "{ex:?}, m = {m:e}: residual {rel:e}");
         }
     }
 }
