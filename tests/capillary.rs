@@ -97,10 +97,46 @@ fn central_cells_overtake_the_wall_cells_without_overlap() {
         let n = c.get(&format!("OverlapCheck.{k}")).unwrap();
         assert!(n.samples >= 100 && n.max == 0.0, "{k}: {n:?}");
     }
-    // the series is there and the hematocrit of the 8 µm strip is a fraction
+    // the series against what it should say, recomputed here: the
+    // interface at the window's right end, which has followed the meniscus
+    // moving at U (the window shifts by whole h, on its own schedule: within
+    // 2h of x0 + U t, as hematocrit.rs says; 1.33 h measured); φ_w
+    // the cells' area in [x_i − w, x_i] over w H (exact clipping: to
+    // round-off, 1e-12); ν_eff/ν = 1/(1 − φ/φm)² and K/K₀ = 1 − φ/φm with
+    // φm = 0.6, the defaults
     let s = &sim.res.series["interface"];
-    let phi8 = s.values[s.columns.iter().position(|c| c == "phi_8um").unwrap()];
-    assert!((0.0..1.0).contains(&phi8), "phi_8um = {phi8}");
+    let col = |name: &str| s.values[s.columns.iter().position(|c| c == name).unwrap()];
+    let d = &sim.res.domain;
+    let (right, height) = (
+        d.origin.x + d.cells[0] as f64 * d.h,
+        d.cells[1] as f64 * d.h,
+    );
+    let x_i = col("x_interface");
+    assert_eq!(x_i, right, "the interface is the window's right end");
+    let meniscus = 40e-6 + 2.6666666666666665e-2 * sim.res.clock.time;
+    assert!(
+        (x_i - meniscus).abs() <= 2.0 * d.h,
+        "interface at {x_i:e} m, meniscus at {meniscus:e} m"
+    );
+    for w in [4e-6, 6e-6, 8e-6] {
+        let mut area = 0.0;
+        sim.for_each_cell(|_, m| area += area_in_strip(&m.positions, right - w, right));
+        let phi = area / (w * height);
+        let name = format!("{}um", (w * 1e6).round());
+        let got = col(&format!("phi_{name}"));
+        assert!(
+            (got - phi).abs() <= 1e-12 * phi.max(1e-3),
+            "phi_{name}: {got} vs {phi}"
+        );
+        assert!(phi > 0.05, "cells reach the {name} strip (phi {phi})");
+        let nu = col(&format!("nu_ratio_{name}"));
+        assert!(
+            (nu - 1.0 / (1.0 - phi / 0.6).powi(2)).abs() <= 1e-12 * nu,
+            "nu_ratio_{name}"
+        );
+        let k = col(&format!("k_ratio_{name}"));
+        assert!((k - (1.0 - phi / 0.6)).abs() <= 1e-12, "k_ratio_{name}");
+    }
 }
 
 fn centroids(sim: &Simulation) -> Vec<DVec2> {

@@ -121,8 +121,12 @@ fn repulsion_conserves_momentum_and_angular_momentum() {
 }
 
 /// The broad phase misses nothing: 40 cells at random in a periodic box get
-/// exactly (bitwise) the forces of an all-pairs, all-segments reference
-/// built from the same kernels.
+/// the forces of an all-pairs, all-segments reference built from the same
+/// kernels, to round-off: the reference adds the same contributions in
+/// another order, so 1085 of the 1200 nodes agree bitwise and the others
+/// within 5.5e-15 of the largest force; asserted within 1e-13 of it. A
+/// missed pair leaves a node a whole contribution off: the disks' overlap
+/// test without its d0 (a seeded fault) fails.
 #[test]
 fn broad_phase_finds_every_interacting_pair() {
     let mut rng = Rng(11);
@@ -200,14 +204,24 @@ fn broad_phase_finds_every_interacting_pair() {
     }
     println!("{pairs} interacting node-membrane pairs");
     assert!(pairs > 10, "the random packing has contacts");
-    for (a, (g, w)) in got.iter().zip(&want).enumerate() {
-        for (i, (gi, wi)) in g.iter().zip(w).enumerate() {
-            assert!(
-                (*gi - *wi).length() <= 1e-9 * wi.length().max(1e-6),
-                "cell {a} node {i}: {gi} vs {wi}"
-            );
+    let scale = want
+        .iter()
+        .flatten()
+        .map(|w| w.length())
+        .fold(0.0_f64, f64::max);
+    let (mut worst, mut exact, mut n) = (0.0_f64, 0, 0);
+    for (g, w) in got.iter().zip(&want) {
+        for (gi, wi) in g.iter().zip(w) {
+            worst = worst.max((*gi - *wi).length() / scale);
+            exact += usize::from(gi == wi);
+            n += 1;
         }
     }
+    println!("largest difference {worst:e} of the largest force; {exact} of {n} nodes bitwise");
+    assert!(
+        worst < 1e-13,
+        "a node's force is {worst:e} of the largest off the reference"
+    );
     let _ = (morse_node_wall, morse_node_particle);
 }
 

@@ -297,15 +297,23 @@ fn validate_only_names_a_run_folder_of_the_case() {
 /// `SteadyState` ends a run once the window means of every cell's
 /// inclination and tank-treading velocity agree: a cell barely moving over
 /// 2e-3 ms of a sheared channel is steady within 5° after its first three
-/// windows of 10 steps (step 30), and summary.json says why; with a
-/// tolerance no run meets, the same run goes to its stop.
+/// windows of 10 steps (step 30), and summary.json says why; with an angle
+/// tolerance no run meets, the same run goes to its stop. Each criterion
+/// decides on its own: with the other at 100 (always met), the velocity
+/// means' spread at step 30 is between 1e-6 and 1e-5 of their magnitude,
+/// so a velocity tolerance of 1e-5 stops the run there and one of 1e-6
+/// lets it go to its stop (a check that ignored the velocities would stop
+/// it at 30).
 #[test]
 fn steady_state_ends_a_run_whose_cells_have_settled() {
-    let run = |name: &str, angle_tolerance: f64| -> serde_json::Value {
+    let run_tolerances = |name: &str,
+                          angle_tolerance: f64,
+                          velocity_tolerance: f64|
+     -> serde_json::Value {
         let text = scenario(
             ONE_CELL,
             &format!(
-                "SteadyState(window: 1e-4, windows: 3, angle_tolerance: {angle_tolerance}, velocity_tolerance: 100.0)"
+                "SteadyState(window: 1e-4, windows: 3, angle_tolerance: {angle_tolerance}, velocity_tolerance: {velocity_tolerance})"
             ),
             "dt: 1e-5, max_steps: 200",
         )
@@ -315,6 +323,7 @@ fn steady_state_ends_a_run_whose_cells_have_settled() {
         );
         run_ok(name, &text)
     };
+    let run = |name: &str, angle_tolerance: f64| run_tolerances(name, angle_tolerance, 100.0);
     let steady = run("steady_stop", 5f64.to_radians());
     assert_eq!(steady["steps"], 30);
     assert!(
@@ -333,13 +342,18 @@ fn steady_state_ends_a_run_whose_cells_have_settled() {
     let never = run("steady_never", 1e-15);
     assert_eq!(never["steps"], 200);
     assert_eq!(never["status"], "done");
+    assert_eq!(run_tolerances("steady_velocity", 100.0, 1e-5)["steps"], 30);
+    let unsteady = run_tolerances("steady_velocity_never", 100.0, 1e-6);
+    assert_eq!(unsteady["steps"], 200);
+    assert_eq!(unsteady["status"], "done");
 }
 
 /// `OverlapCheck` counts membrane nodes inside other cells and beyond the
 /// walls: two cells whose centres are 3 µm apart (radius 2.8 µm) overlap,
 /// two 12 µm apart do not, and their nearest node is R0 = 2.8 µm below the
 /// centre line, 2.2 µm from the walls. (A cell beyond a wall is refused at
-/// load, so the wall count is only seen at zero here.)
+/// load: the walls' and ends' counts are seen above zero in
+/// `overlap_check_counts_nodes_beyond_walls_and_ends`.)
 #[test]
 fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
     let run = |name: &str, bodies: &str| -> serde_json::Value {
@@ -368,6 +382,48 @@ fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
             .unwrap()
             > 0.0
     );
+}
+
+/// Two squashed cells relax, free-draining, across the bottom wall and the
+/// left end of a closed box (nothing stops them: no fluid, no repulsion):
+/// OverlapCheck's counts of nodes beyond the walls and beyond the ends, and
+/// its least wall gap, equal those of the final positions counted here.
+#[test]
+fn overlap_check_counts_nodes_beyond_walls_and_ends() {
+    let text = scenario(
+        r#"Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (10.0, 1.6), stretch: (1.8, 0.5)),
+           Cell(material: "rbc", radius: 2.8, nodes: 40, centre: (1.8, 5.0), stretch: (0.5, 1.5))"#,
+        "OverlapCheck(every: 10)",
+        "dt: 1e-4, max_steps: 2000",
+    );
+    let loaded = cellflow::scenario::load_str(
+        "o.ron".as_ref(),
+        &text,
+        &[],
+        &cellflow::prelude::Registry::builtin(),
+    )
+    .unwrap();
+    let mut sim = cellflow::prelude::Simulation::new(loaded).unwrap();
+    sim.proceed(2000).unwrap();
+    let (mut walls, mut ends, mut gap) = (0.0, 0.0, f64::INFINITY);
+    let (lx, ly) = (20e-6, 10e-6);
+    sim.for_each_cell(|_, m| {
+        for p in &m.positions {
+            walls += f64::from(u8::from(p.y < 0.0 || p.y > ly));
+            ends += f64::from(u8::from(p.x < 0.0 || p.x > lx));
+            gap = gap.min(p.y).min(ly - p.y);
+        }
+    });
+    let c = &sim.res.counters;
+    let last = |k: &str| c.get(&format!("OverlapCheck.{k}")).unwrap().last;
+    assert!(
+        walls > 0.0 && ends > 0.0,
+        "the cells crossed: {walls}, {ends}"
+    );
+    assert_eq!(last("nodes_beyond_walls"), walls);
+    assert_eq!(last("nodes_beyond_ends"), ends);
+    assert_eq!(last("min_wall_gap"), gap);
+    assert!(gap < 0.0, "a node is beyond the wall: gap {gap}");
 }
 
 /// `cellflow status` finds the run folders below a folder and reports each
