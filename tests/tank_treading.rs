@@ -68,14 +68,19 @@ fn coarse_run() -> (f64, f64, f64) {
 /// inclination (ψ rises ~0.5° per strain unit then, relaxing over ~1.2
 /// strain units), so the coarse run is compared with the full-resolution
 /// run at the same time: h = 0.125 µm, the seed's 80 µm window, Δt = 2e-5
-/// ms (`validate tank_treading`, then folder II_s0.70_dt2e-5, now case=II_s=0.7) gives ψ = 17.173°
-/// and v_tt/(γ̇R0/2) = 0.5106 at 3 strain units (interpolated between its
-/// samples at 2.9975 and 3.0030). This coarse run measures ψ = 17.283°
-/// (+0.11°) and v_tt = 0.4842 (−5.2 %: the wider kernel of the coarse grid
-/// smears the membrane's tangential motion). The bounds are twice those
-/// differences plus the comparison's resolution (0.1°, 0.5 %): 0.32° and
-/// 11 %. The spring strain stays below the seed's 0.01 % (8.4e-5 measured;
-/// the rest shape has 8.3e-5 already).
+/// ms (`validate tank_treading`, then folder II_s0.70_dt2e-5, now
+/// case=II_s=0.7) gives ψ = 17.173° and v_tt/(γ̇R0/2) = 0.5106 at 3 strain
+/// units (interpolated between its samples at 2.9975 and 3.0030). This
+/// coarse run measures ψ = 17.283° (+0.11°) and v_tt = 0.4842 (−5.2 %: the
+/// wider kernel of the coarse grid smears the membrane's tangential
+/// motion, an offset of the grid, not an error to be tolerated either
+/// way). So ψ is bounded by twice its difference plus the comparison's
+/// resolution, 0.32° (1.9 % of ψ), and v_tt to the coarse grid's offset,
+/// −5.2 % ± 1.5 % (the full run's interpolation, 0.5 %, and the two Δt):
+/// a v_tt 10 % off in either direction, or 5 %, fails (the bound was ±11 %
+/// around the full run, which a 10 % error passed). The spring strain
+/// stays below the seed's 0.01 % (8.4e-5 measured; the rest shape has
+/// 8.3e-5 already).
 #[test]
 fn a_coarse_tank_treading_cell_inclines_like_the_full_run() {
     const FULL_PSI: f64 = 17.173;
@@ -88,9 +93,13 @@ fn a_coarse_tank_treading_cell_inclines_like_the_full_run() {
         (psi - FULL_PSI).abs() < 0.32,
         "psi = {psi} deg, full run {FULL_PSI}"
     );
+    // the coarse grid's offset from the full run (see above)
+    const COARSE_OFFSET: f64 = -0.052;
     assert!(
-        (vtt / FULL_VTT - 1.0).abs() < 0.11,
-        "v_tt = {vtt}, full run {FULL_VTT}"
+        (vtt / FULL_VTT - 1.0 - COARSE_OFFSET).abs() < 0.015,
+        "v_tt = {vtt}, full run {FULL_VTT}: {:+.1} % (the coarse grid's offset is {:+.1} %)",
+        100.0 * (vtt / FULL_VTT - 1.0),
+        100.0 * COARSE_OFFSET
     );
     assert!(strain < 1e-4, "max spring strain {strain:e}");
 }

@@ -31,6 +31,12 @@ pub fn main() -> ExitCode {
 /// this, so scenarios can name them.
 pub fn main_with(registry: Registry) -> ExitCode {
     let cli = Cli::parse();
+    if matches!(
+        cli.command,
+        Command::Systems | Command::Check { .. } | Command::Status { .. } | Command::Collect { .. }
+    ) {
+        signals::quiet_broken_pipe();
+    }
     match cli.command {
         Command::Systems => {
             print_systems(&registry);

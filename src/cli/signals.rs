@@ -70,3 +70,16 @@ pub fn exit_code() -> u8 {
         _ => 130,
     }
 }
+
+/// For the commands that only print (`systems`, `check`, `status`,
+/// `collect`): a closed pipe on stdout (`cellflow systems | head`) ends the
+/// process quietly, as it does a Unix tool, instead of the panic that Rust's
+/// ignored SIGPIPE turns a failed print into. (A run keeps SIGPIPE ignored:
+/// it is never killed half-way through a step by its reader going away.)
+pub fn quiet_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE is always sound
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
