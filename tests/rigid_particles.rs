@@ -249,8 +249,13 @@ fn fluid_moves_rigidly_at_the_collocation_points() {
 /// `CompoundVesicle` places a disk of area φ·se at the membrane's centre;
 /// in shear (`scenarios/compound_vesicle_shear.ron` on an 80² grid, 100 steps, φ = 0.2)
 /// no membrane node enters the particle and the particle stays inside the
-/// membrane. A smoke test of the coupled pipeline: 100 steps are 2.5e-3
-/// strain units, so the membrane moves little; the long runs that test the
+/// membrane, and the disk turns with the shear, clockwise, clearly slower
+/// than a free disk (the membrane around it resists): −0.45 Gs < Ω < 0 at
+/// every check. Ω/Gs is measured −0.37 at the first, falling in magnitude
+/// to −0.23 as the membrane's tension builds; a free disk would turn at
+/// about −Gs/2 (the fluid's rotation, less a little for the walls), a disk
+/// coupled to no flow at 0: both fail. 100 steps are 2.5e-3 strain
+/// units, so the membrane moves little; the long runs that test the
 /// repulsion under tank-treading are `cellflow validate compound_vesicle_shear`.
 #[test]
 fn compound_vesicle_keeps_its_particle_inside() {
@@ -305,6 +310,12 @@ fn compound_vesicle_keeps_its_particle_inside() {
         );
         assert!(closest > 0.0, "a membrane node entered the particle");
         assert!(encloses, "the particle left the membrane");
+        let gs = 50.0;
+        assert!(
+            -0.45 * gs < p.angular_velocity && p.angular_velocity < 0.0,
+            "omega {} outside (-0.45 Gs, 0)",
+            p.angular_velocity
+        );
     }
 }
 

@@ -292,6 +292,38 @@ fn validate_only_names_a_run_folder_of_the_case() {
         &["validate", "jeffery_circle"],
         "--only nosuch: case `jeffery_circle` has no run folders",
     );
+    // every case's run list resolves (its sweeps load), quick or full
+    for (case, quick, first) in [
+        ("capillary", "--quick", "run=n12_h32"),
+        (
+            "capillary",
+            "",
+            "run=n12_h64, run=n12_tol1e-6, run=n12_kr2, run=n12_h80, run=n68",
+        ),
+        (
+            "compound_vesicle_shear",
+            "--quick",
+            "s=0.84_phi=0.05, s=0.84_phi=0.2",
+        ),
+        ("compound_vesicle_shear", "", "s=0.84_phi=0.05"),
+        (
+            "compound_vesicle_poiseuille",
+            "--quick",
+            "model=Stokes_tol1e-4_phi=0.2, model=Stokes_tol1e-3_phi=0.2",
+        ),
+        (
+            "compound_vesicle_poiseuille",
+            "",
+            "model=Stokes_tol1e-4_phi=0.2",
+        ),
+        ("jeffery_ellipse", "--quick", "its folders: "),
+    ] {
+        let args: Vec<&str> = ["validate", case, quick]
+            .into_iter()
+            .filter(|a| !a.is_empty())
+            .collect();
+        refused(&args, first);
+    }
 }
 
 /// `SteadyState` ends a run once the window means of every cell's

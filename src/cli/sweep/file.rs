@@ -627,12 +627,12 @@ fn expand(common: &[String], axes: &[Axis], combine: Combine) -> Vec<Point> {
         .collect()
 }
 
-/// A label as a file name: letters, digits and `.+-` kept, runs of
+/// A label as a file name: letters, digits and `.+-_` kept, runs of
 /// anything else one `-`.
 fn folder_safe(label: &str) -> String {
     let mut out = String::new();
     for c in label.chars() {
-        if c.is_ascii_alphanumeric() || ".+-".contains(c) {
+        if c.is_ascii_alphanumeric() || ".+-_".contains(c) {
             out.push(c);
         } else if !out.ends_with('-') {
             out.push('-');
@@ -700,12 +700,13 @@ fn check_points(
 mod tests {
     use super::*;
 
-    /// Folder names keep a label's letters, digits and `.+-`; anything
+    /// Folder names keep a label's letters, digits and `.+-_`; anything
     /// else is one `-`.
     #[test]
     fn labels_become_file_names() {
         assert_eq!(folder_safe("0.7"), "0.7");
         assert_eq!(folder_safe("1e-5"), "1e-5");
+        assert_eq!(folder_safe("n12_h64"), "n12_h64");
         assert_eq!(folder_safe("(20.0, 7.0)"), "20.0-7.0");
         assert_eq!(folder_safe("\"a/b\""), "a-b");
         assert_eq!(folder_safe("()"), "-");
