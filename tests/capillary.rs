@@ -15,6 +15,7 @@ fn strip_areas_are_exact() {
         DVec2::new(1.0, 1.0),
         DVec2::new(0.0, 1.0),
     ];
+    // exact cuts of a unit square: round-off of values below 1
     assert!((area_in_strip(&square, 0.25, 0.6) - 0.35).abs() < 1e-15);
     assert!((area_in_strip(&square, -1.0, 2.0) - 1.0).abs() < 1e-15);
     assert_eq!(area_in_strip(&square, 1.5, 2.0), 0.0);

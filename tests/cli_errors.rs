@@ -377,7 +377,8 @@ fn overrides_reach_the_resolved_scenario() {
         serde_json::from_slice(&std::fs::read(out_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["steps"], 4);
     assert_eq!(summary["status"], "done");
-    // 11 µm in Seed units is 1.1e-5 m
+    // 11 µm in Seed units is 1.1e-5 m (the conversion and one step of a
+    // cell at rest: round-off, 1e-12 m being 1e-7 of it)
     let cx = summary["cells"][0]["cx"].as_f64().unwrap();
     assert!((cx - 11e-6).abs() < 1e-12, "cx = {cx}");
     // the resolved scenario reproduces the run by itself

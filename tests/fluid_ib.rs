@@ -234,5 +234,8 @@ fn cell_in_poiseuille_travels_near_the_local_fluid_speed() {
         (0.95..1.0).contains(&ratio),
         "cell speed / local flow {ratio}"
     );
+    // on the centre line only the asymmetry of the discrete shape and of
+    // the grid pushes the cell sideways: 9.7e-5 of its speed measured; a
+    // lateral force of the wrong sign (a drift to a wall) exceeds 1e-3
     assert!(v.y.abs() < 1e-3 * v.x, "lateral drift {}", v.y);
 }

@@ -258,6 +258,8 @@ fn divergence_of_a_linear_field_is_exact() {
         mesh.gradient(&q, &mut g, &mut fine);
         for j in 1..mesh.nodes[1] - 1 {
             for i in 1..mesh.nodes[0] - 1 {
+                // the gradient of a constant is zero in the interior: its
+                // ±1/6-weighted terms cancel to round-off
                 assert!(g[mesh.idx(i, j)].length() < 1e-14);
             }
         }

@@ -39,6 +39,8 @@ fn kernel_is_a_partition_of_unity_with_vanishing_first_moments() {
     for p in random_points(&mut rng, &d, 1000, 2.0 * d.h) {
         let s = stencil(&d.lattice(), p);
         let sum: f64 = s.iter().map(|(_, w)| w).sum();
+        // the 16 weights sum to 1 exactly in exact arithmetic: round-off
+        // (a few ulp of 1) only
         assert!((sum - 1.0).abs() < 1e-14, "sum {sum}");
         let mut m1 = DVec2::ZERO;
         for (k, w) in s {
@@ -48,6 +50,7 @@ fn kernel_is_a_partition_of_unity_with_vanishing_first_moments() {
             x.x -= (x.x / d.size.x).round() * d.size.x;
             m1 += x * w;
         }
+        // likewise the first moments vanish exactly: round-off of terms ~h
         assert!(m1.length() < 1e-14 * d.h, "first moment {m1:?}");
     }
 }
@@ -113,6 +116,7 @@ fn near_a_wall_the_kernel_share_beyond_it_is_dropped() {
         (1.0, 1.0),                             // φ(2) = 0: nothing lost from h on
         (2.0, 1.0),
     ] {
+        // closed forms, equal to round-off of values below 1
         assert!((1.0 - phi(s + 1.0) - phi(s + 2.0) - expected).abs() < 1e-15);
         let p = d.origin + DVec2::new(0.7, s * d.h);
         let mut f = vec![DVec2::ZERO; g.len()];

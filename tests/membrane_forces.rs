@@ -67,6 +67,8 @@ fn check_gradient(name: &str, e: Energy) {
         let c = cellflow::membrane::centroid(&p);
         let torque: f64 = p.iter().zip(&f).map(|(r, g)| (*r - c).perp_dot(*g)).sum();
         let scale: f64 = f.iter().map(|v| v.length()).sum();
+        // exact in exact arithmetic (translation and rotation invariance of
+        // the energies): round-off of the sum of N terms
         assert!(net.length() < 1e-12 * scale, "{name}: net force {net:?}");
         assert!(
             torque.abs() < 1e-12 * scale * R0,

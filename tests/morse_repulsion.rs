@@ -116,6 +116,7 @@ fn repulsion_conserves_momentum_and_angular_momentum() {
         particle_force += p.force.length();
     });
     assert!(particle_force > 0.0, "a particle is pushed");
+    // each pair's force and reaction cancel exactly: the sums' round-off
     assert!(f.length() < 1e-12 * scale, "net force {f} of {scale}");
     assert!(t.abs() < 1e-12 * scale * 20e-6, "net torque {t}");
 }

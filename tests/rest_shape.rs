@@ -84,6 +84,7 @@ fn rbc_rest_shape_is_biconcave() {
     );
     // reference/validation.md §5: length 7.652 µm; the issue asks for 0.1 µm
     assert!((d.length - 7.65e-6).abs() < 0.1e-6, "length {:e}", d.length);
-    // biconcave: a dimple at the centre
+    // biconcave: a dimple at the centre (1.142 against 1.982 µm, 0.58 of
+    // it, in the reference; a convex shape has the centre thickest)
     assert!(d.centre_thickness < 0.6 * d.rim_thickness);
 }

@@ -116,6 +116,9 @@ fn a_bad_warm_start_does_not_loosen_the_solve() {
         "omega {:.8} from zero ({its0} iterations), {:.8} from the bad start ({its1})",
         exact.omega, started.omega
     );
+    // both solves stop at the solver's tolerance: they agree to 1e-8 in ω
+    // (printed); a start the iteration did not forget would leave an O(1)
+    // difference
     assert!((started.omega - exact.omega).abs() < 1e-5, "omega");
     assert!((started.velocity - exact.velocity).length() < 1e-5, "V");
 }
@@ -150,6 +153,8 @@ fn collocation_and_its_transpose_are_adjoint() {
             if k < interior {
                 assert!(d < -0.5 * m.h, "interior point {x} at depth {d}");
             } else {
+                // placed on the surface by the shape's own parametrisation:
+                // round-off of coordinates ~1
                 assert!(d.abs() < 1e-12, "boundary point {x} off the surface by {d}");
             }
         }
@@ -385,7 +390,9 @@ fn navier_stokes_carries_a_rigid_particle_by_projection() {
     eprintln!(
         "NS circle: |omega|/(Gs/2) = {ratio:.5}, projection defect {defect:.1e}, centre {centre}"
     );
-    assert!(defect < 1e-9, "rigid defect {defect}");
+    // the projection sets the velocity inside the particle to a rigid
+    // motion exactly: round-off (4.4e-14 measured)
+    assert!(defect < 1e-12, "rigid defect {defect}");
     assert!(
         (centre - DVec2::new(1.0, 1.0)).length() < 1e-3,
         "centre {centre}"

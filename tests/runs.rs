@@ -403,6 +403,9 @@ fn overlap_check_counts_nodes_inside_other_cells_and_beyond_walls() {
     assert_eq!(apart["OverlapCheck.nodes_in_cells"]["max"], 0.0);
     assert_eq!(apart["OverlapCheck.nodes_beyond_walls"]["max"], 0.0);
     let gap = apart["OverlapCheck.min_wall_gap"]["last"].as_f64().unwrap();
+    // the nearest node is R0 below the centre: 5 − 2.8 = 2.2 µm, less the
+    // rest shape's departure from the circle (a 40-gon's nodes sit on it)
+    // and the 2 steps' relaxation, far below 0.05 µm
     assert!((gap - 2.2e-6).abs() < 0.05e-6, "wall gap {gap}");
     let overlapping = run(
         "overlap_cells",
