@@ -278,26 +278,11 @@ fn a_live_run_keeps_its_folder_to_itself() {
 /// a second), so the test waits for all of them, with no clock.
 #[test]
 fn of_fifty_simultaneous_starts_on_one_folder_exactly_one_runs() {
-    use std::process::{Command, Stdio};
     let dir = temp_dir("lock_race");
     let f = write(&dir, &scenario(ONE_CELL, "", "dt: 1e-7, max_steps: 20000"));
     let out = dir.join("out");
     let children: Vec<Reaper> = (0..50)
-        .map(|_| {
-            Reaper(
-                Command::new(env!("CARGO_BIN_EXE_cellflow"))
-                    .args([
-                        "run",
-                        f.to_str().unwrap(),
-                        "--quiet",
-                        "--out",
-                        out.to_str().unwrap(),
-                    ])
-                    .stderr(Stdio::piped())
-                    .spawn()
-                    .unwrap(),
-            )
-        })
+        .map(|_| spawn_run_with(&f, &out, std::process::Stdio::piped()))
         .collect();
     let (mut ran, mut refused) = (0, 0);
     for mut c in children {

@@ -123,24 +123,11 @@ fn sigint_pending(pid: u32) -> bool {
 /// checks the clean stop: exit 130, summary `interrupted`, every row
 /// complete, the last sample (of the three cells) at the last step.
 fn interrupt_and_check(name: &str, text: &str, lines: usize, twice: bool) {
-    use std::process::{Command, Stdio};
     let dir = temp_dir(name);
     let f = dir.join("s.ron");
     std::fs::write(&f, text).unwrap();
     let o = dir.join("out");
-    let mut child = Reaper(
-        Command::new(env!("CARGO_BIN_EXE_cellflow"))
-            .args([
-                "run",
-                f.to_str().unwrap(),
-                "--quiet",
-                "--out",
-                o.to_str().unwrap(),
-            ])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let mut child = spawn_run_with(&f, &o, std::process::Stdio::piped());
     let csv = o.join("cells.csv");
     wait_until(&mut child, "its first rows", || {
         std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) >= lines

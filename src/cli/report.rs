@@ -166,14 +166,7 @@ pub fn histories<DB: plotters::prelude::DrawingBackend>(
 /// One labelled line per (label, points) on `chart`, colours from
 /// [`PALETTE`], with a dot at each point when `dots`.
 pub fn lines<'a, DB: plotters::prelude::DrawingBackend + 'a>(
-    chart: &mut plotters::prelude::ChartContext<
-        'a,
-        DB,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
+    chart: &mut Chart<'a, DB>,
     series: &[(String, Vec<(f64, f64)>)],
     dots: bool,
 ) -> Result<(), String> {
@@ -216,17 +209,7 @@ pub fn chart<'a, DB: plotters::prelude::DrawingBackend + 'a>(
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     (x_desc, y_desc): (&str, &str),
-) -> Result<
-    plotters::prelude::ChartContext<
-        'a,
-        DB,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
-    String,
-> {
+) -> Result<Chart<'a, DB>, String> {
     use plotters::prelude::*;
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 22))
@@ -244,16 +227,19 @@ pub fn chart<'a, DB: plotters::prelude::DrawingBackend + 'a>(
     Ok(chart)
 }
 
+/// A chart of f64 against f64, as the reports draw them.
+pub type Chart<'a, DB> = plotters::prelude::ChartContext<
+    'a,
+    DB,
+    plotters::prelude::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
 /// The legend box of `chart` at `position`.
 pub fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
-    chart: &mut plotters::prelude::ChartContext<
-        'a,
-        DB,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
+    chart: &mut Chart<'a, DB>,
     position: plotters::prelude::SeriesLabelPosition,
 ) -> Result<(), String> {
     use plotters::prelude::*;

@@ -113,8 +113,9 @@ pub fn signal(pid: u32, signal: &str) {
     assert!(sent.success(), "kill {signal} {pid}");
 }
 
-/// `cellflow run SCENARIO --quiet --out OUT` in the background.
-pub fn spawn_run(scenario: &Path, out: &Path) -> Reaper {
+/// `cellflow run SCENARIO --quiet --out OUT` in the background, its
+/// stderr to `stderr`.
+pub fn spawn_run_with(scenario: &Path, out: &Path, stderr: std::process::Stdio) -> Reaper {
     Reaper(
         Command::new(env!("CARGO_BIN_EXE_cellflow"))
             .args([
@@ -124,10 +125,15 @@ pub fn spawn_run(scenario: &Path, out: &Path) -> Reaper {
                 "--out",
                 out.to_str().unwrap(),
             ])
-            .stderr(std::process::Stdio::null())
+            .stderr(stderr)
             .spawn()
             .unwrap(),
     )
+}
+
+/// [`spawn_run_with`], its stderr dropped.
+pub fn spawn_run(scenario: &Path, out: &Path) -> Reaper {
+    spawn_run_with(scenario, out, std::process::Stdio::null())
 }
 
 /// [`run_scenario`], asserting exit code 0; returns the run folder.
