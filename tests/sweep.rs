@@ -276,6 +276,7 @@ fn the_slurm_array_gives_the_table_of_a_local_sweep() {
         "#SBATCH --mem=1G",
         "#SBATCH --cpus-per-task=1",
         "#SBATCH --account=test",
+        "#SBATCH --signal=B:TERM@300",
         "--point \"$SLURM_ARRAY_TASK_ID\"",
     ] {
         assert!(

@@ -46,3 +46,67 @@ fn validate_jeffery_circle_quick_end_to_end() {
         assert_eq!(r[col("rel_error")], measured / reference - 1.0);
     }
 }
+
+/// The other cases' harness end to end, each run capped at 30 steps
+/// (`--steps`, the tier that fits the test suite; their quick tiers take
+/// 1.5 to 7.5 minutes and are run by hand): every run folder of the quick
+/// tier runs its 30 steps, and the case writes its Markdown and CSV tables,
+/// a row per run, and its plot. This catches a case whose run list, runs,
+/// analysis or writing fails (as the capillary and compound cases did when
+/// their sweeps were missing from the binary); the numbers of 30 steps are
+/// not checked.
+#[test]
+fn validate_harness_runs_every_case_end_to_end() {
+    let dir = temp_dir("validate_harness");
+    for (case, runs, table) in [
+        ("jeffery_ellipse", 3, "jeffery_ellipse"),
+        ("compound_vesicle_shear", 2, "compound_vesicle_shear"),
+        (
+            "compound_vesicle_poiseuille",
+            4,
+            "compound_vesicle_poiseuille",
+        ),
+        ("tank_treading", 4, "tank_treading"),
+        ("capillary", 3, "capillary"),
+    ] {
+        let out = dir.join(case);
+        ok(&[
+            "validate",
+            case,
+            "--quick",
+            "--steps",
+            "30",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let folders = cellflow_run_folders(&out);
+        assert_eq!(folders.len(), runs, "{case}: {folders:?}");
+        for f in &folders {
+            assert_eq!(
+                read_json(&f.join("summary.json"))["steps"],
+                30,
+                "{}",
+                f.display()
+            );
+        }
+        let csv = std::fs::read_to_string(out.join(format!("{table}.csv"))).unwrap();
+        assert_eq!(csv.lines().count(), 1 + runs, "{case}:\n{csv}");
+        for ext in ["md", "png"] {
+            assert!(
+                out.join(format!("{table}.{ext}")).is_file(),
+                "{case}: {table}.{ext}"
+            );
+        }
+    }
+}
+
+/// The run folders (holding manifest.json) directly under `dir`.
+fn cellflow_run_folders(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("manifest.json").is_file())
+        .collect();
+    v.sort();
+    v
+}

@@ -112,6 +112,12 @@ pub enum Command {
         /// default output folder then ends in -uzawa or -direct.
         #[arg(long, value_parser = parse_solver)]
         solver: Option<crate::fluid::Solver>,
+        /// End every run folder's run after N steps: the harness end to end
+        /// in seconds (runs, analysis, tables, plots), into its own folder
+        /// [default: out/validate/<case>[-quick]-steps<N>/]; the numbers are
+        /// not the validation's. (jeffery_circle runs in memory, uncapped.)
+        #[arg(long, value_name = "N")]
+        steps: Option<u64>,
     },
     /// Run a sweep: a base scenario over axes of `--set` overrides, each
     /// point in a run folder of its own under the sweep's folder (format:

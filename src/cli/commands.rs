@@ -128,6 +128,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             only,
             threads,
             solver,
+            steps,
         } => {
             if let Err(code) = set_threads(threads) {
                 return code;
@@ -135,10 +136,12 @@ pub fn main_with(registry: Registry) -> ExitCode {
             let out = out.unwrap_or_else(|| {
                 let quick = if quick { "-quick" } else { "" };
                 let solver = solver.map_or(String::new(), |s| format!("-{s:?}").to_lowercase());
-                PathBuf::from("out/validate").join(format!("{case}{quick}{solver}"))
+                let capped = steps.map_or(String::new(), |n| format!("-steps{n}"));
+                PathBuf::from("out/validate").join(format!("{case}{quick}{solver}{capped}"))
             });
             let mut opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
             opts.solver = solver;
+            opts.steps = steps;
             if let Err(e) = super::validate::check_only(&case, &opts, &registry) {
                 eprintln!("error: validate {case}: {e}");
                 return ExitCode::from(EXIT_BAD_INPUT);

@@ -2,7 +2,10 @@
 //! task per point; task k runs `cellflow sweep SWEEP.ron --point k`, which
 //! runs (or continues, or skips) point k alone. `collect.sbatch` runs
 //! `cellflow collect` once every task has succeeded (`afterok`). Resources
-//! come from the sweep file's `slurm` field. The scripts name the binary,
+//! come from the sweep file's `slurm` field. A task nearing its time limit
+//! gets SIGTERM five minutes before it (`--signal=B:TERM@300`; the task's
+//! shell is cellflow itself, by `exec`), stops after its step with a
+//! checkpoint, and the resubmitted array continues it. The scripts name the binary,
 //! the sweep file and the folder by absolute path, so they run from any
 //! working folder on the cluster's shared file system.
 
@@ -36,6 +39,8 @@ pub fn write(sweep: &Sweep, file: &Path, dir: &Path, exe: &Path) -> Result<Strin
     }
     let array = format!(
         "{head}#SBATCH --array=0-{}\n#SBATCH --cpus-per-task={}\n#SBATCH --mem={}\n#SBATCH --time={}\n#SBATCH --output={}/point-%a.out\n\
+         # SIGTERM 5 minutes before the time limit: the point stops after its step with a checkpoint\n\
+         #SBATCH --signal=B:TERM@300\n\
          # one point of the sweep: run, continued from its checkpoint, or skipped if it has ended\n\
          exec {} sweep {} --out {} --point \"$SLURM_ARRAY_TASK_ID\" --threads \"${{SLURM_CPUS_PER_TASK:-1}}\"\n",
         sweep.points.len() - 1,

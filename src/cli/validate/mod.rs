@@ -100,6 +100,9 @@ pub struct Options {
     /// The fluid solver every run takes (`--solver`; `fluid.solver`), or
     /// the scenarios' own.
     pub solver: Option<crate::fluid::Solver>,
+    /// `--steps N`: every run folder's run ends after N steps in all (the
+    /// harness end to end in seconds; the numbers are not the validation's).
+    pub steps: Option<u64>,
 }
 
 impl Options {
@@ -118,6 +121,7 @@ impl Options {
             peek: false,
             folders: Default::default(),
             solver: None,
+            steps: None,
         }
     }
 
@@ -160,6 +164,7 @@ pub fn check_only(case: &str, opts: &Options, registry: &Registry) -> Result<(),
     let peek = Options {
         peek: true,
         solver: opts.solver,
+        steps: opts.steps,
         ..Options::new(
             opts.out.clone(),
             opts.quick,
@@ -439,6 +444,11 @@ fn run_folder_to(
     registry: &Registry,
 ) -> Result<Option<Simulation>, String> {
     let loaded = scenario_text(opts, name, sets, registry)?;
+    // `--steps`: every run capped, the harness's check
+    let steps = match (steps, opts.steps) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
     let state = folder_state(dir, &loaded);
     let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
     opts.folders.borrow_mut().extend(folder.clone());
