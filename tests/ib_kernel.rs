@@ -90,12 +90,16 @@ fn spread_and_interpolate_are_adjoint_and_spreading_conserves_force() {
         let h2 = d.h * d.h;
         let lhs: f64 = f.iter().zip(&u).map(|(a, b)| h2 * a.dot(*b)).sum();
         let rhs: f64 = forces.iter().zip(&uu).map(|(a, b)| a.dot(*b)).sum();
+        // the same weights on both sides: equal in exact arithmetic, so the
+        // sums' round-off (200 points × 16 weights of terms ~1)
         assert!(
             (lhs - rhs).abs() < 1e-12 * rhs.abs().max(1.0),
             "{periodic:?}: {lhs} vs {rhs}"
         );
         let total: DVec2 = f.iter().copied().sum::<DVec2>() * h2;
         let given: DVec2 = forces.iter().copied().sum();
+        // each point's weights sum to 1: the total force is kept, to the
+        // round-off of the sums (per point ~1e-14, 200 points)
         assert!(
             (total - given).length() < 1e-12 * forces.len() as f64,
             "{periodic:?}: {total:?} vs {given:?}"

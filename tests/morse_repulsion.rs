@@ -250,6 +250,10 @@ fn closest_point_on_an_ellipse_is_exact() {
             let normal = DVec2::new(c.x / (a * a), c.y / (b * b));
             let sep = q - c;
             if sep.length() > 1e-9 {
+                // the bisection runs to round-off in its root t: q − c is
+                // normal to round-off, amplified where the root is ill
+                // conditioned (q near the ellipse's evolute); 1e-9 leaves
+                // that room, and a wrong root misses by O(1)
                 assert!(
                     sep.perp_dot(normal).abs() < 1e-9 * sep.length() * normal.length(),
                     "({a}, {b}) q = {q}: q - c is not normal"

@@ -47,6 +47,9 @@ fn rest_shapes_meet_the_seed_accuracy() {
         let d = r.area_error;
         let ratio = SEED.area_stiffness / SEED.stretch_stiffness;
         let virial = strain_sum + 2.0 * ratio * d * (1.0 + d);
+        // zero at an exact equilibrium; the minimiser stops at a residual
+        // force of 1e-10 k_l/R0 (REST_SHAPE_TOLERANCE), which leaves the
+        // virial a small fraction of its area term: 1e-4 of it asserted
         assert!(
             virial.abs() < 1e-4 * 2.0 * ratio * d.abs(),
             "s* = {s}: virial {virial:e}"
