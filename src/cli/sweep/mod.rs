@@ -55,8 +55,7 @@ pub fn folder(sweep: &Sweep, out: Option<PathBuf>) -> PathBuf {
     out.unwrap_or_else(|| Path::new("out/sweeps").join(&sweep.name))
 }
 
-/// Writes `dir/sweep.json` (atomically): what `collect` and `--point`
-/// read back.
+/// Writes `dir/sweep.json` (atomically): what `collect` reads back.
 pub fn write_expanded(sweep: &Sweep, dir: &Path) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let json = serde_json::to_vec_pretty(sweep).map_err(|e| e.to_string())?;
