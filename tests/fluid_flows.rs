@@ -229,7 +229,9 @@ fn manufactured(n: usize, x: XBoundary, periodic_y: bool, alpha: f64) -> (f64, f
 /// these uniform grids it converges faster, 1.56–2.03 between the finer
 /// grids (walls: 1.64, 1.56, 1.94, 1.74; periodic x: 1.68, 1.58, 2.00,
 /// 1.87; doubly periodic: 2.01–2.03), and the README states ≥ 1.5: the
-/// bound, which a pressure error of order h fails.
+/// bound. A seeded fault that leaves the velocity untouched, the wall row of
+/// pressure nodes weighted 0.98 in both the divergence and the gradient,
+/// gives 1.49 at n = 64 and fails it (the former 0.85 passed it).
 #[test]
 fn manufactured_stokes_converges_at_second_order() {
     for (x, py) in [
