@@ -57,7 +57,7 @@ pub struct Header {
 
 /// The checksum of `bytes`, as written in the file.
 fn checksum(bytes: &[u8]) -> String {
-    format!("{:016x}", super::fnv1a64(bytes))
+    super::fingerprint(bytes)
 }
 
 /// Writes `state` with `header` (whose `sections` and `checksums` are

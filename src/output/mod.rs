@@ -25,9 +25,15 @@ use crate::sim::{OutputWriter, Simulation, Status};
 pub use csv::header as csv_header;
 pub use summary::{Manifest, Summary, fnv1a64, utc_timestamp};
 
+/// FNV-1a 64 of `bytes` in hex: the fingerprints of scenario texts and the
+/// checkpoint's section checksums.
+pub fn fingerprint(bytes: &[u8]) -> String {
+    format!("{:016x}", fnv1a64(bytes))
+}
+
 /// The fingerprint of a setup's resolved scenario text (manifest.json, checkpoints).
 pub fn scenario_hash(setup: &crate::scenario::Setup) -> String {
-    format!("{:016x}", fnv1a64(setup.text.as_bytes()))
+    fingerprint(setup.text.as_bytes())
 }
 
 /// Writes `bytes` to `path` atomically: a sibling temporary file renamed over it.

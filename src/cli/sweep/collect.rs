@@ -37,9 +37,7 @@ pub fn rows(sweep: &Sweep, dir: &Path) -> Vec<Row> {
         .map(|p| {
             let here = dir.join(&p.folder);
             let other = !p.scenario_hash.is_empty()
-                && std::fs::read(here.join("scenario.ron")).is_ok_and(|t| {
-                    format!("{:016x}", crate::output::fnv1a64(&t)) != p.scenario_hash
-                });
+                && super::point::held_scenario(&here).is_some_and(|h| h != p.scenario_hash);
             if other {
                 return Row {
                     status: "holds another scenario".into(),

@@ -30,12 +30,20 @@ pub fn has_ended(summary: &serde_json::Value) -> bool {
     summary["status"] == "done" || summary["status"].get("stopped").is_some()
 }
 
+/// The fingerprint of the scenario run folder `dir` holds (its
+/// scenario.ron), if it holds one.
+pub fn held_scenario(dir: &Path) -> Option<String> {
+    std::fs::read(dir.join("scenario.ron"))
+        .ok()
+        .map(|t| crate::output::fingerprint(&t))
+}
+
 /// How run folder `dir` stands against `loaded`.
 pub fn folder_state(dir: &Path, loaded: &Loaded) -> Folder {
-    let Ok(text) = std::fs::read(dir.join("scenario.ron")) else {
+    let Some(held) = held_scenario(dir) else {
         return Folder::Fresh;
     };
-    if format!("{:016x}", crate::output::fnv1a64(&text)) != scenario_hash(&loaded.setup) {
+    if held != scenario_hash(&loaded.setup) {
         return Folder::Other;
     }
     if !dir.join(crate::output::checkpoint::FILE).exists() {
