@@ -24,6 +24,17 @@ pub struct Loaded {
     pub pipeline: Pipeline,
 }
 
+impl Loaded {
+    /// The run's estimated memory \[bytes\]: the grid, membranes, particles
+    /// and frames ([`Setup::memory_estimate`]) and what the systems' set-up
+    /// allocates (a solver's factorisation).
+    pub fn memory_estimate(&self) -> u64 {
+        self.setup
+            .memory_estimate()
+            .saturating_add(self.pipeline.memory_estimate(&self.setup))
+    }
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]

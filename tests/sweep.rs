@@ -458,3 +458,29 @@ fn every_shipped_sweep_loads() {
     }
     assert!(n >= 10, "{n} sweep files");
 }
+
+/// Points running at once that are estimated above the memory limit are
+/// refused before any runs (exit 2, saying so); the estimate is each point's
+/// own, kept from the sweep's load.
+#[test]
+fn a_sweep_too_large_for_the_memory_is_refused() {
+    let f = sweep_file("sweep_memory", &three());
+    let out = f.parent().unwrap().join("out");
+    let r = cellflow(&[
+        "sweep",
+        s(&f),
+        "--jobs",
+        "2",
+        "--max-memory",
+        "1K",
+        "--out",
+        s(&out),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("2 points at once need about") && err.contains("use fewer --jobs"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing is run");
+}

@@ -82,7 +82,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
                 let (limit, of) = memory_limit(max_memory);
                 println!(
                     "memory     about {} ({} {of})",
-                    bytes(need(&loaded)),
+                    bytes(loaded.memory_estimate()),
                     bytes(limit)
                 );
                 match memory_fits(&loaded, &scenario, max_memory)
@@ -238,22 +238,12 @@ fn set_up(loaded: crate::sim::Loaded, file: &Path) -> Result<(), ExitCode> {
 
 /// Refuses (exit 2) a scenario whose estimated memory is above the limit,
 /// before anything is allocated.
-/// The run's estimated memory: the grid, membranes, particles and frames
-/// ([`Setup::memory_estimate`]) and what the systems' set-up allocates (a
-/// solver's factorisation).
-fn need(loaded: &crate::sim::Loaded) -> u64 {
-    let setup = &loaded.setup;
-    setup
-        .memory_estimate()
-        .saturating_add(loaded.pipeline.memory_estimate(setup))
-}
-
 fn memory_fits(
     loaded: &crate::sim::Loaded,
     file: &Path,
     max_memory: Option<u64>,
 ) -> Result<(), ExitCode> {
-    let (setup, need) = (&loaded.setup, need(loaded));
+    let (setup, need) = (&loaded.setup, loaded.memory_estimate());
     let (limit, of) = memory_limit(max_memory);
     if need <= limit {
         return Ok(());
@@ -496,9 +486,7 @@ fn sweep_point(
         );
         return ExitCode::from(EXIT_BAD_INPUT);
     };
-    if let Err(code) =
-        set_threads(threads).and_then(|()| sweep_memory_fits(sweep, how, 1, registry))
-    {
+    if let Err(code) = set_threads(threads).and_then(|()| sweep_memory_fits(sweep, how, 1)) {
         return code;
     }
     if !how.dir.join(super::sweep::SWEEP_JSON).exists()
@@ -540,16 +528,8 @@ fn sweep_memory_fits(
     sweep: &super::sweep::Sweep,
     how: &SweepRun,
     jobs: usize,
-    registry: &Registry,
 ) -> Result<(), ExitCode> {
-    let mut needs: Vec<u64> = sweep
-        .points
-        .iter()
-        .filter_map(|p| {
-            scenario::load_str(&sweep.scenario, &sweep.base_text, &p.sets, registry).ok()
-        })
-        .map(|l| need(&l))
-        .collect();
+    let mut needs: Vec<u64> = sweep.points.iter().map(|p| p.memory).collect();
     needs.sort_unstable_by(|a, b| b.cmp(a));
     let together: u64 = needs.iter().take(jobs).sum();
     let (limit, of) = memory_limit(how.max_memory);
@@ -577,7 +557,7 @@ fn sweep_local(
         eprintln!("error: --jobs {jobs}: expected from 1 to {MAX_THREADS}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    if let Err(code) = sweep_memory_fits(sweep, how, jobs, registry) {
+    if let Err(code) = sweep_memory_fits(sweep, how, jobs) {
         return code;
     }
     if let Err(e) = super::sweep::write_expanded(sweep, how.dir) {

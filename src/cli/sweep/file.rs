@@ -176,6 +176,9 @@ pub struct Point {
     /// scenario.ron must hash to; empty: not known).
     #[serde(default)]
     pub scenario_hash: String,
+    /// Its run's estimated memory \[bytes\] ([`crate::sim::Loaded::memory_estimate`]).
+    #[serde(default)]
+    pub memory: u64,
 }
 
 /// A sweep file, checked and expanded.
@@ -622,6 +625,7 @@ fn expand(common: &[String], axes: &[Axis], combine: Combine) -> Vec<Point> {
                 labels,
                 sets,
                 scenario_hash: String::new(),
+                memory: 0,
             }
         })
         .collect()
@@ -642,7 +646,8 @@ fn folder_safe(label: &str) -> String {
     if out.is_empty() { "-".into() } else { out }
 }
 
-/// Every point's scenario resolves (its fingerprint is kept), and no two
+/// Every point's scenario resolves (its fingerprint and memory estimate are
+/// kept), and no two
 /// points share a folder. A bad override is named by the sweep value that
 /// made it.
 fn check_points(
@@ -683,6 +688,7 @@ fn check_points(
                 other => other,
             })?;
         p.scenario_hash = crate::output::scenario_hash(&loaded.setup);
+        p.memory = loaded.memory_estimate();
         if let Some(q) = folders.insert(p.folder.clone(), p.index) {
             return Err(at(
                 &FieldPath::default().key("axes"),
