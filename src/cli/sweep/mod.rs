@@ -167,13 +167,7 @@ pub fn run_local(
         for _ in 0..jobs.min(n) {
             let (tx, steps, next) = (tx.clone(), &steps, &next);
             scope.spawn(move || {
-                let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-                    Ok(p) => p,
-                    Err(e) => {
-                        let _ = tx.send(Event::Ended(0, Outcome::Failed(e.to_string()), 0.0));
-                        return;
-                    }
-                };
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build();
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst) as usize;
                     if i >= n || interrupt.load(Ordering::SeqCst) {
@@ -182,19 +176,26 @@ pub fn run_local(
                     let _ = tx.send(Event::Started(i));
                     let t0 = Instant::now();
                     let p = &sweep.points[i];
-                    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        pool.install(|| {
-                            run_point(
-                                sweep,
-                                dir,
-                                p,
-                                interrupt,
-                                &mut StepObserver(&steps[i]),
-                                registry,
-                            )
-                        })
-                    }))
-                    .unwrap_or_else(|e| Outcome::Failed(format!("panicked: {}", panic_text(&e))));
+                    let run = || {
+                        run_point(
+                            sweep,
+                            dir,
+                            p,
+                            interrupt,
+                            &mut StepObserver(&steps[i]),
+                            registry,
+                        )
+                    };
+                    // a worker whose pool could not start fails its points
+                    let outcome = match &pool {
+                        Ok(pool) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                            pool.install(run)
+                        }))
+                        .unwrap_or_else(|e| {
+                            Outcome::Failed(format!("panicked: {}", panic_text(&e)))
+                        }),
+                        Err(e) => Outcome::Failed(format!("no worker thread: {e}")),
+                    };
                     let _ = tx.send(Event::Ended(i, outcome, t0.elapsed().as_secs_f64()));
                 }
             });
