@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use glam::DVec2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::components::{Follow, Material, ParticleShape};
 use crate::fluid::Boundary;
@@ -118,10 +118,65 @@ pub struct OutputsSetup {
     pub rest_shapes: bool,
     pub csv: Option<Schedule>,
     pub vtk: Option<Schedule>,
-    /// (schedule, width, the cell drawn in red).
-    pub png: Option<(Schedule, u32, Option<u32>)>,
+    pub png: Option<PngSetup>,
     /// When `checkpoint.bin` is written (None: by wall time).
     pub checkpoint: Option<Schedule>,
+}
+
+/// The PNG frames: when, how large, what they show.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PngSetup {
+    pub every: Schedule,
+    /// Image width in pixels.
+    pub width: u32,
+    /// The cell drawn in red (the others in grey); all red when `None`.
+    pub highlight: Option<u32>,
+    pub field: FrameField,
+    /// Velocity arrows over the field.
+    pub arrows: bool,
+    pub cells: CellFill,
+}
+
+/// The fluid field a PNG frame shows as its colour map.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FrameField {
+    /// |u|, from 0 to the frame's largest.
+    #[default]
+    Speed,
+    /// u_x, symmetric about 0.
+    Ux,
+    /// u_y, symmetric about 0.
+    Uy,
+    /// p, symmetric about 0 (the pressure is defined up to a constant; the
+    /// solvers fix its mean at 0).
+    Pressure,
+    /// ω = ∂u_y/∂x − ∂u_x/∂y, symmetric about 0.
+    Vorticity,
+}
+
+impl FrameField {
+    /// The field's name and symbol, for labels.
+    pub fn describe(self) -> &'static str {
+        match self {
+            FrameField::Speed => "speed |u|",
+            FrameField::Ux => "velocity u_x",
+            FrameField::Uy => "velocity u_y",
+            FrameField::Pressure => "pressure p",
+            FrameField::Vorticity => "vorticity ω",
+        }
+    }
+}
+
+/// How a PNG frame fills the cells.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CellFill {
+    /// One neutral colour inside, the outline in red (or grey, see
+    /// `highlight`).
+    #[default]
+    Neutral,
+    /// The membrane coloured by its local strain, l/l0 − 1 of the springs
+    /// next to each node, with its own colour bar.
+    Strain,
 }
 
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -204,10 +259,10 @@ impl Setup {
                 Body::Particle(_) => PARTICLE_BYTES,
             };
         }
-        if let Some((_, width, _)) = &self.outputs.png {
+        if let Some(png) = &self.outputs.png {
             let aspect = self.domain.size.y / self.domain.size.x;
-            let height = (f64::from(*width) * aspect).ceil().min(1e9) as u128;
-            bytes += 8 * u128::from(*width) * height;
+            let height = (f64::from(png.width) * aspect).ceil().min(1e9) as u128;
+            bytes += 8 * u128::from(png.width) * height;
         }
         u64::try_from(bytes).unwrap_or(u64::MAX)
     }
@@ -223,6 +278,37 @@ pub struct UnitsReport {
     pub density: f64,
     pub viscosity: f64,
     pub force: f64,
+    /// The units' names, for printing values in the scenario's units.
+    pub names: crate::units::UnitNames,
+}
+
+impl UnitsReport {
+    /// An SI value of `dim` in the scenario's units, to four significant
+    /// figures, with its unit: `80 µm`, `1e-5 ms`, `0.012 g/(cm s)`.
+    pub fn show(&self, dim: crate::units::Dim, si: f64) -> String {
+        let unit = self.names.of_dim(dim);
+        let v = crate::units::round_sig(si / self.factor(dim), 4);
+        if unit.is_empty() { v } else { format!("{v} {unit}") }
+    }
+
+    /// An SI value of `dim` in the scenario's units, as a number.
+    pub fn value(&self, dim: crate::units::Dim, si: f64) -> String {
+        crate::units::round_sig(si / self.factor(dim), 4)
+    }
+
+    /// The factor that turns a scenario value of `dim` into SI.
+    pub fn factor(&self, dim: crate::units::Dim) -> f64 {
+        crate::units::Units {
+            length: self.length,
+            time: self.time,
+            velocity: self.velocity,
+            rate: self.rate,
+            density: self.density,
+            viscosity: self.viscosity,
+            force: self.force,
+        }
+        .factor(dim)
+    }
 }
 
 #[cfg(test)]

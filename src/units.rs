@@ -113,6 +113,88 @@ const FORCE: &[(&str, f64)] = &[
     ("dyn", 1e-5),
 ];
 
+/// The names of a scenario's units, for printing values in them.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UnitNames {
+    pub length: String,
+    pub time: String,
+    pub velocity: String,
+    pub rate: String,
+    pub density: String,
+    pub viscosity: String,
+    pub force: String,
+}
+
+impl UnitNames {
+    /// The units `spec` declares, the preset's where it declares none
+    /// (velocity and rate follow a declared length and time, as in
+    /// [`Units::resolve`]). The spec is assumed resolved already.
+    pub fn of(spec: &UnitsSpec) -> UnitNames {
+        let (length, time, velocity, rate, density, viscosity) = match spec.base {
+            UnitPreset::SI => ("m", "s", "m/s", "1/s", "kg/m^3", "Pa*s"),
+            UnitPreset::Seed => ("µm", "ms", "cm/s", "1/s", "g/cm^3", "g/(cm s)"),
+        };
+        let pick = |given: &Option<String>, default: &str| {
+            given.as_deref().map_or(default.to_string(), |g| g.trim().replace("um", "µm").replace("us", "µs"))
+        };
+        let (l, t) = (pick(&spec.length, length), pick(&spec.time, time));
+        let velocity_default = if spec.length.is_some() || spec.time.is_some() {
+            format!("{l}/{t}")
+        } else {
+            velocity.to_string()
+        };
+        let rate_default = if spec.time.is_some() {
+            format!("1/{t}")
+        } else {
+            rate.to_string()
+        };
+        UnitNames {
+            velocity: pick(&spec.velocity, &velocity_default),
+            rate: pick(&spec.rate, &rate_default),
+            density: pick(&spec.density, density),
+            viscosity: pick(&spec.viscosity, viscosity),
+            force: pick(&spec.force, "N"),
+            length: l,
+            time: t,
+        }
+    }
+
+    /// The name of the unit of `dim` (empty for a pure number).
+    pub fn of_dim(&self, dim: Dim) -> String {
+        match dim {
+            Dim::None => String::new(),
+            Dim::Length => self.length.clone(),
+            Dim::Time => self.time.clone(),
+            Dim::Velocity => self.velocity.clone(),
+            Dim::Rate => self.rate.clone(),
+            Dim::Density => self.density.clone(),
+            Dim::Viscosity => self.viscosity.clone(),
+            Dim::Force => self.force.clone(),
+            Dim::ForcePerLength => format!("{}/{}", self.force, self.length),
+            Dim::InverseLength => format!("1/{}", self.length),
+        }
+    }
+}
+
+/// `x` to `digits` significant figures, without float noise or trailing
+/// zeros: `7.999999999999999e-5` → `8e-5`, `0.0072699999999999996` →
+/// `0.00727`, `275` → `275`, `1.2e-3` → `0.0012`. Plain notation from 1e-4
+/// to 1e6, scientific outside.
+pub fn round_sig(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let digits = digits.max(1);
+    // round through scientific notation, then let Rust print the shortest form
+    let rounded: f64 = format!("{:.*e}", digits - 1, x).parse().unwrap_or(x);
+    let a = rounded.abs();
+    if (1e-4..1e6).contains(&a) {
+        format!("{rounded}")
+    } else {
+        format!("{rounded:e}")
+    }
+}
+
 /// Resolved conversion factors, file unit → SI.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Units {

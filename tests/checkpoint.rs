@@ -99,9 +99,9 @@ fn resume_after_stop(
 
 #[test]
 fn a_stopped_navier_stokes_run_resumes_to_the_same_bytes() {
-    // stop at 45: not a CSV step (7), not a checkpoint step (20); the frame
-    // drawn at 45 is overwritten by the one of step 80, as numbered in the
-    // uninterrupted run (0, 40, 80, 120)
+    // stop at 45: not a CSV step (7), not a checkpoint step (20); frames
+    // are named by step, so the one drawn at the stop (45) stays beside
+    // those of the uninterrupted run (0, 40, 80, 120), which are the same
     resume_after_stop(
         "resume_ns",
         cells_ns,
@@ -110,12 +110,21 @@ fn a_stopped_navier_stokes_run_resumes_to_the_same_bytes() {
         &[
             "cells.csv",
             "domain.csv",
-            "png/frame_000002.png",
-            "png/frame_000003.png",
+            "png/step_00000080.png",
+            "png/step_00000120.png",
         ],
     );
     let png = Path::new(env!("CARGO_TARGET_TMPDIR")).join("resume_ns/part/png");
-    assert!(!png.join("frame_000004.png").exists(), "no extra frame");
+    let mut names: Vec<String> = std::fs::read_dir(&png)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [0, 40, 45, 80, 120].map(|k| format!("step_{k:08}.png")),
+        "the frames of the interrupted and resumed run"
+    );
 }
 
 #[test]

@@ -78,7 +78,7 @@ pub fn main_with(registry: Registry) -> ExitCode {
             strict,
         } => match scenario::load(&scenario, &sets, &registry) {
             Ok(loaded) => {
-                print_setup(&loaded);
+                print_setup(&loaded, &registry);
                 let (limit, of) = memory_limit(max_memory);
                 println!(
                     "memory     about {} ({} {of})",

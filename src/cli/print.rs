@@ -2,18 +2,23 @@
 //! registered systems (`systems`) and the per-system timing table.
 
 use crate::prelude::*;
+use crate::rigid::ParticleShape;
 use crate::scenario::{Body, FluidModel, Loaded};
+use crate::setup::{Schedule, UnitsReport};
+use crate::units::Dim;
 
+/// The per-system timing table that ends a run, on stdout (progress and
+/// messages go to stderr).
 pub fn print_timing(sim: &Simulation) {
     let rows = sim.pipeline.timings();
     let total: f64 = rows.iter().map(|r| r.timing.seconds).sum();
     let steps = sim.res.clock.step;
-    eprintln!(
+    println!(
         "\n{steps} steps in {:.3} s ({:.1} steps/s)",
         sim.wall_seconds,
         steps as f64 / sim.wall_seconds.max(1e-12)
     );
-    eprintln!(
+    println!(
         "{:<24} {:>10} {:>12} {:>8} {:>14}",
         "system", "calls", "time [s]", "share", "items/s"
     );
@@ -24,7 +29,7 @@ pub fn print_timing(sim: &Simulation) {
         } else {
             "-".into()
         };
-        eprintln!(
+        println!(
             "{:<24} {:>10} {:>12.4} {:>7.1}% {:>14}",
             r.system,
             t.calls,
@@ -46,9 +51,21 @@ pub fn print_systems(registry: &Registry) {
     }
 }
 
-pub fn print_setup(loaded: &Loaded) {
+/// The resolved setup, for `check`: every value in the scenario's own
+/// units, rounded to four significant figures.
+pub fn print_setup(loaded: &Loaded, registry: &Registry) {
     let s = &loaded.setup;
+    let u = &s.units;
     let d = &s.domain;
+    let len = |x: f64| u.show(Dim::Length, x);
+    let point = |p: DVec2| {
+        format!(
+            "({}, {}) {}",
+            u.value(Dim::Length, p.x),
+            u.value(Dim::Length, p.y),
+            u.names.length
+        )
+    };
     println!("scenario   {} ({})", s.name, s.file.display());
     if !s.description.is_empty() {
         println!("           {}", s.description);
@@ -56,40 +73,62 @@ pub fn print_setup(loaded: &Loaded) {
     for o in &s.overrides {
         println!("override   {o}");
     }
+    let periodic = match d.periodic {
+        [true, true] => "periodic in x and y",
+        [true, false] => "periodic in x",
+        [false, true] => "periodic in y",
+        [false, false] => "not periodic",
+    };
     println!(
-        "domain     {:e} x {:e} m, origin ({:e}, {:e}) m, periodic x: {}, y: {}",
-        d.size.x, d.size.y, d.origin.x, d.origin.y, d.periodic[0], d.periodic[1]
+        "domain     {} x {}, lower left corner at {}, {periodic}",
+        u.value(Dim::Length, d.size.x),
+        len(d.size.y),
+        point(d.origin)
     );
     let n = d.nodes();
     println!(
-        "grid       h = {:e} m, {} x {} cells, {} x {} velocity nodes",
-        d.h, d.cells[0], d.cells[1], n[0], n[1]
+        "grid       h = {}, {} x {} cells, {} x {} velocity nodes",
+        len(d.h),
+        d.cells[0],
+        d.cells[1],
+        n[0],
+        n[1]
     );
-    println!("fluid      {}", describe_fluid(&s.fluid, &s.domain));
+    println!("fluid      {}", describe_fluid(&s.fluid, d, u));
     if let Some(w) = &s.window {
         let what = match w {
             crate::components::Follow::Cell(id) => format!("the centroid of cell {}", id.0),
-            crate::components::Follow::Interface { speed, start } => {
-                format!("an interface at x = {start:e} m + {speed:e} m/s t")
-            }
+            crate::components::Follow::Interface { speed, start } => format!(
+                "an interface at x = {} + {} t",
+                len(*start),
+                u.show(Dim::Velocity, *speed)
+            ),
         };
         println!(
-            "window     moves right with {what}, 2h = {:e} m at a time (AdvanceDomain)",
-            2.0 * d.h
+            "window     moves right with {what}, 2h = {} at a time (AdvanceDomain)",
+            len(2.0 * d.h)
         );
     }
     let t = &s.time;
+    let time = |x: f64| u.show(Dim::Time, x);
+    let mut until = Vec::new();
+    if let Some(stop) = t.stop {
+        until.push(format!("to t = {}", time(stop)));
+    }
+    if let Some(m) = t.max_steps {
+        until.push(format!("at most {m} steps"));
+    }
     println!(
-        "time       dt = {:e} s, stop = {}, max_steps = {}, {} steps",
-        t.dt,
-        t.stop.map_or("-".into(), |x| format!("{x:e} s")),
-        t.max_steps.map_or("-".into(), |x| x.to_string()),
+        "time       dt = {}, {}: {} steps",
+        time(t.dt),
+        until.join(", "),
         t.total_steps()
     );
     for (name, limit) in &s.stability {
         println!(
-            "stability  {name}: dt <= {limit:e} s (dt is {:.3} of it)",
-            t.dt / limit
+            "stability  {name}: dt <= {} (dt is {} of it)",
+            time(*limit),
+            crate::units::round_sig(t.dt / limit, 2)
         );
     }
     println!("bodies     {}", s.bodies.len());
@@ -97,13 +136,12 @@ pub fn print_setup(loaded: &Loaded) {
         match b {
             Body::Cell(c) => {
                 println!(
-                    "  [{i}] cell   material {}, R0 = {:e} m, N = {}, s* = {}, centre ({:e}, {:e}) m; rest shape: {} iterations, area error {:.2e}, perimeter error {:.2e}",
+                    "  [{i}] cell of material {}, R0 = {}, {} nodes, s* = {}, centre {}; rest shape in {} iterations, area error {:.1e}, perimeter error {:.1e}",
                     c.material_name,
-                    c.radius,
+                    len(c.radius),
                     c.nodes,
-                    c.swelling_ratio,
-                    c.centre.x,
-                    c.centre.y,
+                    crate::units::round_sig(c.swelling_ratio, 4),
+                    point(c.centre),
                     c.rest_shape.iterations,
                     c.rest_shape.area_error,
                     c.rest_shape.perimeter_error
@@ -112,23 +150,153 @@ pub fn print_setup(loaded: &Loaded) {
                     println!("         {}", rest_shape_short(&c.rest_shape));
                 }
             }
-            Body::Particle(p) => println!(
-                "  [{i}] particle {:?}, centre ({:e}, {:e}) m, density {} kg/m^3",
-                p.shape, p.centre.x, p.centre.y, p.density
-            ),
+            Body::Particle(p) => {
+                let shape = match p.shape {
+                    ParticleShape::Disk { radius } => format!("disk of radius {}", len(radius)),
+                    ParticleShape::Ellipse {
+                        semi_major,
+                        semi_minor,
+                    } => format!(
+                        "ellipse of semi-axes {} x {}",
+                        u.value(Dim::Length, semi_major),
+                        len(semi_minor)
+                    ),
+                };
+                println!(
+                    "  [{i}] rigid {shape}, centre {}, at {}°, density {}",
+                    point(p.centre),
+                    crate::units::round_sig(p.angle.to_degrees(), 4),
+                    u.show(Dim::Density, p.density)
+                );
+            }
         }
     }
-    let o = &s.outputs;
-    println!(
-        "outputs    csv: {:?}, vtk: {:?}, png: {:?}",
-        o.csv, o.vtk, o.png
-    );
-    println!("pipeline   (run order)");
-    print!("{}", loaded.pipeline);
+    for line in describe_outputs(&s.outputs, u) {
+        println!("outputs    {line}");
+    }
+    println!("pipeline   (run order; parameters in the scenario's units)");
+    for (i, (stage, name, params)) in loaded.pipeline.schedule().into_iter().enumerate() {
+        println!(
+            "{:>3}. {:<12} {:<22} {}",
+            i + 1,
+            stage.to_string(),
+            name,
+            params_in_units(params, registry.get(name).map_or(&[], |r| r.params), u)
+        );
+    }
+    if loaded.pipeline.nan_check {
+        println!("     (NanCheck after each system)");
+    }
 }
 
-/// One line per fluid model for `check`, in SI.
-fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain) -> String {
+/// When each output is written, in words.
+fn describe_outputs(o: &crate::setup::OutputsSetup, u: &UnitsReport) -> Vec<String> {
+    let when = |s: &Schedule| match s {
+        Schedule::Steps(1) => "every step".to_string(),
+        Schedule::Steps(n) => format!("every {n} steps"),
+        Schedule::Time(t) => format!("every {} of simulated time", u.show(Dim::Time, *t)),
+        Schedule::Times(at) => {
+            let at: Vec<String> = at.iter().map(|t| u.value(Dim::Time, *t)).collect();
+            format!("at t = {} {}", at.join(", "), u.names.time)
+        }
+    };
+    let mut lines = Vec::new();
+    match &o.csv {
+        Some(s) => lines.push(format!("CSV time series (cells, particles, domain) {}", when(s))),
+        None => lines.push("no CSV time series".into()),
+    }
+    if let Some(s) = &o.vtk {
+        lines.push(format!("VTK fields and membranes (vtk/) {}", when(s)));
+    }
+    if let Some(p) = &o.png {
+        let cells = match p.highlight {
+            Some(k) => format!(", cell {k} drawn in red"),
+            None => String::new(),
+        };
+        lines.push(format!(
+            "PNG frames (png/) {}, {} px wide, {}{}{cells}",
+            when(&p.every),
+            p.width,
+            p.field.describe(),
+            if p.arrows { " with velocity arrows" } else { "" }
+        ));
+    }
+    if o.rest_shapes {
+        lines.push("each cell's rest shape (rest_shape_<k>.png, rest_shapes.json)".into());
+    }
+    match &o.checkpoint {
+        Some(s) => lines.push(format!("checkpoint.bin {}", when(s))),
+        None => lines.push("checkpoint.bin every few minutes of wall time, and at the end".into()),
+    }
+    lines.push("summary.json, manifest.json and scenario.ron at the start and the end".into());
+    lines
+}
+
+/// A system's parameters (RON, in SI, as the pipeline keeps them) with
+/// every dimensional number in the scenario's units, every number rounded
+/// to six significant figures, and a space after each `:` and `,`.
+fn params_in_units(params: &str, docs: &[ParamDoc], u: &UnitsReport) -> String {
+    let chars: Vec<char> = params.chars().collect();
+    let mut out = String::new();
+    let (mut depth, mut key, mut i) = (0usize, String::new(), 0);
+    let is_word = |c: char| c.is_alphanumeric() || c == '_';
+    while i < chars.len() {
+        let c = chars[i];
+        let after_word = i > 0 && (is_word(chars[i - 1]) || chars[i - 1] == '.');
+        if (c.is_ascii_digit() || (c == '-' && chars.get(i + 1).is_some_and(char::is_ascii_digit)))
+            && !after_word
+        {
+            let start = i;
+            i += 1;
+            while i < chars.len()
+                && (chars[i].is_ascii_alphanumeric()
+                    || chars[i] == '.'
+                    || (matches!(chars[i], '+' | '-') && matches!(chars[i - 1], 'e' | 'E')))
+            {
+                i += 1;
+            }
+            let token: String = chars[start..i].iter().collect();
+            let dim = docs
+                .iter()
+                .find(|p| depth == 1 && p.name == key)
+                .map_or(Dim::None, |p| p.dim);
+            match token.parse::<f64>() {
+                Ok(x) if dim != Dim::None => {
+                    out += &crate::units::round_sig(x / u.factor(dim), 6);
+                }
+                Ok(x) if token.contains(['.', 'e', 'E']) => out += &crate::units::round_sig(x, 6),
+                _ => out += &token,
+            }
+            continue;
+        }
+        if is_word(c) && !after_word {
+            let start = i;
+            while i < chars.len() && is_word(chars[i]) {
+                i += 1;
+            }
+            let word: String = chars[start..i].iter().collect();
+            if chars.get(i) == Some(&':') && depth == 1 {
+                key = word.clone();
+            }
+            out += &word;
+            continue;
+        }
+        match c {
+            '(' | '[' | '{' => depth += 1,
+            ')' | ']' | '}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        out.push(c);
+        if matches!(c, ':' | ',') {
+            out.push(' ');
+        }
+        i += 1;
+    }
+    out
+}
+
+/// One line per fluid model for `check`, in the scenario's units.
+fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain, u: &UnitsReport) -> String {
     use crate::fluid::{Flow, XBoundary};
     let bc = |b: &crate::fluid::Boundary, undisturbed: bool| {
         let x = match b.x {
@@ -136,18 +304,20 @@ fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain) -> String {
             XBoundary::Dirichlet => "Dirichlet at both ends",
             XBoundary::DoNothingLeft => "do-nothing left end, Dirichlet right end",
         };
+        let speed = |v: f64| u.show(Dim::Velocity, v);
         let flow = match b.flow {
             Flow::Rest => "rest".to_string(),
             Flow::Shear { rate } => format!(
-                "shear {rate:e} 1/s (walls at -/+ {:e} m/s)",
-                0.5 * rate * d.size.y
+                "shear {} (walls at -/+ {})",
+                u.show(Dim::Rate, rate),
+                speed(0.5 * rate * d.size.y)
             ),
             Flow::Poiseuille { centre_speed } => {
-                format!("Poiseuille, centre-line {centre_speed:e} m/s")
+                format!("Poiseuille, {} on the centre line", speed(centre_speed))
             }
-            Flow::Uniform { speed } => format!("uniform {speed:e} m/s (walls sliding)"),
-            Flow::Interface { speed } => {
-                format!("an interface advancing at {speed:e} m/s on the right end, walls at rest")
+            Flow::Uniform { speed: v } => format!("uniform {} (walls sliding)", speed(v)),
+            Flow::Interface { speed: v } => {
+                format!("an interface advancing at {} on the right end, walls at rest", speed(v))
             }
         };
         let mut s = format!(
@@ -161,8 +331,9 @@ fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain) -> String {
         );
         if b.body_force != glam::DVec2::ZERO {
             s += &format!(
-                "\n           body force ({:e}, {:e}) N/m^3",
-                b.body_force.x, b.body_force.y
+                "\n           body force ({}, {}) N/m^3",
+                crate::units::round_sig(b.body_force.x, 4),
+                crate::units::round_sig(b.body_force.y, 4)
             );
         }
         s += &format!(
@@ -172,27 +343,25 @@ fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain) -> String {
         );
         s
     };
+    let mu = |m: f64| u.show(Dim::Viscosity, m);
     match f {
         FluidModel::FreeDraining { drag } => {
-            format!("FreeDraining, drag {drag:e} Pa*s (no fluid solve)")
+            format!("FreeDraining, drag {} (no fluid solve)", mu(*drag))
         }
         FluidModel::Stokes {
             viscosity,
             boundary,
             undisturbed,
-        } => {
-            format!(
-                "Stokes, mu = {viscosity:e} Pa*s{}",
-                bc(boundary, *undisturbed)
-            )
-        }
+        } => format!("Stokes, mu = {}{}", mu(*viscosity), bc(boundary, *undisturbed)),
         FluidModel::NavierStokes {
             density,
             viscosity,
             boundary,
             undisturbed,
         } => format!(
-            "NavierStokes, rho = {density:e} kg/m^3, mu = {viscosity:e} Pa*s{}",
+            "NavierStokes, rho = {}, mu = {}{}",
+            u.show(Dim::Density, *density),
+            mu(*viscosity),
             bc(boundary, *undisturbed)
         ),
     }
@@ -222,6 +391,6 @@ pub fn bytes(n: u64) -> String {
     if k == 0 {
         format!("{n} B")
     } else {
-        format!("{x:.3} {}", units[k])
+        format!("{} {}", crate::units::round_sig(x, 3), units[k])
     }
 }

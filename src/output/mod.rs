@@ -310,10 +310,10 @@ impl Outputs {
         if let Some(s) = setup.outputs.vtk.clone() {
             add(s, Box::new(vtk::VtkWriter::create(dir).map_err(err)?));
         }
-        if let Some((s, width, highlight)) = setup.outputs.png.clone() {
+        if let Some(p) = setup.outputs.png.clone() {
             add(
-                s,
-                Box::new(png::PngWriter::create(dir, width, highlight).map_err(err)?),
+                p.every.clone(),
+                Box::new(png::PngWriter::create(dir, p).map_err(err)?),
             );
         }
         if setup.outputs.rest_shapes && resume.is_none() {

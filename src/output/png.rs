@@ -10,7 +10,9 @@ use plotters::style::FontStyle;
 
 use super::Writer;
 use crate::error::SimError;
+use crate::setup::{CellFill, FluidModel, FrameField, PngSetup};
 use crate::sim::Simulation;
+use crate::units::Dim;
 
 static FONT: Once = Once::new();
 
@@ -28,31 +30,30 @@ pub fn register_font() {
 
 pub struct PngWriter {
     dir: PathBuf,
-    width: u32,
-    /// The cell drawn in red (the others in grey).
-    highlight: Option<u32>,
+    png: PngSetup,
+    /// Frames written (kept in the checkpoint).
     frame: usize,
 }
 
 impl PngWriter {
-    pub fn create(run_dir: &Path, width: u32, highlight: Option<u32>) -> std::io::Result<Self> {
+    pub fn create(run_dir: &Path, png: PngSetup) -> std::io::Result<Self> {
         let dir = run_dir.join("png");
         std::fs::create_dir_all(&dir)?;
         register_font();
-        Ok(PngWriter {
-            dir,
-            width,
-            highlight,
-            frame: 0,
-        })
+        Ok(PngWriter { dir, png, frame: 0 })
     }
+}
+
+/// The file of the frame written after `step`: `png/step_00025000.png`.
+pub fn frame_name(step: u64) -> String {
+    format!("step_{step:08}.png")
 }
 
 impl Writer for PngWriter {
     fn write(&mut self, sim: &Simulation) -> Result<(), SimError> {
-        let path = self.dir.join(format!("frame_{:06}.png", self.frame));
+        let path = self.dir.join(frame_name(sim.res.clock.step));
         super::replace_atomic(&path, |tmp| {
-            draw_frame(sim, tmp, self.width, self.highlight).map_err(SimError::Output)
+            draw_frame(sim, tmp, &self.png).map_err(SimError::Output)
         })?;
         self.frame += 1;
         Ok(())
@@ -88,9 +89,31 @@ pub fn colormap(t: f64) -> RGBColor {
     RGBColor(c(0), c(1), c(2))
 }
 
+/// A diverging colour map (blue → light grey → red), t in [0, 1], 0.5 the
+/// middle: for fields of either sign, drawn symmetric about zero.
+pub fn diverging(t: f64) -> RGBColor {
+    const STOPS: [(f64, [f64; 3]); 5] = [
+        (0.0, [59.0, 76.0, 192.0]),
+        (0.25, [141.0, 176.0, 254.0]),
+        (0.5, [221.0, 221.0, 221.0]),
+        (0.75, [244.0, 154.0, 123.0]),
+        (1.0, [180.0, 4.0, 38.0]),
+    ];
+    let t = t.clamp(0.0, 1.0);
+    let k = STOPS.iter().position(|(s, _)| *s >= t).unwrap_or(4).max(1);
+    let ((t0, c0), (t1, c1)) = (STOPS[k - 1], STOPS[k]);
+    let w = (t - t0) / (t1 - t0);
+    let c = |i: usize| (c0[i] + w * (c1[i] - c0[i])).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
 /// A round length (1, 2 or 5 × 10^k) near a fifth of `span`.
 pub fn scale_bar_length(span: f64) -> f64 {
-    let target = span / 5.0;
+    round_step(span / 5.0)
+}
+
+/// The largest 1, 2 or 5 × 10^k not above `target` (> 0).
+pub fn round_step(target: f64) -> f64 {
     let p = 10f64.powf(target.log10().floor());
     [5.0, 2.0, 1.0]
         .into_iter()
@@ -110,58 +133,239 @@ pub fn format_length(x: f64) -> String {
     }
 }
 
-/// Draws one frame of `sim` to `path`: membranes in red, or, with a
-/// `highlight`ed cell, that one in red and the others in grey.
-pub fn draw_frame(
-    sim: &Simulation,
-    path: &Path,
-    width: u32,
-    highlight: Option<u32>,
-) -> Result<(), String> {
+/// A frame's field at every velocity node in the scenario's units, with
+/// its unit and whether it is signed (drawn symmetric about zero). `None`
+/// without a fluid.
+fn field_values(sim: &Simulation, field: FrameField) -> Option<(Vec<f64>, String, bool)> {
+    if matches!(sim.setup.fluid, FluidModel::FreeDraining { .. }) {
+        return None;
+    }
+    let f = &sim.res.fluid;
+    let u = &sim.setup.units;
+    let [nx, ny] = f.nodes;
+    let periodic = sim.res.domain.periodic;
+    let h = sim.res.domain.h;
+    let speed = u.factor(Dim::Velocity);
+    let values: Vec<f64> = match field {
+        FrameField::Speed => f.velocity.iter().map(|v| v.length() / speed).collect(),
+        FrameField::Ux => f.velocity.iter().map(|v| v.x / speed).collect(),
+        FrameField::Uy => f.velocity.iter().map(|v| v.y / speed).collect(),
+        FrameField::Pressure => {
+            let [px, py] = f.pressure_nodes;
+            // bilinear between the coarse nodes (every other fine node)
+            let at = |i: usize, j: usize| {
+                let i = if periodic[0] { i % px } else { i.min(px - 1) };
+                let j = if periodic[1] { j % py } else { j.min(py - 1) };
+                f.pressure[j * px + i]
+            };
+            let mut v = Vec::with_capacity(nx * ny);
+            for j in 0..ny {
+                for i in 0..nx {
+                    let (ci, cj) = (i / 2, j / 2);
+                    let (wi, wj) = ((i % 2) as f64 * 0.5, (j % 2) as f64 * 0.5);
+                    v.push(
+                        (1.0 - wi) * (1.0 - wj) * at(ci, cj)
+                            + wi * (1.0 - wj) * at(ci + 1, cj)
+                            + (1.0 - wi) * wj * at(ci, cj + 1)
+                            + wi * wj * at(ci + 1, cj + 1),
+                    );
+                }
+            }
+            v
+        }
+        FrameField::Vorticity => {
+            let step = |k: usize, n: usize, wrap: bool| {
+                if wrap {
+                    ((k + n - 1) % n, (k + 1) % n, 2.0)
+                } else {
+                    // one-sided at the walls and ends
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                    (a, b, (b - a) as f64)
+                }
+            };
+            let mut v = Vec::with_capacity(nx * ny);
+            for j in 0..ny {
+                let (jd, ju, sy) = step(j, ny, periodic[1]);
+                for i in 0..nx {
+                    let (il, ir, sx) = step(i, nx, periodic[0]);
+                    let duy = f.velocity[f.idx(ir, j)].y - f.velocity[f.idx(il, j)].y;
+                    let dux = f.velocity[f.idx(i, ju)].x - f.velocity[f.idx(i, jd)].x;
+                    v.push((duy / (sx * h) - dux / (sy * h)) / u.factor(Dim::Rate));
+                }
+            }
+            v
+        }
+    };
+    let unit = match field {
+        FrameField::Pressure => "Pa".to_string(),
+        FrameField::Vorticity => u.names.rate.clone(),
+        _ => u.names.velocity.clone(),
+    };
+    Some((values, unit, field != FrameField::Speed))
+}
+
+/// Each membrane node's strain: the mean of l/l0 − 1 of its two springs.
+pub fn node_strain(m: &crate::components::Membrane) -> Vec<f64> {
+    let n = m.positions.len();
+    let seg = |k: usize| (m.positions[(k + 1) % n] - m.positions[k]).length() / m.rest_length - 1.0;
+    (0..n).map(|k| 0.5 * (seg(k) + seg((k + n - 1) % n))).collect()
+}
+
+/// Tick positions for an axis from `lo` to `hi`, about one per
+/// `px_per_tick` of its `px` pixels, at round values.
+fn ticks(lo: f64, hi: f64, px: i32, px_per_tick: i32) -> Vec<f64> {
+    let n = (px / px_per_tick).max(2) as f64;
+    let step = round_step((hi - lo) / n);
+    let first = (lo / step - 1e-9).ceil() as i64;
+    let last = (hi / step + 1e-9).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// Pixels below the plot for the x axis's ticks and label.
+const AXIS_BAND: i32 = 44;
+
+/// Where a frame's plot lies in its image, in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameLayout {
+    /// The plot's left and top edges.
+    pub left: i32,
+    pub top: i32,
+    pub plot_w: i32,
+    pub plot_h: i32,
+    /// The image's height.
+    pub height: u32,
+}
+
+impl FrameLayout {
+    /// The layout of a frame `png.width` wide of a domain of `size`.
+    pub fn of(size: DVec2, png: &PngSetup) -> FrameLayout {
+        let (left, right, top) = (66, 18, 26);
+        let plot_w = png.width as i32 - left - right;
+        let plot_h = ((size.y * plot_w as f64 / size.x).round() as i32).max(20);
+        let footer = if png.cells == CellFill::Strain { 84 } else { 58 };
+        FrameLayout {
+            left,
+            top,
+            plot_w,
+            plot_h,
+            height: (top + plot_h + AXIS_BAND + footer) as u32,
+        }
+    }
+
+    /// The pixel of the point `(fx, fy)` of the plot, fractions of its
+    /// width and height from its lower left corner.
+    pub fn pixel(&self, fx: f64, fy: f64) -> (u32, u32) {
+        (
+            (self.left as f64 + fx * self.plot_w as f64) as u32,
+            (self.top as f64 + (1.0 - fy) * self.plot_h as f64) as u32,
+        )
+    }
+}
+
+/// Draws one frame of `sim` to `path`: the chosen field as a colour map
+/// (none without a fluid), optional velocity arrows, walls, particles with
+/// their orientation, cells, axes in the scenario's length unit, colour
+/// bars and the time in the scenario's time unit.
+pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), String> {
     let d = &sim.res.domain;
     let f = &sim.res.fluid;
-    let margin = 20i32;
-    let plot_w = width as i32 - 2 * margin;
+    let u = &sim.setup.units;
+    let FrameLayout {
+        left,
+        top,
+        plot_w,
+        plot_h,
+        height,
+    } = FrameLayout::of(d.size, png);
     let scale = plot_w as f64 / d.size.x;
-    let plot_h = ((d.size.y * scale).round() as i32).max(20);
-    let footer = 70i32;
-    let height = (plot_h + 2 * margin + footer) as u32;
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    let root = BitMapBackend::new(path, (png.width, height)).into_drawing_area();
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
     let to_px = |p: DVec2| -> (i32, i32) {
         let q = p - d.origin;
         (
-            margin + (q.x * scale).round() as i32,
-            margin + plot_h - (q.y * scale).round() as i32,
+            left + (q.x * scale).round() as i32,
+            top + plot_h - (q.y * scale).round() as i32,
         )
     };
+    let font = ("sans-serif", 15).into_font().color(&BLACK);
+    let text = |s: String, at: (i32, i32)| root.draw(&Text::new(s, at, font.clone())).map_err(e);
 
-    // speed colour map, nearest grid node per pixel
-    let vmax = f.max_speed();
+    // the field, nearest grid node per pixel
+    let field = field_values(sim, png.field);
     let [nx, ny] = f.nodes;
+    let node_of = |px: i32, py: i32| {
+        let x = (px as f64 + 0.5) / scale;
+        let y = (plot_h as f64 - py as f64 - 0.5) / scale;
+        let i = ((x / d.h).round() as usize).min(nx - 1);
+        let j = ((y / d.h).round() as usize).min(ny - 1);
+        f.idx(i, j)
+    };
+    let scaled = field.as_ref().map(|(v, unit, signed)| {
+        let m = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        (v, unit, *signed, m)
+    });
+    let colour = |x: f64, signed: bool, m: f64| {
+        if m <= 0.0 {
+            return if signed { diverging(0.5) } else { colormap(0.0) };
+        }
+        if signed {
+            diverging(0.5 + 0.5 * x / m)
+        } else {
+            colormap(x / m)
+        }
+    };
     for py in 0..plot_h {
         for px in 0..plot_w {
-            let x = (px as f64 + 0.5) / scale;
-            let y = (plot_h as f64 - py as f64 - 0.5) / scale;
-            let i = ((x / d.h).round() as usize).min(nx - 1);
-            let j = ((y / d.h).round() as usize).min(ny - 1);
-            let s = f.velocity[f.idx(i, j)].length();
-            let c = colormap(if vmax > 0.0 { s / vmax } else { 0.0 });
-            root.draw_pixel((margin + px, margin + py), &c).map_err(e)?;
+            let c = match scaled {
+                Some((v, _, signed, m)) => colour(v[node_of(px, py)], signed, m),
+                None => RGBColor(245, 245, 245),
+            };
+            root.draw_pixel((left + px, top + py), &c).map_err(e)?;
         }
     }
-    // walls
+    // velocity arrows on a lattice, their length in proportion to the speed
+    if png.arrows && field.is_some() {
+        let vmax = f.max_speed();
+        let spacing = (plot_w / 36).max(14);
+        let ink = if png.field == FrameField::Speed { WHITE } else { BLACK };
+        for py in (spacing / 2..plot_h).step_by(spacing as usize) {
+            for px in (spacing / 2..plot_w).step_by(spacing as usize) {
+                let v = f.velocity[node_of(px, py)];
+                let l = 0.9 * spacing as f64 * v.length() / vmax.max(1e-300);
+                if l < 2.0 {
+                    continue;
+                }
+                let dir = v / v.length();
+                let (x0, y0) = ((left + px) as f64, (top + py) as f64);
+                let tip = (x0 + l * dir.x, y0 - l * dir.y);
+                let barb = |a: f64| {
+                    let (s, c) = a.sin_cos();
+                    let (bx, by) = (-dir.x * c + dir.y * s, -dir.y * c - dir.x * s);
+                    ((tip.0 + 0.35 * l * bx) as i32, (tip.1 - 0.35 * l * by) as i32)
+                };
+                let t = (tip.0 as i32, tip.1 as i32);
+                root.draw(&PathElement::new(vec![(x0 as i32, y0 as i32), t], ink))
+                    .map_err(e)?;
+                root.draw(&PathElement::new(vec![barb(0.45), t, barb(-0.45)], ink))
+                    .map_err(e)?;
+            }
+        }
+    }
+    // walls (none in the free-draining model, which has no fluid)
     let wall = ShapeStyle::from(&BLACK).stroke_width(4);
-    let (x0, y0) = (margin, margin + plot_h);
-    let (x1, y1) = (margin + plot_w, margin);
-    if !d.periodic[1] {
+    let (x0, y0) = (left, top + plot_h);
+    let (x1, y1) = (left + plot_w, top);
+    if field.is_none() {
+        root.draw(&Rectangle::new([(x0, y1), (x1, y0)], BLACK.stroke_width(1)))
+            .map_err(e)?;
+    } else if !d.periodic[1] {
         root.draw(&PathElement::new(vec![(x0, y0), (x1, y0)], wall))
             .map_err(e)?;
         root.draw(&PathElement::new(vec![(x0, y1), (x1, y1)], wall))
             .map_err(e)?;
     }
-    if !d.periodic[0] {
+    if !d.periodic[0] && field.is_some() {
         // a do-nothing left end is open: no line there
         if f.boundary.x != crate::fluid::XBoundary::DoNothingLeft {
             root.draw(&PathElement::new(vec![(x0, y0), (x0, y1)], wall))
@@ -170,85 +374,124 @@ pub fn draw_frame(
         root.draw(&PathElement::new(vec![(x1, y0), (x1, y1)], wall))
             .map_err(e)?;
     }
-    // particles, then membranes
+    // particles, with a radius along the body's x axis so the spin shows
     let mut err = Ok(());
     sim.for_each_particle(|_, p| {
-        let pts: Vec<(i32, i32)> = p
-            .shape
-            .outline(p.centre, p.angle, 64)
-            .into_iter()
-            .map(to_px)
-            .collect();
+        let outline = p.shape.outline(p.centre, p.angle, 64);
+        let rim = to_px(outline[0]);
+        let pts: Vec<(i32, i32)> = outline.into_iter().map(to_px).collect();
+        let c = to_px(p.centre);
         if err.is_ok() {
             err = root
-                .draw(&Polygon::new(pts, RGBColor(120, 120, 120).filled()))
+                .draw(&Polygon::new(pts, RGBColor(110, 110, 110).filled()))
+                .and_then(|()| root.draw(&PathElement::new(vec![c, rim], WHITE.stroke_width(2))))
+                .and_then(|()| root.draw(&Circle::new(c, 3, WHITE.filled())))
                 .map_err(e);
         }
     });
+    // cells: one neutral colour inside; the outline red (or grey when
+    // another cell is highlighted), or coloured by the membrane's strain
+    let strains: Vec<Vec<f64>> = if png.cells == CellFill::Strain {
+        let mut v = Vec::new();
+        sim.for_each_cell(|_, m| v.push(node_strain(m)));
+        v
+    } else {
+        Vec::new()
+    };
+    let smax = strains.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs())).max(1e-12);
+    let mut k = 0;
     sim.for_each_cell(|id, m| {
-        let red = highlight.is_none_or(|k| k == id.0);
-        let (fill, line) = if red {
-            (RGBColor(220, 60, 60).mix(0.35), RGBColor(170, 0, 0))
-        } else {
-            (RGBColor(235, 235, 235).mix(0.6), RGBColor(60, 60, 60))
-        };
-        let mut pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
+        let red = png.highlight.is_none_or(|h| h == id.0);
+        let line = if red { RGBColor(190, 0, 0) } else { RGBColor(60, 60, 60) };
+        let pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
+        let n = pts.len();
         if err.is_ok() {
             err = root
-                .draw(&Polygon::new(pts.clone(), fill.filled()))
+                .draw(&Polygon::new(pts.clone(), RGBColor(250, 246, 240).filled()))
                 .map_err(e);
         }
-        pts.push(pts[0]);
-        if err.is_ok() {
-            err = root
-                .draw(&PathElement::new(pts, line.stroke_width(2)))
-                .map_err(e);
+        for i in 0..n {
+            let (c, w) = match strains.get(k) {
+                // the spring between nodes i and i + 1
+                Some(s) => (diverging(0.5 + 0.25 * (s[i] + s[(i + 1) % n]) / smax), 4),
+                None => (line, 2),
+            };
+            if err.is_ok() {
+                err = root
+                    .draw(&PathElement::new(vec![pts[i], pts[(i + 1) % n]], c.stroke_width(w)))
+                    .map_err(e);
+            }
         }
+        k += 1;
     });
     err?;
 
-    // footer: scale bar, colour bar, time
-    let font = ("sans-serif", 16).into_font().color(&BLACK);
-    let fy = margin + plot_h + 22;
-    let bar = scale_bar_length(d.size.x);
-    let bar_px = (bar * scale).round() as i32;
-    root.draw(&Rectangle::new(
-        [(margin, fy), (margin + bar_px, fy + 6)],
-        BLACK.filled(),
-    ))
-    .map_err(e)?;
-    root.draw(&Text::new(
-        format_length(bar),
-        (margin, fy + 12),
-        font.clone(),
-    ))
-    .map_err(e)?;
-    let cb_x = width as i32 / 2 - 100;
-    for k in 0..200 {
-        root.draw(&Rectangle::new(
-            [(cb_x + k, fy), (cb_x + k + 1, fy + 12)],
-            colormap(k as f64 / 199.0).filled(),
-        ))
-        .map_err(e)?;
+    // axes: ticks and labels in the scenario's length unit, lab frame
+    let lu = u.factor(Dim::Length);
+    for x in ticks(d.origin.x / lu, (d.origin.x + d.size.x) / lu, plot_w, 90) {
+        let (px, _) = to_px(DVec2::new(x * lu, d.origin.y));
+        root.draw(&PathElement::new(vec![(px, y0 + 2), (px, y0 + 8)], BLACK))
+            .map_err(e)?;
+        let label = crate::units::round_sig(x, 6);
+        let w = 4 * label.chars().count() as i32;
+        text(label, (px - w, y0 + 11))?;
     }
-    root.draw(&Text::new("0", (cb_x - 14, fy - 2), font.clone()))
-        .map_err(e)?;
-    root.draw(&Text::new(
-        format!("{vmax:.3e} m/s  |u|"),
-        (cb_x + 206, fy - 2),
-        font.clone(),
-    ))
-    .map_err(e)?;
+    text(
+        format!("x [{}]", u.names.length),
+        (left + plot_w / 2 - 20, y0 + 27),
+    )?;
+    for y in ticks(d.origin.y / lu, (d.origin.y + d.size.y) / lu, plot_h, 60) {
+        let (_, py) = to_px(DVec2::new(d.origin.x, y * lu));
+        root.draw(&PathElement::new(vec![(x0 - 8, py), (x0 - 2, py)], BLACK))
+            .map_err(e)?;
+        let label = crate::units::round_sig(y, 6);
+        let w = 8 * label.chars().count() as i32;
+        text(label, (x0 - 12 - w, py - 8))?;
+    }
+    text(format!("y [{}]", u.names.length), (4, 4))?;
+
+    // footer: the field's colour bar (and the strain's), then the time
+    let fy = y0 + AXIS_BAND + 4;
+    let cb_x = left + 60;
+    let bar = |y: i32, signed: bool| -> Result<(), String> {
+        for k in 0..200 {
+            let t = f64::from(k) / 199.0;
+            let c = if signed { diverging(t) } else { colormap(t) };
+            root.draw(&Rectangle::new([(cb_x + k, y), (cb_x + k + 1, y + 12)], c.filled()))
+                .map_err(e)?;
+        }
+        Ok(())
+    };
+    let ends = |lo: String, hi: String, label: String, y: i32| -> Result<(), String> {
+        text(lo.clone(), (cb_x - 6 - 8 * lo.chars().count() as i32, y - 2))?;
+        text(format!("{hi}   {label}"), (cb_x + 208, y - 2))
+    };
+    match scaled {
+        Some((_, unit, signed, m)) => {
+            bar(fy, signed)?;
+            let hi = crate::units::round_sig(m, 3);
+            let lo = if signed { format!("-{hi}") } else { "0".into() };
+            ends(lo, hi, format!("{} [{unit}]", png.field.describe()), fy)?;
+        }
+        None => text("free draining: no fluid field".into(), (left, fy - 2))?,
+    }
+    let mut ty = fy + 26;
+    if !strains.is_empty() {
+        bar(ty, true)?;
+        let s = crate::units::round_sig(smax, 3);
+        ends(format!("-{s}"), s, "membrane strain l/l0 - 1".into(), ty)?;
+        ty += 26;
+    }
     let c = &sim.res.clock;
-    root.draw(&Text::new(
+    text(
         format!(
-            "{}   t = {:.6e} s   step {}",
-            sim.setup.name, c.time, c.step
+            "{}    t = {}    step {}",
+            sim.setup.name,
+            u.show(Dim::Time, c.time),
+            c.step
         ),
-        (margin, fy + 34),
-        font,
-    ))
-    .map_err(e)?;
+        (left, ty),
+    )?;
     root.present().map_err(e)?;
     Ok(())
 }
@@ -364,9 +607,25 @@ fn draw_rest_shape(
         font.clone(),
     ))
     .map_err(e)?;
+    // rim thickness, across the rim: at the highest node on the right
+    let rim = nodes
+        .iter()
+        .filter(|p| p.x > 0.0)
+        .fold(DVec2::ZERO, |a, p| if p.y > a.y { *p } else { a });
+    let half_r = d.rim_thickness / 2.0;
+    let (a, b) = (px(DVec2::new(rim.x, -half_r)), px(DVec2::new(rim.x, half_r)));
+    root.draw(&PathElement::new(vec![a, b], BLUE.stroke_width(2)))
+        .map_err(e)?;
+    for y in [a.1, b.1] {
+        root.draw(&PathElement::new(
+            vec![(a.0 - 8, y), (a.0 + 8, y)],
+            BLUE.stroke_width(2),
+        ))
+        .map_err(e)?;
+    }
     root.draw(&Text::new(
         format!("rim {}", um(d.rim_thickness)),
-        (x1 - 60, 60),
+        (a.0 + 12, b.1 - 26),
         font.clone(),
     ))
     .map_err(e)?;

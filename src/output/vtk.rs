@@ -1,14 +1,23 @@
 //! VTK XML frames for ParaView: the grid as `.vti`, membranes and particles
 //! as `.vtp` polygons, and a `.pvd` collection indexing them by time.
 //!
-//! ASCII data, written by hand (the format is small and stable; a VTK
-//! dependency would cost more build time than this file).
+//! The data are binary, appended after the XML header and compressed with
+//! zlib in 64 KiB blocks (`compressor="vtkZLibDataCompressor"`,
+//! `header_type="UInt64"`), the layout VTK's own XML writers produce and
+//! its readers (ParaView, `vtkXMLImageDataReader`, meshio) load. The XML is
+//! written by hand: the format is small and stable, and a VTK dependency
+//! would cost more build time than this file. Against the ASCII files of
+//! earlier versions a frame is about a tenth of the size (VALIDATION.md,
+//! "Outputs").
 
 use std::fmt::Write as _;
-use std::io;
+use std::io::{self, Write as _};
 use std::path::{Path, PathBuf};
 
+use flate2::Compression;
+use flate2::write::ZlibEncoder;
 use glam::DVec2;
+use rayon::prelude::*;
 
 use super::{Writer, write_atomic};
 use crate::error::SimError;
@@ -16,6 +25,9 @@ use crate::sim::Simulation;
 
 /// Boundary points drawn per particle outline.
 const PARTICLE_OUTLINE: usize = 64;
+
+/// Uncompressed bytes per compressed block (VTK's readers take any size).
+pub const BLOCK: usize = 1 << 16;
 
 pub struct VtkWriter {
     dir: PathBuf,
@@ -49,15 +61,82 @@ impl VtkWriter {
     }
 }
 
-fn data_array(out: &mut String, name: &str, comps: usize, values: impl Iterator<Item = f64>) {
-    let _ = write!(
-        out,
-        "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">"
-    );
-    for v in values {
-        let _ = write!(out, "{v} ");
+/// One VTK XML file being built: the header's text and the appended,
+/// compressed data its arrays point into.
+struct VtkFile {
+    xml: String,
+    data: Vec<u8>,
+}
+
+impl VtkFile {
+    /// `<VTKFile type="kind">` with the binary layout's attributes.
+    fn new(kind: &str) -> Self {
+        VtkFile {
+            xml: format!(
+                "<?xml version=\"1.0\"?>\n<VTKFile type=\"{kind}\" version=\"1.0\" \
+                 byte_order=\"LittleEndian\" header_type=\"UInt64\" \
+                 compressor=\"vtkZLibDataCompressor\">\n"
+            ),
+            data: Vec::new(),
+        }
     }
-    out.push_str("</DataArray>\n");
+
+    /// A `DataArray` of `comps` components whose little-endian values are
+    /// `bytes`, compressed into the appended data.
+    fn array(&mut self, vtk_type: &str, name: &str, comps: usize, bytes: &[u8]) {
+        let _ = writeln!(
+            self.xml,
+            "<DataArray type=\"{vtk_type}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" \
+             format=\"appended\" offset=\"{}\"/>",
+            self.data.len()
+        );
+        self.data.extend_from_slice(&compress(bytes));
+    }
+
+    fn f64s(&mut self, name: &str, comps: usize, values: impl Iterator<Item = f64>) {
+        let bytes: Vec<u8> = values.flat_map(f64::to_le_bytes).collect();
+        self.array("Float64", name, comps, &bytes);
+    }
+
+    fn i64s(&mut self, name: &str, values: impl Iterator<Item = i64>) {
+        let bytes: Vec<u8> = values.flat_map(i64::to_le_bytes).collect();
+        self.array("Int64", name, 1, &bytes);
+    }
+
+    /// The whole file: the header, then `_` and the raw appended data.
+    fn finish(mut self) -> Vec<u8> {
+        self.xml.push_str("<AppendedData encoding=\"raw\">\n_");
+        let mut out = self.xml.into_bytes();
+        out.extend_from_slice(&self.data);
+        out.extend_from_slice(b"\n</AppendedData>\n</VTKFile>\n");
+        out
+    }
+}
+
+/// `bytes` as VTK's compressed-data layout: the header (UInt64: block
+/// count, block size, the last block's size when partial else 0, then
+/// each block's compressed size) and the zlib streams of the blocks, which
+/// are compressed in parallel (each block's bytes depend on it alone, so
+/// the file is the same for any thread count).
+pub fn compress(bytes: &[u8]) -> Vec<u8> {
+    let blocks: Vec<Vec<u8>> = bytes
+        .par_chunks(BLOCK)
+        .map(|b| {
+            let mut z = ZlibEncoder::new(Vec::with_capacity(b.len() / 2), Compression::fast());
+            // writing to a Vec cannot fail
+            let _ = z.write_all(b);
+            z.finish().unwrap_or_default()
+        })
+        .collect();
+    let mut out = Vec::with_capacity(8 * (3 + blocks.len()) + blocks.iter().map(Vec::len).sum::<usize>());
+    let head = [blocks.len(), BLOCK, bytes.len() % BLOCK];
+    for v in head.into_iter().chain(blocks.iter().map(Vec::len)) {
+        out.extend_from_slice(&(v as u64).to_le_bytes());
+    }
+    for b in &blocks {
+        out.extend_from_slice(b);
+    }
+    out
 }
 
 fn vec3(v: &[DVec2]) -> impl Iterator<Item = f64> + '_ {
@@ -66,15 +145,14 @@ fn vec3(v: &[DVec2]) -> impl Iterator<Item = f64> + '_ {
 
 /// The grid fields as VTK ImageData: velocity, force density and (with a
 /// fluid solve) the pressure interpolated to the fine nodes.
-pub fn grid_vti(sim: &Simulation) -> String {
+pub fn grid_vti(sim: &Simulation) -> Vec<u8> {
     let d = &sim.res.domain;
     let f = &sim.res.fluid;
     let [nx, ny] = f.nodes;
-    let mut s = String::new();
+    let mut file = VtkFile::new("ImageData");
     let _ = writeln!(
-        s,
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"0.1\" byte_order=\"LittleEndian\">\n\
-         <ImageData WholeExtent=\"0 {} 0 {} 0 0\" Origin=\"{} {} 0\" Spacing=\"{} {} 1\">\n\
+        file.xml,
+        "<ImageData WholeExtent=\"0 {} 0 {} 0 0\" Origin=\"{} {} 0\" Spacing=\"{} {} 1\">\n\
          <Piece Extent=\"0 {} 0 {} 0 0\">\n<PointData Vectors=\"velocity\">",
         nx - 1,
         ny - 1,
@@ -85,58 +163,58 @@ pub fn grid_vti(sim: &Simulation) -> String {
         nx - 1,
         ny - 1
     );
-    data_array(&mut s, "velocity", 3, vec3(&f.velocity));
-    data_array(&mut s, "force_density", 3, vec3(&f.force));
+    file.f64s("velocity", 3, vec3(&f.velocity));
+    file.f64s("force_density", 3, vec3(&f.force));
     if !f.pressure.is_empty() {
         // the coarse P1 pressure at the fine nodes (its interpolant)
         let mut fine = vec![0.0; f.len()];
         f.mesh(d).prolong(&f.pressure, &mut fine);
-        data_array(&mut s, "pressure", 1, fine.into_iter());
+        file.f64s("pressure", 1, fine.into_iter());
     }
-    s.push_str("</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
-    s
+    file.xml.push_str("</PointData>\n</Piece>\n</ImageData>\n");
+    file.finish()
 }
 
 /// Closed polygons as VTK PolyData, with an id per polygon.
-fn polygons_vtp(polys: &[Vec<DVec2>], ids: &[u32], point_data: &[(&str, Vec<DVec2>)]) -> String {
+fn polygons_vtp(polys: &[Vec<DVec2>], ids: &[u32], point_data: &[(&str, Vec<DVec2>)]) -> Vec<u8> {
     let npts: usize = polys.iter().map(Vec::len).sum();
-    let mut s = String::new();
+    let mut file = VtkFile::new("PolyData");
     let _ = writeln!(
-        s,
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n\
-         <PolyData>\n<Piece NumberOfPoints=\"{npts}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">\n<Points>",
+        file.xml,
+        "<PolyData>\n<Piece NumberOfPoints=\"{npts}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" \
+         NumberOfStrips=\"0\" NumberOfPolys=\"{}\">\n<Points>",
         polys.len()
     );
     let all: Vec<DVec2> = polys.iter().flatten().copied().collect();
-    data_array(&mut s, "points", 3, vec3(&all));
-    s.push_str("</Points>\n<PointData>\n");
+    file.f64s("points", 3, vec3(&all));
+    file.xml.push_str("</Points>\n<PointData>\n");
     for (name, v) in point_data {
-        data_array(&mut s, name, 3, vec3(v));
+        file.f64s(name, 3, vec3(v));
     }
-    s.push_str("</PointData>\n<CellData>\n<DataArray type=\"Int32\" Name=\"id\" format=\"ascii\">");
-    for id in ids {
-        let _ = write!(s, "{id} ");
-    }
-    s.push_str("</DataArray>\n</CellData>\n<Polys>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">");
-    for k in 0..npts {
-        let _ = write!(s, "{k} ");
-    }
-    s.push_str("</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">");
-    let mut off = 0;
-    for p in polys {
-        off += p.len();
-        let _ = write!(s, "{off} ");
-    }
-    s.push_str("</DataArray>\n</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n");
-    s
+    file.xml.push_str("</PointData>\n<CellData>\n");
+    let bytes: Vec<u8> = ids.iter().flat_map(|id| (*id as i32).to_le_bytes()).collect();
+    file.array("Int32", "id", 1, &bytes);
+    file.xml.push_str("</CellData>\n<Polys>\n");
+    file.i64s("connectivity", (0..npts as i64).into_iter());
+    let offsets: Vec<i64> = polys
+        .iter()
+        .scan(0i64, |off, p| {
+            *off += p.len() as i64;
+            Some(*off)
+        })
+        .collect();
+    file.i64s("offsets", offsets.into_iter());
+    file.xml.push_str("</Polys>\n</Piece>\n</PolyData>\n");
+    file.finish()
 }
 
 impl Writer for VtkWriter {
     fn write(&mut self, sim: &Simulation) -> Result<(), SimError> {
-        let k = self.frames.len();
+        // files named by the step they were written after
+        let k = sim.res.clock.step;
         let mut files = Vec::new();
-        let grid = format!("grid_{k:06}.vti");
-        write_atomic(&self.dir.join(&grid), grid_vti(sim).as_bytes())?;
+        let grid = format!("grid_{k:08}.vti");
+        write_atomic(&self.dir.join(&grid), &grid_vti(sim))?;
         files.push(grid);
 
         let (mut polys, mut ids, mut vel, mut force) =
@@ -148,9 +226,9 @@ impl Writer for VtkWriter {
             force.extend_from_slice(&m.forces);
         });
         if !polys.is_empty() {
-            let f = format!("membranes_{k:06}.vtp");
+            let f = format!("membranes_{k:08}.vtp");
             let text = polygons_vtp(&polys, &ids, &[("velocity", vel), ("force", force)]);
-            write_atomic(&self.dir.join(&f), text.as_bytes())?;
+            write_atomic(&self.dir.join(&f), &text)?;
             files.push(f);
         }
         let (mut polys, mut ids, mut vel) = (Vec::new(), Vec::new(), Vec::new());
@@ -164,10 +242,10 @@ impl Writer for VtkWriter {
             ids.push(id.0);
         });
         if !polys.is_empty() {
-            let f = format!("particles_{k:06}.vtp");
+            let f = format!("particles_{k:08}.vtp");
             write_atomic(
                 &self.dir.join(&f),
-                polygons_vtp(&polys, &ids, &[("velocity", vel)]).as_bytes(),
+                &polygons_vtp(&polys, &ids, &[("velocity", vel)]),
             )?;
             files.push(f);
         }

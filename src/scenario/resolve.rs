@@ -16,7 +16,9 @@ use crate::error::ScenarioError;
 use crate::fluid::Flow;
 use crate::registry::Registry;
 use crate::resources::Domain;
-use crate::setup::{Body, FluidModel, OutputsSetup, Schedule, Setup, TimeSetup, UnitsReport};
+use crate::setup::{
+    Body, FluidModel, OutputsSetup, PngSetup, Schedule, Setup, TimeSetup, UnitsReport,
+};
 use crate::sim::Loaded;
 use crate::units::{Dim, Units};
 
@@ -75,6 +77,7 @@ pub(super) fn resolve(
             density: u.density,
             viscosity: u.viscosity,
             force: u.force,
+            names: crate::units::UnitNames::of(&f.units),
         },
         domain,
         fluid,
@@ -342,11 +345,14 @@ fn resolve_outputs(
                         },
                     )?;
                 }
-                Some((
-                    sched(c.every, op.clone().key("png").key("every"))?,
-                    c.width,
-                    c.highlight.map(|k| k as u32),
-                ))
+                Some(PngSetup {
+                    every: sched(c.every, op.clone().key("png").key("every"))?,
+                    width: c.width,
+                    highlight: c.highlight.map(|k| k as u32),
+                    field: c.field,
+                    arrows: c.arrows,
+                    cells: c.cells,
+                })
             }
             None => None,
         },

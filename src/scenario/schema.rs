@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use glam::DVec2;
 use serde::Deserialize;
 
+use crate::setup::{CellFill, FrameField};
 use crate::units::UnitsSpec;
 
 fn yes() -> bool {
@@ -431,4 +432,14 @@ pub struct PngSpec {
     /// others in grey, to follow it (the seed's "red" cell); all red when absent.
     #[serde(default)]
     pub highlight: Option<usize>,
+    /// The colour map: `Speed` (default), `Ux`, `Uy`, `Pressure` or `Vorticity`.
+    #[serde(default)]
+    pub field: FrameField,
+    /// Velocity arrows over the field (default false).
+    #[serde(default)]
+    pub arrows: bool,
+    /// The cells: `Neutral` (default) or `Strain` (the membrane coloured
+    /// by its local stretch, with a second colour bar).
+    #[serde(default)]
+    pub cells: CellFill,
 }

@@ -239,7 +239,7 @@ fn analyse(
         .outputs
         .png
         .as_ref()
-        .and_then(|p| p.2)
+        .and_then(|p| p.highlight)
         .and_then(|k| {
             let k = k as u64;
             let y = |s: u64| centroids.get(&(s, k)).map(|c| (c.y - mid).abs());
