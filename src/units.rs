@@ -178,7 +178,7 @@ impl UnitNames {
 
 /// `x` to `digits` significant figures, without float noise or trailing
 /// zeros: `7.999999999999999e-5` → `8e-5`, `0.0072699999999999996` →
-/// `0.00727`, `275` → `275`, `1.2e-3` → `0.0012`. Plain notation from 1e-4
+/// `0.00727`, `275` → `275`, `1.2e-3` → `0.0012`. Plain notation from 1e-3
 /// to 1e6, scientific outside.
 pub fn round_sig(x: f64, digits: usize) -> String {
     if x == 0.0 || !x.is_finite() {
@@ -188,7 +188,7 @@ pub fn round_sig(x: f64, digits: usize) -> String {
     // round through scientific notation, then let Rust print the shortest form
     let rounded: f64 = format!("{:.*e}", digits - 1, x).parse().unwrap_or(x);
     let a = rounded.abs();
-    if (1e-4..1e6).contains(&a) {
+    if (1e-3..1e6).contains(&a) {
         format!("{rounded}")
     } else {
         format!("{rounded:e}")
@@ -332,6 +332,47 @@ mod tests {
         let u = Units::resolve(&spec).unwrap();
         assert!((u.velocity - 1e-3).abs() < 1e-18);
         assert!((u.rate - 1e3).abs() < 1e-9);
+    }
+
+    /// Rounding for printing: the float noise of unit conversions goes,
+    /// the figures asked for stay, plain notation from 1e-3 to 1e6.
+    #[test]
+    fn round_sig_drops_float_noise() {
+        for (x, digits, want) in [
+            (7.999999999999999e-5, 4, "8e-5"),
+            (0.0072699999999999996, 6, "0.00727"),
+            (275.0, 4, "275"),
+            (1.2000000000000001e-3, 4, "0.0012"),
+            (1e-8, 4, "1e-8"),
+            (-0.09625, 4, "-0.09625"),
+            (123456.7, 4, "123500"),
+            (2.5e6, 4, "2.5e6"),
+            (0.0, 4, "0"),
+        ] {
+            assert_eq!(round_sig(x, digits), want, "{x:e} to {digits}");
+        }
+    }
+
+    /// The names follow the spec as the factors do: the seed's preset, and
+    /// a velocity and rate made of a declared length and time.
+    #[test]
+    fn unit_names_follow_the_spec() {
+        let seed = UnitNames::of(&UnitsSpec {
+            base: UnitPreset::Seed,
+            ..Default::default()
+        });
+        assert_eq!(
+            [&seed.length, &seed.time, &seed.velocity, &seed.viscosity],
+            ["µm", "ms", "cm/s", "g/(cm s)"]
+        );
+        let mixed = UnitNames::of(&UnitsSpec {
+            length: Some("um".into()),
+            time: Some("ms".into()),
+            ..Default::default()
+        });
+        assert_eq!(mixed.velocity, "µm/ms");
+        assert_eq!(mixed.rate, "1/ms");
+        assert_eq!(mixed.of_dim(Dim::ForcePerLength), "N/µm");
     }
 
     #[test]

@@ -55,9 +55,12 @@ fn systems_lists_every_system_with_its_parameters() {
     );
 }
 
-/// `check` prints the resolved setup in SI, section by section, with the
-/// pipeline in run order, the memory estimate and the set-up time, and
-/// exits 0 without writing anything.
+/// `check` prints the resolved setup in the scenario's units (µm, ms,
+/// g/(cm s) for the seed's), section by section, rounded, with the outputs
+/// in words, the pipeline in run order, the memory estimate and the set-up
+/// time, and exits 0 without writing anything. No float noise
+/// (`0.30000000000000004`, `9.999999999999999e-6`) and no Rust debug text
+/// (`Some(`, `Steps(`).
 #[test]
 fn check_prints_the_resolved_setup() {
     let dir = temp_dir("cli_check");
@@ -67,10 +70,12 @@ fn check_prints_the_resolved_setup() {
     let text = String::from_utf8_lossy(&r.stdout);
     for (head, has) in [
         ("scenario", "couette"),
-        ("grid", "80 x 40 cells, 80 x 41 velocity nodes"),
-        ("fluid", "NavierStokes"),
-        ("time", "2000 steps"),
-        ("pipeline", "(run order)"),
+        ("domain", "20 x 10 µm, lower left corner at (0, 0) µm, periodic in x"),
+        ("grid", "h = 0.25 µm, 80 x 40 cells, 80 x 41 velocity nodes"),
+        ("fluid", "NavierStokes, rho = 1 g/cm^3, mu = 0.012 g/(cm s)"),
+        ("time", "dt = 1e-4 ms, to t = 0.2 ms: 2000 steps"),
+        ("outputs", "CSV time series (cells, particles, domain) every 100 steps"),
+        ("pipeline", "(run order; parameters in the scenario's units)"),
         ("memory", "MiB"),
         ("set-up", "ms"),
     ] {
@@ -81,12 +86,23 @@ fn check_prints_the_resolved_setup() {
         assert!(line.contains(has), "`{head}` line without `{has}`: {line}");
     }
     assert!(text.contains("7. Fluid        NavierStokesStep"), "{text}");
+    assert!(
+        text.contains("shear 275 1/s (walls at -/+ 0.1375 cm/s)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("PNG frames (png/) every 500 steps, 800 px wide, speed |u|"),
+        "{text}"
+    );
+    for noise in ["0000000", "999999", "Some(", "Steps(", "e-0"] {
+        assert!(!text.contains(noise), "`{noise}` in:\n{text}");
+    }
     assert!(!dir.join("out").exists(), "check writes nothing");
 }
 
 /// A run with no `--out` and no `--quiet` writes to `out/<scenario name>/`
-/// of the working folder, and ends its stderr with the timing table (a row
-/// per system) and where the outputs are.
+/// of the working folder, and ends its stdout with the timing table (a row
+/// per system) and where the outputs are; stderr has the progress only.
 #[test]
 fn a_run_goes_to_the_default_folder_and_reports_its_timing() {
     let dir = temp_dir("cli_default_out");
@@ -97,16 +113,21 @@ fn a_run_goes_to_the_default_folder_and_reports_its_timing() {
     .unwrap();
     let r = cellflow_in(&dir, &["run", "s.ron"]);
     let err = String::from_utf8_lossy(&r.stderr);
+    let text = String::from_utf8_lossy(&r.stdout);
     assert_eq!(r.status.code(), Some(0), "{err}");
     let out = dir.join("out/t");
     assert_eq!(read_json(&out.join("summary.json"))["steps"], 20);
     for system in ["SpringForce", "BendingForce", "IntegrateMembranes"] {
         assert!(
-            err.lines().any(|l| l.trim_start().starts_with(system)),
-            "no timing row for {system}:\n{err}"
+            text.lines().any(|l| l.trim_start().starts_with(system)),
+            "no timing row for {system}:\n{text}"
+        );
+        assert!(
+            !err.lines().any(|l| l.trim_start().starts_with(system)),
+            "a timing row on stderr:\n{err}"
         );
     }
-    assert!(err.trim_end().ends_with("outputs in out/t"), "{err}");
+    assert!(text.trim_end().ends_with("outputs in out/t"), "{text}");
 }
 
 /// A finished run is extended by `--resume DIR --steps N`: it continues to

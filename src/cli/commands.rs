@@ -412,7 +412,7 @@ fn run(
     );
     if !quiet {
         print_timing(&sim);
-        eprintln!("outputs in {}", dir.display());
+        println!("outputs in {}", dir.display());
     }
     match result {
         Ok(Status::Done) => ExitCode::SUCCESS,
