@@ -35,6 +35,55 @@ fn body_force_from_ron_drifts_the_cell_at_force_over_drag() {
     );
 }
 
+/// The example's own `main` is the whole command line: `run` of the
+/// scenario naming BodyForce (with `--set` and `--out`), `--resume` to
+/// extend it, `check` and `systems`, all through `cellflow::cli` with the
+/// user's registry; the example's `verify` then finds every cells.csv row
+/// moving at force/drag (to 1e-9). The built-in registry refuses the
+/// scenario (exit 2), so the user's system is what ran.
+#[test]
+fn a_user_main_on_cellflow_cli_runs_its_system_and_resumes() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/custom_force.ron");
+    let file = file.to_str().unwrap();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("custom_force_cli");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("run");
+    let out = out.to_str().unwrap();
+    let cli = |args: &[&str]| {
+        let mut all = vec!["custom_force"];
+        all.extend_from_slice(args);
+        cellflow::cli::main_from(all, custom_force::registry())
+    };
+    let code = |c: std::process::ExitCode| format!("{c:?}");
+    let ok = code(std::process::ExitCode::SUCCESS);
+    let sets = ["--set", "outputs.png=None", "--set", "outputs.csv=(every: Steps(50))"];
+    let mut run = vec!["run", file, "--out", out, "--quiet", "--steps", "300"];
+    run.extend_from_slice(&sets);
+    assert_eq!(code(cli(&run)), ok);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("run/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 300);
+    assert_eq!(
+        code(cli(&["run", "--resume", out, "--steps", "600", "--quiet"])),
+        ok
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("run/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 600);
+    let worst = custom_force::verify(&dir.join("run")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(worst < 1e-9, "{worst:e}");
+    let csv = std::fs::read_to_string(dir.join("run/cells.csv")).unwrap();
+    assert!(
+        csv.lines().any(|l| l.split(',').nth(1) == Some("600")),
+        "row of step 600:\n{csv}"
+    );
+    assert_eq!(code(cli(&["check", file])), ok);
+    assert_eq!(code(cli(&["systems"])), ok);
+    // the built-in command line does not know BodyForce
+    let builtin = cellflow::cli::main_from(["cellflow", "check", file], Registry::builtin());
+    assert_eq!(code(builtin), code(std::process::ExitCode::from(2)));
+}
+
 /// Puts a NaN into one fluid force value at a given step (writes: FluidGrid.force).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -66,7 +66,7 @@ pub enum Command {
         #[arg(long)]
         strict: bool,
     },
-    /// Validate a scenario, print the resolved setup in SI, and set it up
+    /// Validate a scenario, print the resolved setup in its own units, and set it up
     /// (the systems' set-up, a Direct factorisation included) without
     /// stepping it.
     Check {

@@ -30,7 +30,26 @@ pub fn main() -> ExitCode {
 /// own `main` registers their systems on [`Registry::builtin`] and calls
 /// this, so scenarios can name them.
 pub fn main_with(registry: Registry) -> ExitCode {
-    let cli = Cli::parse();
+    main_from(std::env::args_os(), registry)
+}
+
+/// The command line of [`main_with`] on the arguments `args` (the first
+/// being the program's name), for a test or a program that builds its
+/// own: `main_from(["cellflow", "run", "s.ron"], registry)`. A bad
+/// argument prints clap's message and returns exit 2 (`--help` and
+/// `--version` print and return 0); nothing exits the process.
+pub fn main_from<I, T>(args: I, registry: Registry) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { EXIT_BAD_INPUT } else { 0 });
+        }
+    };
     if matches!(
         cli.command,
         Command::Systems | Command::Check { .. } | Command::Status { .. } | Command::Collect { .. }
