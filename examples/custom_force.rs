@@ -110,14 +110,25 @@ pub fn verify(dir: &Path) -> Result<f64, String> {
     let speed = force.per_node / drag;
     let csv = std::fs::read_to_string(dir.join("cells.csv")).map_err(|e| e.to_string())?;
     let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().ok_or("cells.csv is empty")?.split(',').collect();
-    let col = |name: &str| head.iter().position(|h| *h == name).ok_or(format!("no column {name}"));
+    let head: Vec<&str> = lines
+        .next()
+        .ok_or("cells.csv is empty")?
+        .split(',')
+        .collect();
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| *h == name)
+            .ok_or(format!("no column {name}"))
+    };
     let (t, cell, cx, cy) = (col("t")?, col("cell")?, col("cx")?, col("cy")?);
     let mut start = std::collections::BTreeMap::new();
     let mut worst = 0.0f64;
     let mut rows = 0;
     for line in lines {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect();
         let at = DVec2::new(v[cx], v[cy]);
         let &mut (t0, c0) = start.entry(v[cell] as u64).or_insert((v[t], at));
         let (moved, want) = (at - c0, speed * (v[t] - t0));

@@ -288,7 +288,11 @@ impl UnitsReport {
     pub fn show(&self, dim: crate::units::Dim, si: f64) -> String {
         let unit = self.names.of_dim(dim);
         let v = crate::units::round_sig(si / self.factor(dim), 4);
-        if unit.is_empty() { v } else { format!("{v} {unit}") }
+        if unit.is_empty() {
+            v
+        } else {
+            format!("{v} {unit}")
+        }
     }
 
     /// An SI value of `dim` in the scenario's units, as a number.

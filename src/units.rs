@@ -135,7 +135,9 @@ impl UnitNames {
             UnitPreset::Seed => ("µm", "ms", "cm/s", "1/s", "g/cm^3", "g/(cm s)"),
         };
         let pick = |given: &Option<String>, default: &str| {
-            given.as_deref().map_or(default.to_string(), |g| g.trim().replace("um", "µm").replace("us", "µs"))
+            given.as_deref().map_or(default.to_string(), |g| {
+                g.trim().replace("um", "µm").replace("us", "µs")
+            })
         };
         let (l, t) = (pick(&spec.length, length), pick(&spec.time, time));
         let velocity_default = if spec.length.is_some() || spec.time.is_some() {

@@ -70,12 +70,21 @@ fn check_prints_the_resolved_setup() {
     let text = String::from_utf8_lossy(&r.stdout);
     for (head, has) in [
         ("scenario", "couette"),
-        ("domain", "20 x 10 µm, lower left corner at (0, 0) µm, periodic in x"),
+        (
+            "domain",
+            "20 x 10 µm, lower left corner at (0, 0) µm, periodic in x",
+        ),
         ("grid", "h = 0.25 µm, 80 x 40 cells, 80 x 41 velocity nodes"),
         ("fluid", "NavierStokes, rho = 1 g/cm^3, mu = 0.012 g/(cm s)"),
         ("time", "dt = 1e-4 ms, to t = 0.2 ms: 2000 steps"),
-        ("outputs", "CSV time series (cells, particles, domain) every 100 steps"),
-        ("pipeline", "(run order; parameters in the scenario's units)"),
+        (
+            "outputs",
+            "CSV time series (cells, particles, domain) every 100 steps",
+        ),
+        (
+            "pipeline",
+            "(run order; parameters in the scenario's units)",
+        ),
         ("memory", "MiB"),
         ("set-up", "ms"),
     ] {

@@ -56,7 +56,12 @@ fn a_user_main_on_cellflow_cli_runs_its_system_and_resumes() {
     };
     let code = |c: std::process::ExitCode| format!("{c:?}");
     let ok = code(std::process::ExitCode::SUCCESS);
-    let sets = ["--set", "outputs.png=None", "--set", "outputs.csv=(every: Steps(50))"];
+    let sets = [
+        "--set",
+        "outputs.png=None",
+        "--set",
+        "outputs.csv=(every: Steps(50))",
+    ];
     let mut run = vec!["run", file, "--out", out, "--quiet", "--steps", "300"];
     run.extend_from_slice(&sets);
     assert_eq!(code(cli(&run)), ok);

@@ -59,7 +59,9 @@ fn data_array(file: &[u8], name: &str) -> Vec<f64> {
         assert_eq!(attribute(head, k), v);
     }
     let key = format!("Name=\"{name}\"");
-    let at = head.find(&key).unwrap_or_else(|| panic!("no DataArray {name}"));
+    let at = head
+        .find(&key)
+        .unwrap_or_else(|| panic!("no DataArray {name}"));
     let tag = &head[head[..at].rfind('<').unwrap()..at + head[at..].find('>').unwrap()];
     assert_eq!(attribute(tag, "format"), "appended");
     let offset: usize = attribute(tag, "offset").parse().unwrap();
@@ -75,12 +77,20 @@ fn data_array(file: &[u8], name: &str) -> Vec<f64> {
         flate2::read::ZlibDecoder::new(&file[at..at + word(3 + b)])
             .read_to_end(&mut block)
             .unwrap();
-        let want = if b + 1 == blocks && last != 0 { last } else { size };
+        let want = if b + 1 == blocks && last != 0 {
+            last
+        } else {
+            size
+        };
         assert_eq!(block.len(), want, "block {b} of {name}");
         bytes.extend_from_slice(&block);
         at += word(3 + b);
     }
-    let width = if attribute(tag, "type").ends_with("32") { 4 } else { 8 };
+    let width = if attribute(tag, "type").ends_with("32") {
+        4
+    } else {
+        8
+    };
     bytes
         .chunks(width)
         .map(|c| match attribute(tag, "type") {
@@ -146,7 +156,10 @@ fn vtk_frames_hold_the_run_s_own_numbers() {
     assert_eq!(attribute(&membranes, "NumberOfPolys"), "2");
     assert_eq!(data_array(&membranes_file, "id"), [0.0, 1.0]);
     let n0 = nodes.len() / 3 - 40;
-    assert_eq!(data_array(&membranes_file, "offsets"), [n0 as f64, (n0 + 40) as f64]);
+    assert_eq!(
+        data_array(&membranes_file, "offsets"),
+        [n0 as f64, (n0 + 40) as f64]
+    );
     let pvd = std::fs::read_to_string(vtk.join("cellflow.pvd")).unwrap();
     let times: Vec<f64> = pvd
         .lines()
@@ -199,9 +212,16 @@ fn frame(
     text: &str,
     steps: u64,
     png: &str,
-) -> (image::RgbImage, Simulation, cellflow::output::png::FrameLayout) {
+) -> (
+    image::RgbImage,
+    Simulation,
+    cellflow::output::png::FrameLayout,
+) {
     let dir = temp_dir(name);
-    let sets = [format!("outputs=(csv: None, png: {png})"), format!("time.max_steps={steps}")];
+    let sets = [
+        format!("outputs=(csv: None, png: {png})"),
+        format!("time.max_steps={steps}"),
+    ];
     let loaded = cellflow::scenario::load_str("f.ron".as_ref(), text, &sets, &Registry::builtin())
         .unwrap_or_else(|e| panic!("{e}"));
     let layout = cellflow::output::png::FrameLayout::of(
@@ -237,16 +257,33 @@ fn png_frames_draw_the_chosen_field() {
         let (x, y) = l.pixel(0.5, fy);
         img.get_pixel(x, y).0
     };
-    let (img, _, l) = frame("png_ux", SHEAR, 1, "(every: Steps(1), width: 400, field: Ux)");
+    let (img, _, l) = frame(
+        "png_ux",
+        SHEAR,
+        1,
+        "(every: Steps(1), width: 400, field: Ux)",
+    );
     let (top, bottom) = (at(&img, &l, 0.97), at(&img, &l, 0.03));
     assert!(top[0] > top[2] + 60, "u_x > 0 at the top wall: {top:?}");
-    assert!(bottom[2] > bottom[0] + 60, "u_x < 0 at the bottom wall: {bottom:?}");
+    assert!(
+        bottom[2] > bottom[0] + 60,
+        "u_x < 0 at the bottom wall: {bottom:?}"
+    );
     let (img, _, l) = frame("png_speed", SHEAR, 1, "(every: Steps(1), width: 400)");
     let (top, bottom, middle) = (at(&img, &l, 0.97), at(&img, &l, 0.03), at(&img, &l, 0.5));
     let diff = |a: [u8; 3], b: [u8; 3]| (0..3).map(|k| a[k].abs_diff(b[k])).max().unwrap();
-    assert!(diff(top, bottom) <= 12, "|u| is the same at both walls: {top:?} {bottom:?}");
-    assert!(top[0] > 200 && top[1] > 200 && top[2] < 100, "yellow at the largest: {top:?}");
-    assert!(diff(top, middle) > 100, "the centre line is at rest: {middle:?}");
+    assert!(
+        diff(top, bottom) <= 12,
+        "|u| is the same at both walls: {top:?} {bottom:?}"
+    );
+    assert!(
+        top[0] > 200 && top[1] > 200 && top[2] < 100,
+        "yellow at the largest: {top:?}"
+    );
+    assert!(
+        diff(top, middle) > 100,
+        "the centre line is at rest: {middle:?}"
+    );
 }
 
 /// A free-draining run has no fluid: its frames draw no field (the plot
@@ -268,7 +305,10 @@ fn free_draining_frames_draw_no_field() {
         }
     }
     // the cell (πR² of a 20 × 10 domain: 6 %) and its outline are not grey
-    assert!(grey as f64 > 0.85 * plot as f64, "{grey} of {plot} plot pixels grey");
+    assert!(
+        grey as f64 > 0.85 * plot as f64,
+        "{grey} of {plot} plot pixels grey"
+    );
     let (x, y) = l.pixel(0.5, 0.0);
     assert_ne!(img.get_pixel(x, y + 1).0, [0, 0, 0], "no wall drawn");
 }

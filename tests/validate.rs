@@ -9,7 +9,9 @@ use common::*;
 /// `validate jeffery_circle --quick`: the rotation rate of a circle between
 /// walls, a = 0.1 and 0.15 at h = 1/32 and 1/64. Every row within 1 % of
 /// the confined Stokes reference (measured −0.52 %, +0.00 %, +0.55 %,
-/// −0.05 %: the collocation on grids this coarse); a rotation rate off by
+/// −0.05 %: the collocation on grids this coarse; the verdict column says
+/// `pass` for the rows within its ±0.5 % and names |ω| for the two
+/// others); a rotation rate off by
 /// the confinement's own effect (the unbounded 1, 1.3 % from a = 0.15's
 /// reference 0.98747) fails at a = 0.15.
 #[test]
@@ -29,14 +31,26 @@ fn validate_jeffery_circle_quick_end_to_end() {
     let csv = std::fs::read_to_string(out.join("jeffery_circle.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let verdicts: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col("verdict")).unwrap())
+        .collect();
     let rows: Vec<Vec<f64>> = csv
         .lines()
         .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect();
     assert_eq!(rows.len(), 4, "{csv}");
-    for r in &rows {
+    for (r, verdict) in rows.iter().zip(&verdicts) {
         let (measured, reference) = (r[col("omega_scaled")], r[col("reference")]);
+        // the verdict is the table's stated ±0.5 %
+        let within = (measured / reference - 1.0).abs() <= 0.005;
+        assert_eq!(*verdict, if within { "pass" } else { "fail: |ω|" }, "{csv}");
         assert!(
             (measured / reference - 1.0).abs() < 0.01,
             "a = {}, h = {}: {measured} against {reference}",

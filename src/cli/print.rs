@@ -202,7 +202,10 @@ fn describe_outputs(o: &crate::setup::OutputsSetup, u: &UnitsReport) -> Vec<Stri
     };
     let mut lines = Vec::new();
     match &o.csv {
-        Some(s) => lines.push(format!("CSV time series (cells, particles, domain) {}", when(s))),
+        Some(s) => lines.push(format!(
+            "CSV time series (cells, particles, domain) {}",
+            when(s)
+        )),
         None => lines.push("no CSV time series".into()),
     }
     if let Some(s) = &o.vtk {
@@ -218,7 +221,11 @@ fn describe_outputs(o: &crate::setup::OutputsSetup, u: &UnitsReport) -> Vec<Stri
             when(&p.every),
             p.width,
             p.field.describe(),
-            if p.arrows { " with velocity arrows" } else { "" }
+            if p.arrows {
+                " with velocity arrows"
+            } else {
+                ""
+            }
         ));
     }
     if o.rest_shapes {
@@ -317,7 +324,10 @@ fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain, u: &UnitsReport)
             }
             Flow::Uniform { speed: v } => format!("uniform {} (walls sliding)", speed(v)),
             Flow::Interface { speed: v } => {
-                format!("an interface advancing at {} on the right end, walls at rest", speed(v))
+                format!(
+                    "an interface advancing at {} on the right end, walls at rest",
+                    speed(v)
+                )
             }
         };
         let mut s = format!(
@@ -352,7 +362,11 @@ fn describe_fluid(f: &FluidModel, d: &crate::resources::Domain, u: &UnitsReport)
             viscosity,
             boundary,
             undisturbed,
-        } => format!("Stokes, mu = {}{}", mu(*viscosity), bc(boundary, *undisturbed)),
+        } => format!(
+            "Stokes, mu = {}{}",
+            mu(*viscosity),
+            bc(boundary, *undisturbed)
+        ),
         FluidModel::NavierStokes {
             density,
             viscosity,

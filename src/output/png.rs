@@ -208,7 +208,9 @@ fn field_values(sim: &Simulation, field: FrameField) -> Option<(Vec<f64>, String
 pub fn node_strain(m: &crate::components::Membrane) -> Vec<f64> {
     let n = m.positions.len();
     let seg = |k: usize| (m.positions[(k + 1) % n] - m.positions[k]).length() / m.rest_length - 1.0;
-    (0..n).map(|k| 0.5 * (seg(k) + seg((k + n - 1) % n))).collect()
+    (0..n)
+        .map(|k| 0.5 * (seg(k) + seg((k + n - 1) % n)))
+        .collect()
 }
 
 /// Tick positions for an axis from `lo` to `hi`, about one per
@@ -242,7 +244,11 @@ impl FrameLayout {
         let (left, right, top) = (66, 18, 26);
         let plot_w = png.width as i32 - left - right;
         let plot_h = ((size.y * plot_w as f64 / size.x).round() as i32).max(20);
-        let footer = if png.cells == CellFill::Strain { 84 } else { 58 };
+        let footer = if png.cells == CellFill::Strain {
+            84
+        } else {
+            58
+        };
         FrameLayout {
             left,
             top,
@@ -307,7 +313,11 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
     });
     let colour = |x: f64, signed: bool, m: f64| {
         if m <= 0.0 {
-            return if signed { diverging(0.5) } else { colormap(0.0) };
+            return if signed {
+                diverging(0.5)
+            } else {
+                colormap(0.0)
+            };
         }
         if signed {
             diverging(0.5 + 0.5 * x / m)
@@ -328,7 +338,11 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
     if png.arrows && field.is_some() {
         let vmax = f.max_speed();
         let spacing = (plot_w / 36).max(14);
-        let ink = if png.field == FrameField::Speed { WHITE } else { BLACK };
+        let ink = if png.field == FrameField::Speed {
+            WHITE
+        } else {
+            BLACK
+        };
         for py in (spacing / 2..plot_h).step_by(spacing as usize) {
             for px in (spacing / 2..plot_w).step_by(spacing as usize) {
                 let v = f.velocity[node_of(px, py)];
@@ -342,7 +356,10 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
                 let barb = |a: f64| {
                     let (s, c) = a.sin_cos();
                     let (bx, by) = (-dir.x * c + dir.y * s, -dir.y * c - dir.x * s);
-                    ((tip.0 + 0.35 * l * bx) as i32, (tip.1 - 0.35 * l * by) as i32)
+                    (
+                        (tip.0 + 0.35 * l * bx) as i32,
+                        (tip.1 - 0.35 * l * by) as i32,
+                    )
                 };
                 let t = (tip.0 as i32, tip.1 as i32);
                 root.draw(&PathElement::new(vec![(x0 as i32, y0 as i32), t], ink))
@@ -398,11 +415,19 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
     } else {
         Vec::new()
     };
-    let smax = strains.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs())).max(1e-12);
+    let smax = strains
+        .iter()
+        .flatten()
+        .fold(0.0f64, |a, x| a.max(x.abs()))
+        .max(1e-12);
     let mut k = 0;
     sim.for_each_cell(|id, m| {
         let red = png.highlight.is_none_or(|h| h == id.0);
-        let line = if red { RGBColor(190, 0, 0) } else { RGBColor(60, 60, 60) };
+        let line = if red {
+            RGBColor(190, 0, 0)
+        } else {
+            RGBColor(60, 60, 60)
+        };
         let pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
         let n = pts.len();
         if err.is_ok() {
@@ -418,7 +443,10 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
             };
             if err.is_ok() {
                 err = root
-                    .draw(&PathElement::new(vec![pts[i], pts[(i + 1) % n]], c.stroke_width(w)))
+                    .draw(&PathElement::new(
+                        vec![pts[i], pts[(i + 1) % n]],
+                        c.stroke_width(w),
+                    ))
                     .map_err(e);
             }
         }
@@ -457,13 +485,19 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
         for k in 0..200 {
             let t = f64::from(k) / 199.0;
             let c = if signed { diverging(t) } else { colormap(t) };
-            root.draw(&Rectangle::new([(cb_x + k, y), (cb_x + k + 1, y + 12)], c.filled()))
-                .map_err(e)?;
+            root.draw(&Rectangle::new(
+                [(cb_x + k, y), (cb_x + k + 1, y + 12)],
+                c.filled(),
+            ))
+            .map_err(e)?;
         }
         Ok(())
     };
     let ends = |lo: String, hi: String, label: String, y: i32| -> Result<(), String> {
-        text(lo.clone(), (cb_x - 6 - 8 * lo.chars().count() as i32, y - 2))?;
+        text(
+            lo.clone(),
+            (cb_x - 6 - 8 * lo.chars().count() as i32, y - 2),
+        )?;
         text(format!("{hi}   {label}"), (cb_x + 208, y - 2))
     };
     match scaled {
@@ -613,7 +647,10 @@ fn draw_rest_shape(
         .filter(|p| p.x > 0.0)
         .fold(DVec2::ZERO, |a, p| if p.y > a.y { *p } else { a });
     let half_r = d.rim_thickness / 2.0;
-    let (a, b) = (px(DVec2::new(rim.x, -half_r)), px(DVec2::new(rim.x, half_r)));
+    let (a, b) = (
+        px(DVec2::new(rim.x, -half_r)),
+        px(DVec2::new(rim.x, half_r)),
+    );
     root.draw(&PathElement::new(vec![a, b], BLUE.stroke_width(2)))
         .map_err(e)?;
     for y in [a.1, b.1] {

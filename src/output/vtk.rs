@@ -128,7 +128,8 @@ pub fn compress(bytes: &[u8]) -> Vec<u8> {
             z.finish().unwrap_or_default()
         })
         .collect();
-    let mut out = Vec::with_capacity(8 * (3 + blocks.len()) + blocks.iter().map(Vec::len).sum::<usize>());
+    let mut out =
+        Vec::with_capacity(8 * (3 + blocks.len()) + blocks.iter().map(Vec::len).sum::<usize>());
     let head = [blocks.len(), BLOCK, bytes.len() % BLOCK];
     for v in head.into_iter().chain(blocks.iter().map(Vec::len)) {
         out.extend_from_slice(&(v as u64).to_le_bytes());
@@ -192,7 +193,10 @@ fn polygons_vtp(polys: &[Vec<DVec2>], ids: &[u32], point_data: &[(&str, Vec<DVec
         file.f64s(name, 3, vec3(v));
     }
     file.xml.push_str("</PointData>\n<CellData>\n");
-    let bytes: Vec<u8> = ids.iter().flat_map(|id| (*id as i32).to_le_bytes()).collect();
+    let bytes: Vec<u8> = ids
+        .iter()
+        .flat_map(|id| (*id as i32).to_le_bytes())
+        .collect();
     file.array("Int32", "id", 1, &bytes);
     file.xml.push_str("</CellData>\n<Polys>\n");
     file.i64s("connectivity", (0..npts as i64).into_iter());

@@ -372,6 +372,7 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             ("", "nodes_beyond_walls"),
             ("", "nodes_beyond_ends"),
             ("checks", "checks"),
+            ("verdict", "verdict"),
             ("min wall gap [µm]", "min_wall_gap_m"),
             ("max repulsion energy [J/m]", "repulsion_energy"),
             ("steps", "steps"),
@@ -392,7 +393,10 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
          1 − φ/φm (φm = 0.6): the advancing velocity against a cell-free fluid (the seed: about one quarter). Slug: cells\n\
          whose centroid is within 8 µm of the interface. Red cell: the frames' tracked cell, its distance from the centre\n\
          line. Overlap: the worst count over all checks (0: none ever). Repulsion energy 0: no node ever came within d0 of\n\
-         another body, so kr could not matter. Seed: max spring strain below 0.5 %.\n\n",
+         another body, so kr could not matter. The verdict checks the seed's claims (§3.3.2): a slug forms (more cells\n\
+         in it at the end than at the start), the tracked cell moves toward the centre line, the max spring strain stays\n\
+         below 0.5 %, and no node overlaps a cell, a wall or an end. The seed's K/K₀ of about ¼ is not checked: it\n\
+         depends on φm, which the seed does not give.\n\n",
         &headers,
     );
     for r in rows {
@@ -429,6 +433,17 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             cell("", r.overlap[1]),
             cell("", r.overlap[2]),
             cell(r.checks, r.checks),
+            {
+                let v = super::Verdict::default()
+                    .check("slug", r.slug.1 > r.slug.0)
+                    .check("max strain", r.max_strain < 5e-3)
+                    .check("overlap", r.overlap.iter().all(|n| *n == 0.0));
+                match r.tracked {
+                    Some((_, a, b)) => v.check("migration", b < a),
+                    None => v,
+                }
+            }
+            .cell(),
             cell(format!("{:.3}", r.min_wall_gap * 1e6), r.min_wall_gap),
             cell(format!("{:.2e}", r.repulsion), r.repulsion),
             cell(r.steps, r.steps),

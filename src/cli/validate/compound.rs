@@ -122,15 +122,18 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
         "# compound_vesicle_shear: vesicle with a rigid disk at its centre in shear (Stokes)\n\n\
          ψ: inclination of the long axis (second area moments), mean over the last 3 strain units, with its\n\
          range there; v_tt: mean tangential membrane velocity / (Gs R0/2); Ω: the disk's angular velocity.\n\
-         Reference: reference/validation.md §3 (boundary integral, inextensible, Ca = 10, unbounded shear).\n\n",
+         Reference: docs/references.md §3 (an inextensible vesicle with bending at Ca = 10 in unbounded shear, by\n\
+         boundary integrals; these runs have the seed's Ca, about 19). Tolerance: ±3° on ψ (a spring membrane is\n\
+         slightly extensible and its interface smeared over 2h); the verdict also asks for a settled run.\n\n",
         &[
             &[("s*", "s"), ("φ", "phi"), ("Ca", "ca")][..],
             &SETTLED_COLUMNS,
             &[
                 ("v_tt", "vtt"),
-                ("ref", "ref_vtt"),
+                ("reference v_tt", "ref_vtt"),
                 ("Ω/Gs", "omega_over_gs"),
-                ("ref", "ref_omega"),
+                ("reference Ω/Gs", "ref_omega"),
+                ("verdict", "verdict"),
                 ("max spring strain", "max_strain"),
                 ("nodes in disk (max)", "nodes_in_particle"),
                 ("min gap [µm]", "min_gap_m"),
@@ -153,6 +156,15 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             cell(format!("{rv:.3}"), rv),
             cell(format!("{:.3}", r.omega), r.omega),
             cell(format!("{ro:.3}"), ro),
+            {
+                let v = if rp.is_nan() {
+                    super::Verdict::default().note("no reference")
+                } else {
+                    super::Verdict::default().check("ψ", (st.psi - rp).abs() <= 3.0)
+                };
+                if st.steady { v } else { v.note("not settled") }
+            }
+            .cell(),
             cell(format!("{:.2e}", st.max_strain), st.max_strain),
             cell(r.nodes_in_particle, r.nodes_in_particle),
             cell(format!("{:.3}", r.min_gap * 1e6), r.min_gap),
@@ -185,7 +197,9 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         chart
             .draw_series(LineSeries::new(refs.iter().copied(), c.stroke_width(1)))
             .map_err(e)?
-            .label(format!("reference s* = {s} (Ca = 10)"))
+            .label(format!(
+                "reference s* = {s}: vesicle, Ca = 10 (boundary integral)"
+            ))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
         let mine: Vec<&Row> = rows.iter().filter(|r| r.s == s).collect();
         if mine.is_empty() {

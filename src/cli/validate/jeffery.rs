@@ -118,12 +118,22 @@ pub fn circle(opts: &Options, registry: &Registry) -> Result<(), String> {
     })
 }
 
+/// The circle's tolerance against the confined reference [%].
+const CIRCLE_TOLERANCE_PCT: f64 = 0.5;
+
+/// The ellipse's tolerance on |ω|max, |ω|min and the period against the
+/// confined reference [%]: the seed's 0.795 and 0.201 against Jeffery's
+/// 0.8 and 0.2 are within 0.6 % and 0.5 %.
+const ELLIPSE_TOLERANCE_PCT: f64 = 1.0;
+
 fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<(), String> {
     let mut t = Table::new(
         &format!(
             "# jeffery_circle: circle centred between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
-             |ω|/(Gs/2) averaged over the last {window} steps, against the confined Stokes\n\
-             reference (reference/validation.md §1).\n\n"
+             |ω|/(Gs/2) averaged over the last {window} steps, against the confined Stokes reference: a lone\n\
+             circle in an infinite channel of the same H, by boundary integrals (docs/references.md §1; no periodic\n\
+             images). Tolerance: ±{CIRCLE_TOLERANCE_PCT} % (the seed's 1 % against Gs/2, halved: the reference is\n\
+             exact to 0.2 %).\n\n"
         ),
         &[
             ("L", "length"),
@@ -134,12 +144,15 @@ fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<()
             ("measured", "omega_scaled"),
             ("reference", "reference"),
             ("error", "rel_error"),
+            ("verdict", "verdict"),
             ("Uzawa its/step", "iterations"),
             ("wall s", "seconds"),
         ],
     );
     for r in rows {
         let err = r.omega / r.reference - 1.0;
+        let verdict =
+            super::Verdict::default().check("|ω|", err.abs() <= 0.01 * CIRCLE_TOLERANCE_PCT);
         t.row(&[
             cell(r.length, r.length),
             cell(format!("1/{:.0}", 1.0 / r.h), r.h),
@@ -149,6 +162,7 @@ fn write_circle_tables(dir: &Path, rows: &[CircleRow], window: u64) -> Result<()
             cell(format!("{:.5}", r.omega), r.omega),
             cell(format!("{:.5}", r.reference), r.reference),
             cell(format!("{:+.2} %", 100.0 * err), err),
+            verdict.cell(),
             cell(format!("{:.1}", r.iterations), r.iterations),
             cell(format!("{:.0}", r.seconds), r.seconds),
         ]);
@@ -481,7 +495,9 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
              |ω|max and |ω|min are those of a least-squares fit of ω(θ) by 1, cos 2θ, sin 2θ, cos 4θ, sin 4θ: as the\n\
              body turns over the fixed grid, ω jitters about the smooth orbit (rms about the fit: `noise`), and the\n\
              raw extremes (in brackets) carry that noise. L is the channel's periodic length: the seed's 2 (= H),\n\
-             and 4, where the ellipse's periodic images are twice as far (the reference has none).\n\n"
+             and 4, where the ellipse's periodic images are twice as far (the reference has none). Tolerance: ±{tol} %\n\
+             on each of the three (the seed's 0.795 and 0.201 are within 0.6 % of Jeffery's).\n\n",
+            tol = ELLIPSE_TOLERANCE_PCT
         ),
         &[
             ("L", "length"),
@@ -497,11 +513,20 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
             ("noise", "noise"),
             ("period", "period"),
             ("error", "period_error"),
+            ("verdict", "verdict"),
             ("Uzawa its/step", "iterations"),
             ("wall s", "seconds"),
         ],
     );
     for r in rows {
+        let within = |x: f64, r: f64| (x / r - 1.0).abs() <= 0.01 * ELLIPSE_TOLERANCE_PCT;
+        let mut verdict = super::Verdict::default()
+            .check("|ω|max", within(r.max_omega, rmax))
+            .check("|ω|min", within(r.min_omega, rmin));
+        verdict = match r.period {
+            Some(p) => verdict.check("period", within(p, rper)),
+            None => verdict.note("period not reached"),
+        };
         let (per, per_err) = match r.period {
             Some(p) => (format!("{p:.4}"), pct(p, rper)),
             None => ("not reached".into(), "–".into()),
@@ -530,6 +555,7 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
                 r.period
                     .map_or(String::new(), |p| (p / rper - 1.0).to_string()),
             ),
+            verdict.cell(),
             cell(format!("{:.0}", r.iterations), r.iterations),
             cell(format!("{:.0}", r.seconds), r.seconds),
         ]);
@@ -571,7 +597,7 @@ fn plot_ellipse(path: &Path, rows: &[&EllipseRow]) -> Result<(), String> {
             BLACK.stroke_width(2),
         ))
         .map_err(e)?
-        .label("Jeffery, unbounded")
+        .label("Jeffery's orbit, unbounded shear (analytic)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
     let colors = [RED, BLUE, GREEN, MAGENTA, CYAN];
     for (k, r) in rows.iter().enumerate() {
@@ -603,7 +629,26 @@ fn plot_ellipse(path: &Path, rows: &[&EllipseRow]) -> Result<(), String> {
     });
     chart
         .draw_series(LineSeries::new(jeffery_omega, BLACK.stroke_width(2)))
-        .map_err(e)?;
+        .map_err(e)?
+        .label("Jeffery, unbounded (analytic)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    // the table's reference: the confined |ω|max and |ω|min
+    let (rmax, rmin, _) = CONFINED_ELLIPSE;
+    for (k, level) in [rmax, rmin].into_iter().enumerate() {
+        let dashes = (0..60).map(|i| {
+            let t0 = t_end * f64::from(i) / 60.0;
+            PathElement::new(
+                vec![(t0, level), (t0 + 0.5 * t_end / 60.0, level)],
+                BLACK.stroke_width(1),
+            )
+        });
+        let series = chart.draw_series(dashes).map_err(e)?;
+        if k == 0 {
+            series
+                .label("confined reference |ω|max, |ω|min (the table's)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], BLACK));
+        }
+    }
     for (k, r) in rows.iter().enumerate() {
         let c = colors[k % colors.len()];
         chart
@@ -616,6 +661,7 @@ fn plot_ellipse(path: &Path, rows: &[&EllipseRow]) -> Result<(), String> {
             ))
             .map_err(e)?;
     }
+    super::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(|e| e.to_string())
 }
 

@@ -241,7 +241,7 @@ const SETTLED_COLUMNS: [(&str, &str); 7] = [
     ("ψ [deg] (range)", "psi_deg"),
     ("", "psi_lo"),
     ("", "psi_hi"),
-    ("reference ψ", "ref_psi"),
+    ("reference ψ (vesicle, Ca = 10)", "ref_psi"),
     ("ψ − ref", ""),
 ];
 
@@ -298,6 +298,54 @@ impl Settled {
                 cell(format!("{:+.2}", self.psi - ref_psi), "")
             },
         ]
+    }
+}
+
+/// A table row's verdict against the tolerances its table states: `pass`,
+/// `FAIL` with what missed, or a note where the row is not a comparison
+/// (a run that never settled, a reference of another Ca).
+#[derive(Default)]
+struct Verdict {
+    missed: Vec<&'static str>,
+    checked: usize,
+    notes: Vec<String>,
+}
+
+impl Verdict {
+    /// Counts `what` as within its tolerance when `ok`.
+    fn check(mut self, what: &'static str, ok: bool) -> Self {
+        self.checked += 1;
+        if !ok {
+            self.missed.push(what);
+        }
+        self
+    }
+
+    /// A reason the comparison is not a plain pass or fail, shown with it.
+    fn note(mut self, note: impl Into<String>) -> Self {
+        self.notes.push(note.into());
+        self
+    }
+
+    /// The column's cell: Markdown `pass`, `**FAIL** (ψ, v_tt)`, `–`, with
+    /// the notes after `;`; CSV `pass`, `fail: ψ + v_tt`, `none`.
+    fn cell(&self) -> (String, String) {
+        let (mut md, mut csv) = if self.checked == 0 {
+            ("–".to_string(), "none".to_string())
+        } else if self.missed.is_empty() {
+            ("pass".into(), "pass".into())
+        } else {
+            (
+                format!("**FAIL** ({})", self.missed.join(", ")),
+                format!("fail: {}", self.missed.join(" + ")),
+            )
+        };
+        for n in &self.notes {
+            md += &format!("; {n}");
+            csv += &format!("; {n}");
+        }
+        // a `|` would end the Markdown cell, a `,` the CSV one
+        (md.replace('|', "\\|"), csv.replace(',', ";"))
     }
 }
 
@@ -484,4 +532,33 @@ fn run_folder_to(
         ));
     }
     Ok(Some(sim))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Verdict;
+
+    /// A verdict passes only when every check does, names what missed,
+    /// keeps its notes, and neither format's cell can break its table.
+    #[test]
+    fn a_verdict_names_what_missed() {
+        let pass = Verdict::default().check("ψ", true).check("v_tt", true);
+        assert_eq!(pass.cell(), ("pass".into(), "pass".into()));
+        let fail = Verdict::default()
+            .check("|ω|max", false)
+            .check("period", true)
+            .check("v_tt", false)
+            .note("not settled after 4.0 strain units, ψ rising");
+        let (md, csv) = fail.cell();
+        assert_eq!(
+            md,
+            "**FAIL** (\\|ω\\|max, v_tt); not settled after 4.0 strain units, ψ rising"
+        );
+        assert_eq!(
+            csv,
+            "fail: |ω|max + v_tt; not settled after 4.0 strain units; ψ rising"
+        );
+        let none = Verdict::default().note("no reference");
+        assert_eq!(none.cell().0, "–; no reference");
+    }
 }

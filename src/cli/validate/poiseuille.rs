@@ -162,7 +162,10 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
         "# compound_vesicle_poiseuille: compound vesicle (s* = 0.9) from 3 µm above the wall, Poiseuille 1 cm/s\n\n\
          Heights above the bottom wall (centre line at 5 µm). The seed: with Stokes (Fig. 2.8) the vesicle migrates to the\n\
          centre line carrying the disk, which then moves horizontally; with Navier–Stokes (§2.4, Fig. 2.10) the membrane\n\
-         is pulled to the centre and a large disk to an off-centre equilibrium, oscillating between the two symmetric ones.\n\n",
+         is pulled to the centre and a large disk to an off-centre equilibrium, oscillating between the two symmetric ones.\n\
+         The verdict checks the seed's claims: the membrane's centroid within 0.5 µm of the centre line at the end (both\n\
+         models), and with Stokes the disk having come within 0.5 µm of it and heading within 2° of the flow; no\n\
+         membrane node ever inside the disk. The oscillation of §2.4 is not checked (none is seen within 10 ms).\n\n",
         &[
             ("φ", "phi"),
             ("model", "model"),
@@ -176,6 +179,7 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             ("disk heading [deg]", "heading_deg"),
             ("nodes in disk (max)", "nodes_in_particle"),
             ("min gap [µm]", "min_gap_m"),
+            ("verdict", "verdict"),
             ("solver its/step", "iterations"),
             ("wall s", "seconds"),
         ],
@@ -198,11 +202,25 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
             cell(format!("{:.2}", r.heading), r.heading),
             cell(r.nodes_in_particle, r.nodes_in_particle),
             cell(format!("{:.3}", r.min_gap * 1e6), r.min_gap),
+            verdict(r).cell(),
             cell(format!("{:.1}", r.iterations), r.iterations),
             cell(format!("{:.0}", r.seconds), r.seconds),
         ]);
     }
     t.write(dir, "compound_vesicle_poiseuille")
+}
+
+/// A row against the seed's claims (the table's preamble says which).
+fn verdict(r: &Row) -> super::Verdict {
+    let v = super::Verdict::default()
+        .check("membrane at the centre line", (r.cell_y - 5.0).abs() <= 0.5)
+        .check("no node in the disk", r.nodes_in_particle == 0.0);
+    match r.model {
+        Model::Stokes(_) => v
+            .check("disk reached the centre line", r.t_centre.is_some())
+            .check("disk heading", r.heading.abs() <= 2.0),
+        Model::NavierStokes => v,
+    }
 }
 
 /// The disk's height against time for each run (Fig. 2.8).

@@ -202,8 +202,10 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
          ψ: inclination of the long axis (second area moments), mean over the last strain unit, with its range there;\n\
          v_tt: mean tangential node velocity relative to the centroid's (the shape does not turn at a steady angle),\n\
          over the last strain unit, / (γ̇R0/2). Cases: I 112 × 7 µm, II 80 × 7 µm Dirichlet ends, III 80 × 7 µm\n\
-         do-nothing left end. Reference: reference/validation.md §4 (Ca = 10; s* = 0.99\n\
-         against the rigid cylinder's 0.511). Tolerances: ±3° on ψ, ±10 % on v_tt.\n\n",
+         do-nothing left end. Reference: docs/references.md §4, an inextensible vesicle with bending at Ca = 10 by\n\
+         boundary integrals (these runs: the seed's spring membrane, Ca in its column); s* = 0.99 against the rigid\n\
+         cylinder's 0.511. Tolerances (the reference's for the seed's spring cell): ±3° on ψ, ±10 % on v_tt; the\n\
+         verdict also asks for a run that settled (SteadyState), else it says how far it got.\n\n",
         &[
             &[
                 ("case", "case"),
@@ -214,8 +216,9 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
             &SETTLED_COLUMNS,
             &[
                 ("v_tt", "vtt"),
-                ("ref", "ref_vtt"),
+                ("reference v_tt", "ref_vtt"),
                 ("v_tt/ref − 1", ""),
+                ("verdict", "verdict"),
                 ("max spring strain", "max_strain"),
                 ("max area error", "area_error"),
                 ("min wall gap [µm]", "min_wall_gap_m"),
@@ -239,6 +242,7 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
             cell(format!("{:.3}", st.vtt), st.vtt),
             cell(format!("{rv:.3}"), rv),
             cell(format!("{:+.1} %", 100.0 * (st.vtt / rv - 1.0)), ""),
+            verdict(r).cell(),
             cell(format!("{:.2e}", st.max_strain), st.max_strain),
             cell(format!("{:.1e}", r.area_error), r.area_error),
             cell(format!("{:.3}", r.min_wall_gap * 1e6), r.min_wall_gap),
@@ -251,6 +255,25 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
         t.md.push_str(&format!("\n{line}\n"));
     }
     t.write(dir, "tank_treading")
+}
+
+/// A row against the tolerances: ψ within 3° (where there is a reference
+/// ψ) and v_tt within 10 %, of a run that settled.
+fn verdict(r: &Row) -> super::Verdict {
+    let (rp, rv) = reference(r.s);
+    let st = &r.settled;
+    let mut v = super::Verdict::default();
+    if !rp.is_nan() {
+        v = v.check("ψ", (st.psi - rp).abs() <= 3.0);
+    }
+    if !rv.is_nan() {
+        v = v.check("v_tt", (st.vtt / rv - 1.0).abs() <= 0.10);
+    }
+    if st.steady {
+        v
+    } else {
+        v.note(format!("not settled after {:.1} strain units", st.strain))
+    }
 }
 
 /// The Δt check: case II at s* = 0.7 at the full runs' Δt against the
@@ -395,7 +418,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         chart
             .draw_series(LineSeries::new(refs.iter().copied(), BLACK.stroke_width(1)))
             .map_err(e)?
-            .label("reference (Ca = 10)")
+            .label("reference: vesicle, Ca = 10 (boundary integral)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         if k == 2 {
             chart
@@ -433,7 +456,10 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                         .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
                 )
                 .map_err(e)?
-                .label(format!("cellflow case {case}"))
+                .label(format!(
+                    "cellflow case {case}, spring cell, Ca = {:.2}",
+                    mine[0].ca
+                ))
                 .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
         }
         // the runs at another Δt (the seed's): crosses
