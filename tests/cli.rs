@@ -8,14 +8,6 @@ use common::*;
 
 use std::process::{Command, Stdio};
 
-fn cellflow_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cellflow"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 /// `systems` lists every built-in system with its stage, its documentation
 /// line and its parameters with units and defaults.
 #[test]

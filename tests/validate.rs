@@ -124,3 +124,63 @@ fn cellflow_run_folders(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     v.sort();
     v
 }
+
+/// `--publish` copies a case's tables and plots into docs/validation/<case>/
+/// of the repository with their provenance (this build, the run folders'
+/// builds): here the quick tier's results (the command line publishes
+/// full runs only) into a folder standing in for a repository.
+#[test]
+fn publish_copies_the_tables_and_plot_with_their_provenance() {
+    let dir = temp_dir("validate_publish");
+    let out = dir.join("out");
+    ok(&[
+        "validate",
+        "jeffery_circle",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let repo = dir.join("repo");
+    std::fs::create_dir_all(repo.join("docs")).unwrap();
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    let opts = cellflow::cli::validate::Options::new(out.clone(), true, None, &STOP);
+    let files = cellflow::cli::validate::publish::publish("jeffery_circle", &opts, &repo).unwrap();
+    let dest = repo.join("docs/validation/jeffery_circle");
+    for f in [
+        "jeffery_circle.md",
+        "jeffery_circle.csv",
+        "jeffery_circle.png",
+    ] {
+        assert_eq!(
+            std::fs::read(dest.join(f)).unwrap(),
+            std::fs::read(out.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    assert_eq!(files.len(), 4, "{files:?}");
+    let note = std::fs::read_to_string(dest.join("PROVENANCE.md")).unwrap();
+    assert!(
+        note.contains(&format!("build {}", cellflow::BUILD)),
+        "{note}"
+    );
+    // a folder that is not a repository's root is refused, naming docs/
+    let err = cellflow::cli::validate::publish::publish("jeffery_circle", &opts, &dir).unwrap_err();
+    assert!(err.contains("no docs/ folder"), "{err}");
+}
+
+/// `--publish` is refused before anything runs where it could not write
+/// (no docs/ in the working folder) and with a partial case (`--quick`).
+#[test]
+fn publish_is_refused_up_front() {
+    let dir = temp_dir("validate_publish_refused");
+    let r = cellflow_in(&dir, &["validate", "jeffery_circle", "--publish"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("no docs/ folder"), "{err}");
+    assert!(!dir.join("out").exists(), "nothing ran");
+    let r = cellflow_in(
+        &dir,
+        &["validate", "jeffery_circle", "--publish", "--quick"],
+    );
+    assert_eq!(r.status.code(), Some(2));
+}

@@ -118,6 +118,12 @@ pub enum Command {
         /// not the validation's. (jeffery_circle runs in memory, uncapped.)
         #[arg(long, value_name = "N")]
         steps: Option<u64>,
+        /// Once the case is done, copy its tables and plots into
+        /// docs/validation/<case>/ of the repository (run from its root),
+        /// with PROVENANCE.md: the builds, threads, steps and wall time of
+        /// every run. The full runs only: not with --quick, --steps or --only.
+        #[arg(long, conflicts_with_all = ["quick", "steps", "only"])]
+        publish: bool,
     },
     /// Run a sweep: a base scenario over axes of `--set` overrides, each
     /// point in a run folder of its own under the sweep's folder (format:

@@ -148,6 +148,7 @@ where
             threads,
             solver,
             steps,
+            publish,
         } => {
             if let Err(code) = set_threads(threads) {
                 return code;
@@ -161,7 +162,14 @@ where
             let mut opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
             opts.solver = solver;
             opts.steps = steps;
-            if let Err(e) = super::validate::check_only(&case, &opts, &registry) {
+            let root = Path::new(".");
+            if let Err(e) = super::validate::check_only(&case, &opts, &registry).and_then(|()| {
+                if publish {
+                    super::validate::publish::check_root(root)
+                } else {
+                    Ok(())
+                }
+            }) {
                 eprintln!("error: validate {case}: {e}");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
@@ -169,7 +177,21 @@ where
             match super::validate::run(&case, &opts, &registry) {
                 Ok(()) => {
                     eprintln!("tables and plot in {}", opts.out.display());
-                    ExitCode::SUCCESS
+                    if !publish {
+                        return ExitCode::SUCCESS;
+                    }
+                    match super::validate::publish::publish(&case, &opts, root) {
+                        Ok(files) => {
+                            for f in files {
+                                println!("published {}", f.display());
+                            }
+                            ExitCode::SUCCESS
+                        }
+                        Err(e) => {
+                            eprintln!("error: validate {case} --publish: {e}");
+                            ExitCode::from(EXIT_FAILED)
+                        }
+                    }
                 }
                 Err(e) => {
                     eprintln!("error: validate {case}: {e}");

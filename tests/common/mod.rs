@@ -13,6 +13,15 @@ pub fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// Runs the `cellflow` binary.
+/// `cellflow ARGS` run in the folder `dir`.
+pub fn cellflow_in(dir: &std::path::Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cellflow"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 pub fn cellflow(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_cellflow"))
         .args(args)

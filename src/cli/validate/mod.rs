@@ -56,6 +56,7 @@ mod capillary;
 mod compound;
 mod jeffery;
 mod poiseuille;
+pub mod publish;
 mod tank_treading;
 
 use std::path::{Path, PathBuf};
