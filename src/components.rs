@@ -52,14 +52,14 @@ impl Membrane {
 /// What a [`DomainShifter`] keeps in place in the window.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum Follow {
-    /// The centroid of a cell (SPEC §9: a single cell in a long channel).
+    /// The centroid of a cell (docs/method.md §9: a single cell in a long channel).
     Cell(CellId),
     /// A flat interface moving right at `speed` \[m/s\], at `start` \[m\] (lab
     /// frame) at t = 0.
     Interface { speed: f64, start: f64 },
 }
 
-/// Moves the computational window with what it follows (SPEC §9): the
+/// Moves the computational window with what it follows (docs/method.md §9): the
 /// `AdvanceDomain` system shifts the grid whenever the followed x position
 /// is one stride (2h) further right, relative to the window, than it was
 /// at the start (`anchor`).
@@ -70,7 +70,7 @@ pub struct DomainShifter {
     pub anchor: f64,
 }
 
-/// Diagnostics of one cell (SPEC §10), as written to cells.csv.
+/// Diagnostics of one cell (docs/method.md §10), as written to cells.csv.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct CellDiagnostics {
     pub cx: f64,

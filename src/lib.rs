@@ -4,7 +4,7 @@
 //! flowing through microchannels: elastic spring-network membranes coupled to
 //! the fluid by the immersed boundary method, rigid particles by distributed
 //! Lagrange multipliers, in a computational window that can follow a cell or a
-//! meniscus. The method is in `SPEC.md` of the project; the architecture is an
+//! meniscus. The method is in `docs/method.md`; the architecture is an
 //! ECS: cells, particles and domain shifters are [`hecs`] entities, the grid
 //! fluid and the other exactly-one things are [`Resources`], and named
 //! [`System`]s run in a fixed, timed [`Pipeline`].

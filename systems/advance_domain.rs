@@ -1,5 +1,5 @@
 //! `AdvanceDomain`: moves the computational window with its
-//! [`DomainShifter`] (SPEC §9, the seed's Remark 3.2.3).
+//! [`DomainShifter`] (docs/method.md §9, the seed's Remark 3.2.3).
 //!
 //! After the bodies have moved, the followed x position (a cell's centroid,
 //! or an interface at `start + U t`) is compared with the window: each time

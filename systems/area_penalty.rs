@@ -1,7 +1,7 @@
 //! `AreaPenalty`: keeps each membrane's enclosed area near its target.
 //!
 //! Γ_s = k_s/2 · ((s − se)/se)², s by the shoelace formula,
-//! ∂s/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1}) (SPEC §3, eq. 3.2.9).
+//! ∂s/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1}) (docs/method.md §3, eq. 3.2.9).
 //!
 //! The total energy of all cells is recorded in the counter `energy.area` \[N\].
 //!

@@ -2,7 +2,7 @@
 //!
 //! E_b = k_b/2 · Σ_i tan²(θ_i/2), θ_i the turning angle between
 //! a = r_i − r_{i−1} and b = r_{i+1} − r_i, with
-//! tan(θ/2) = (a×b)/(|a||b| + a·b) (SPEC §3, eq. 3.2.7).
+//! tan(θ/2) = (a×b)/(|a||b| + a·b) (docs/method.md §3, eq. 3.2.7).
 //!
 //! The total energy of all cells is recorded in the counter `energy.bending` \[N\].
 //!

@@ -1,5 +1,5 @@
 //! `Hematocrit`: the hematocrit behind an advancing interface and the
-//! effective viscosity and advancing velocity that follow from it (SPEC §10,
+//! effective viscosity and advancing velocity that follow from it (docs/method.md §10,
 //! seed §3.3.3, Fig. 3.8), published as the series `interface.csv`.
 //!
 //! The interface is the window's right end (with `window: FollowInterface`
@@ -13,7 +13,7 @@
 //!   K/K₀ = √(ν/ν_eff) = 1 − φ/φm, the slow-down against a cell-free fluid.
 //!
 //! φm (`max_hematocrit`) is not stated by the seed; Quemada's φm spans
-//! ≈ 0.5–1.1 with the shear rate (reference/validation.md §7). The default
+//! ≈ 0.5–1.1 with the shear rate (docs/references.md §7). The default
 //! 0.6 is the low-shear end (intrinsic viscosity k₀ = 2/φm ≈ 3.3): a slug
 //! behind the interface moves nearly as a plug. The seed calls `a` "a
 //! constant"; the default is Washburn's for a slit of the channel's height H

@@ -1,6 +1,6 @@
 //! `IntegrateMembranes`: moves membrane nodes with their velocity.
 //!
-//! r ← r + Δt U(r) (SPEC §4, forward Euler as in the seed).
+//! r ← r + Δt U(r) (docs/method.md §4, forward Euler as in the seed).
 //!
 //! Reads: Membrane.velocities, Clock.dt. Writes: Membrane.positions.
 

@@ -1,4 +1,4 @@
-//! `InterpolateVelocity`: the grid velocity at each membrane node (SPEC §4).
+//! `InterpolateVelocity`: the grid velocity at each membrane node (docs/method.md §4).
 //!
 //! U(r_i) = Σ_x h² u(x) Dh(x − r_i), one task per cell.
 //!

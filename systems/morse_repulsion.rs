@@ -1,5 +1,5 @@
 //! `MorseRepulsion`: short-range repulsion of membrane nodes from walls,
-//! rigid particles and other membranes (SPEC §5).
+//! rigid particles and other membranes (docs/method.md §5).
 //!
 //! φ(d) = k_r (1 − e^{−β(d − d0)})² for d < d0 (zero beyond), with d the
 //! shortest distance from a node to the other body. The node gets −φ'(d) along

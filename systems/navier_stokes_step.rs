@@ -1,13 +1,13 @@
-//! `NavierStokesStep`: one Lie step of Navier–Stokes (SPEC §7b).
+//! `NavierStokesStep`: one Lie step of Navier–Stokes (docs/method.md §7b).
 //!
 //! 1. advection ∂u/∂t + (uⁿ·∇)u = 0 over Δt by the wave-like equation method
-//!    (SPEC §7d), in Q sub-steps set by `cfl`;
+//!    (docs/method.md §7d), in Q sub-steps set by `cfl`;
 //! 2. quasi-Stokes ρ(uⁿ⁺¹ − u*)/Δt − µΔuⁿ⁺¹ + ∇pⁿ⁺¹ = f, ∇·uⁿ⁺¹ = 0, by
 //!    Uzawa PCG with the Cahouet–Chabard preconditioner µ M_p⁻¹ + (ρ/Δt) A_p⁻¹,
 //!    warm-started from the last pressure, or with `solver: Direct` exactly
 //!    (`fluid::fourier`, `fluid::direct`, `fluid::capacitance`).
 //!
-//! 3. with rigid particles, SPEC §7c steps 5–7: half a step of each
+//! 3. with rigid particles, docs/method.md §7c steps 5–7: half a step of each
 //!    particle's motion, the rigid-body projection of the fluid at the
 //!    predicted pose (the velocity at its collocation points set to the
 //!    least-squares rigid fit V + ω (x − G)^⊥), and the second half step
@@ -76,7 +76,7 @@ impl Default for NavierStokesStep {
 }
 
 impl NavierStokesStep {
-    /// SPEC §7c steps 5–7 for every rigid particle, after the fluid step:
+    /// docs/method.md §7c steps 5–7 for every rigid particle, after the fluid step:
     /// half a step of the particle's predictor–corrector with its
     /// non-hydrodynamic force F (repulsion), the rigid-body projection of
     /// the fluid at the predicted pose ([`RigidBody::project_rigid`]: the

@@ -1,4 +1,4 @@
-//! `SpreadForces`: membrane node forces onto the grid's force density (SPEC §4).
+//! `SpreadForces`: membrane node forces onto the grid's force density (docs/method.md §4).
 //!
 //! f(x) += Σ_i F_i Dh(x − r_i). The kernel weights are computed in parallel,
 //! one task per cell, into per-cell lists of (grid node, contribution); the

@@ -1,6 +1,6 @@
 //! `SpringForce`: the stretching springs between consecutive membrane nodes.
 //!
-//! E_l = k_l/2 · Σ_i ((l_i − l0)/l0)², l_i = |r_{i+1} − r_i| (SPEC §3, eq. 3.2.6).
+//! E_l = k_l/2 · Σ_i ((l_i − l0)/l0)², l_i = |r_{i+1} − r_i| (docs/method.md §3, eq. 3.2.6).
 //!
 //! The total energy of all cells is recorded in the counter `energy.spring` \[N\].
 //!

@@ -1,4 +1,4 @@
-//! `StokesStep`: steady Stokes each step (SPEC §7a without particles).
+//! `StokesStep`: steady Stokes each step (docs/method.md §7a without particles).
 //!
 //! −µΔu + ∇p = f + f_body, ∇·u = 0, u = the undisturbed flow on Dirichlet
 //! nodes, by Uzawa CG on the pressure (preconditioner µ M_p⁻¹), started from
@@ -7,7 +7,7 @@
 //! periodic, `fluid::capacitance` for non-periodic ends between walls). Records `StokesStep.iterations` and
 //! `StokesStep.residual` (‖M_p⁻¹Bu‖/‖∇u‖) each step.
 //!
-//! With rigid particles, the one-shot Uzawa CG of SPEC §7a (DLM/FD): each
+//! With rigid particles, the one-shot Uzawa CG of docs/method.md §7a (DLM/FD): each
 //! particle's pose is first advanced by forward Euler with its last velocity,
 //! then the multipliers at its collocation points make the fluid move rigidly
 //! there, and its new velocity comes out of the same iteration (its

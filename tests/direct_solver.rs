@@ -1,4 +1,4 @@
-//! The `Direct` solver (SPEC Appendix B.1) against Uzawa run to 1e-12: the
+//! The `Direct` solver (docs/method.md Appendix B.1) against Uzawa run to 1e-12: the
 //! same discrete system, so the same answer, on every boundary set it
 //! takes (x periodic with walls, doubly periodic, Dirichlet ends and a
 //! do-nothing left end between walls), for steady Stokes and the

@@ -1,4 +1,4 @@
-//! Fluid solver validations against exact flows (SPEC §6, §7; reference/validation.md §6).
+//! Fluid solver validations against exact flows (docs/method.md §6, §7; docs/references.md §6).
 
 use cellflow::fluid::{Boundary, Flow, Mesh, SolverSettings, StokesSolver, XBoundary};
 use glam::DVec2;

@@ -1,5 +1,5 @@
-//! The fluid coupled with membranes by the immersed boundary (SPEC §4, §7b;
-//! reference/validation.md §6, §7).
+//! The fluid coupled with membranes by the immersed boundary (docs/method.md §4, §7b;
+//! docs/references.md §6, §7).
 
 use cellflow::prelude::*;
 
@@ -203,7 +203,7 @@ fn mean_flow_over(x: &[DVec2], u_c: f64, height: f64) -> f64 {
 /// `scenarios/cell_in_poiseuille.ron` on a 32-point grid: after the start-up
 /// (10 µs, 1.5 R0²/ν), the centred cell moves downstream at the local fluid
 /// speed — the undisturbed flow averaged over its area — within 5 % (the
-/// cell lags the flow it displaces by a few per cent; reference/validation.md
+/// cell lags the flow it displaces by a few per cent; docs/references.md
 /// §7) and stays on the centre line.
 #[test]
 fn cell_in_poiseuille_travels_near_the_local_fluid_speed() {

@@ -1,4 +1,4 @@
-//! The FE operators and the fast elliptic solver (SPEC Appendix A).
+//! The FE operators and the fast elliptic solver (docs/method.md Appendix A).
 
 mod common;
 use common::Rng;

@@ -1,4 +1,4 @@
-//! Immersed-boundary kernel properties (SPEC §4).
+//! Immersed-boundary kernel properties (docs/method.md §4).
 
 mod common;
 use common::Rng;

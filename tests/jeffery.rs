@@ -2,7 +2,7 @@
 //! jeffery_circle | jeffery_ellipse` runs them at full resolution): a rigid
 //! circle and a rigid ellipse centred between walls in Couette flow,
 //! Stokes, DLM/FD, against the confined Stokes reference
-//! (reference/validation.md §1–§2).
+//! (docs/references.md §1–§2).
 
 use cellflow::prelude::*;
 

@@ -1,5 +1,5 @@
 //! The membrane forces are the exact gradients of their energies, and
-//! internal forces exert no net force or torque (SPEC §3).
+//! internal forces exert no net force or torque (docs/method.md §3).
 
 mod common;
 use common::Rng;

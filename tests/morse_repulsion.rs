@@ -1,4 +1,4 @@
-//! `MorseRepulsion` (SPEC §5): exact gradients, momentum balance, and the
+//! `MorseRepulsion` (docs/method.md §5): exact gradients, momentum balance, and the
 //! broad phase finding every interacting pair.
 
 mod common;

@@ -1,4 +1,4 @@
-//! The moving window (SPEC §9, `AdvanceDomain`): a shift keeps the fields on
+//! The moving window (docs/method.md §9, `AdvanceDomain`): a shift keeps the fields on
 //! the kept columns bit for bit; a cell in plug flow keeps its place in the
 //! window; a shift does not perturb the solution; bodies left behind are
 //! dropped; a run with shifts resumes to the same bytes.

@@ -1,4 +1,4 @@
-//! Rest-shape generation (SPEC §3, Remark 3.2.1; reference/validation.md §5).
+//! Rest-shape generation (docs/method.md §3, Remark 3.2.1; docs/references.md §5).
 
 use cellflow::components::Material;
 use cellflow::membrane::{dimensions, generate_rest_shape};
@@ -26,7 +26,7 @@ fn rest_shapes_meet_the_seed_accuracy() {
             r.residual < cellflow::membrane::REST_SHAPE_TOLERANCE,
             "s* = {s} did not converge"
         );
-        // SPEC §3: area within 0.001 % of se
+        // docs/method.md §3: area within 0.001 % of se
         assert!(
             r.area_error.abs() < 1e-5,
             "s* = {s}: area error {:e}",
@@ -54,7 +54,7 @@ fn rest_shapes_meet_the_seed_accuracy() {
             virial.abs() < 1e-4 * 2.0 * ratio * d.abs(),
             "s* = {s}: virial {virial:e}"
         );
-        // SPEC §3: perimeter within 0.005 % of N l0. By the identity above the
+        // docs/method.md §3: perimeter within 0.005 % of N l0. By the identity above the
         // exact minimum has perimeter error ≈ −5.26 δ, so the two seed figures
         // can only hold together while δ < 9.5e-6: true up to s* = 0.9; at
         // s* = 0.95 the minimum itself sits at δ = 9.6e-6, perimeter −5.04e-5
@@ -85,7 +85,7 @@ fn rbc_rest_shape_is_biconcave() {
         d.rim_thickness * 1e6,
         d.centre_thickness * 1e6
     );
-    // reference/validation.md §5: length 7.652 µm; the issue asks for 0.1 µm
+    // docs/references.md §5: length 7.652 µm; the issue asks for 0.1 µm
     assert!((d.length - 7.65e-6).abs() < 0.1e-6, "length {:e}", d.length);
     // biconcave: a dimple at the centre (1.142 against 1.982 µm, 0.58 of
     // it, in the reference; a convex shape has the centre thickest)

@@ -1,4 +1,4 @@
-//! Rigid particles by DLM/FD (SPEC §7a, §8): the collocation operators and
+//! Rigid particles by DLM/FD (docs/method.md §7a, §8): the collocation operators and
 //! the one-shot Uzawa solve.
 
 mod common;
@@ -328,7 +328,7 @@ fn compound_vesicle_keeps_its_particle_inside() {
 /// result by a discretisation-level amount: on the seed's circle at h = 1/32
 /// after 30 steps the two ω agree within 1 % (0.71 % measured after 40
 /// steps; 4e-4 at h = 1/64, see `fluid::dlm`), and both are within 1 % of the
-/// confined Stokes value 0.987473 Gs/2 (reference/validation.md §1).
+/// confined Stokes value 0.987473 Gs/2 (docs/references.md §1).
 #[test]
 fn collocation_depth_agrees_with_the_seeds_choice() {
     let omega = |depth: f64| {
@@ -352,7 +352,7 @@ fn collocation_depth_agrees_with_the_seeds_choice() {
     }
 }
 
-/// Navier–Stokes with a rigid particle (SPEC §7c: the rigid-body
+/// Navier–Stokes with a rigid particle (docs/method.md §7c: the rigid-body
 /// projection after the fluid step): the seed's circle a = 0.15 in Couette
 /// flow at Re = Gs a²/ν = 0.02, h = 1/32, so nearly Stokes. The projection
 /// leaves the fluid rigid at the collocation points (defect below 1e-9 of

@@ -1,4 +1,4 @@
-//! Advection by the wave-like equation method of Dean & Glowinski (SPEC §7d).
+//! Advection by the wave-like equation method of Dean & Glowinski (docs/method.md §7d).
 //!
 //! With V frozen and ∇·V = 0, ∂u/∂t + V·∇u = 0 implies
 //! ∂²u/∂t² − ∇·((V·∇u) V) = 0 with u(0) = uⁿ and ∂u/∂t(0) = −V·∇uⁿ. In space:

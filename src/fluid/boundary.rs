@@ -1,4 +1,4 @@
-//! Boundary conditions of the grid fluid (SPEC §6) and the undisturbed flow
+//! Boundary conditions of the grid fluid (docs/method.md §6) and the undisturbed flow
 //! that supplies their values.
 //!
 //! The y direction is periodic or walled (walls at y = 0 and y = H); the x

@@ -1,6 +1,6 @@
 //! Non-periodic ends solved exactly: the window's saddle system as a
 //! low-rank change of a periodic one, inverted by the capacitance-matrix
-//! method (SPEC Appendix B.1; Buzbee, Dorr, George & Golub 1971;
+//! method (docs/method.md Appendix B.1; Buzbee, Dorr, George & Golub 1971;
 //! Proskurowski & Widlund 1976).
 //!
 //! The window W (x ends Dirichlet, or do-nothing on the left) is embedded

@@ -1,5 +1,5 @@
 //! The pressure Schur complement S = B H⁻¹ Bᵀ of the (quasi-)Stokes saddle
-//! system, factorised once by Fourier transforms and solved exactly (SPEC
+//! system, factorised once by Fourier transforms and solved exactly (docs/method.md
 //! Appendix B.1): the `Direct` solver.
 //!
 //! With x periodic, H = αM + νA is invariant under a shift by one fine

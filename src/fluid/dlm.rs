@@ -1,5 +1,5 @@
 //! Rigid bodies in the fluid by distributed Lagrange multipliers / fictitious
-//! domain (SPEC §7a, §8).
+//! domain (docs/method.md §7a, §8).
 //!
 //! The fluid fills each particle; a multiplier λ_k at each collocation point
 //! x_k forces the fluid velocity there to the rigid motion V + ω (x_k − G)^⊥.
@@ -129,7 +129,7 @@ impl GreenGeometry {
 
 impl RigidBody {
     /// A body for `particle` on `mesh` (whose node (0, 0) is at `origin`),
-    /// with collocation points as in SPEC §7a: interior collocation nodes
+    /// with collocation points as in docs/method.md §7a: interior collocation nodes
     /// lie deeper than `depth`·h.
     pub fn new(particle: &RigidParticle, mesh: &Mesh, origin: DVec2, depth: f64) -> Self {
         let (points, interior) = collocation_points(particle, mesh, origin, depth);
@@ -392,7 +392,7 @@ impl RigidBody {
 }
 
 impl RigidBody {
-    /// The rigid-body projection of SPEC §7c step 6 ([2.2.78]–[2.2.79]):
+    /// The rigid-body projection of docs/method.md §7c step 6 ([2.2.78]–[2.2.79]):
     /// the smallest change of `u` in the lumped-mass norm, u += M⁻¹ Cᵀ λ,
     /// that makes its values at the collocation points a rigid motion
     /// V + ω (x_k − G)^⊥, with multipliers of zero net force and torque

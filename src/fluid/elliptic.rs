@@ -1,4 +1,4 @@
-//! The fast direct elliptic solver (SPEC §6, Appendix A).
+//! The fast direct elliptic solver (docs/method.md §6, Appendix A).
 //!
 //! Solves `L u = b` with `L = m W_x ⊗ W_y + s (K_x ⊗ W_y + W_x ⊗ K_y)` on a
 //! rectangle of unknowns: the lumped-mass (m = α h²) plus stiffness (s = ν)

@@ -1,5 +1,5 @@
 //! The doubly periodic saddle system solved in one pass of 2D Fourier
-//! transforms (SPEC Appendix B.1, "with y periodic too").
+//! transforms (docs/method.md Appendix B.1, "with y periodic too").
 //!
 //! On a grid periodic in x and y every operator is diagonal in Fourier
 //! space, up to the aliasing of the pressure's twice coarser grid: a fine

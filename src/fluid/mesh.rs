@@ -1,5 +1,5 @@
 //! The finite-element layout on the structured grid and its operators as
-//! stencils over arrays (SPEC Appendix A).
+//! stencils over arrays (docs/method.md Appendix A).
 //!
 //! Fine nodes (i, j) sit at (i h, j h); each square [i, i+1] × [j, j+1] is cut
 //! by its diagonal from (i, j) to (i+1, j+1) into a lower triangle

@@ -1,4 +1,4 @@
-//! The grid fluid's finite-element solvers (SPEC §6, §7, Appendix A).
+//! The grid fluid's finite-element solvers (docs/method.md §6, §7, Appendix A).
 //!
 //! - [`boundary`]: boundary conditions and the undisturbed flow.
 //! - [`mesh`]: the P1-iso-P2 / P1 operators as stencils (stiffness, lumped

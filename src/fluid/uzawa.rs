@@ -1,5 +1,5 @@
 //! Stokes and quasi-Stokes problems by Uzawa conjugate gradients on the
-//! pressure (SPEC §7a without particles, §7b step 3, Appendix A).
+//! pressure (docs/method.md §7a without particles, §7b step 3, Appendix A).
 //!
 //! Find u (= g on the Dirichlet nodes) and p with
 //!
@@ -422,14 +422,14 @@ impl StokesSolver {
         self.solve_with_bodies(u, p, f, &mut [], 0.0, settings)
     }
 
-    /// [`StokesSolver::solve`] with rigid bodies (SPEC §7a, the one-shot
+    /// [`StokesSolver::solve`] with rigid bodies (docs/method.md §7a, the one-shot
     /// Uzawa CG): the unknowns are p and the multipliers λ of every body, the
     /// momentum equation gains Cᵀλ, each body moves by
     /// Mp (V − Vⁿ)/Δt = F_r − Σ_k λ_k, Ip (ω − ωⁿ)/Δt = T_r − Σ_k λ_k·(x_k − G)^⊥,
     /// and the constraint u(x_k) = V + ω (x_k − G)^⊥ joins ∇·u = 0. The
     /// preconditioner is µ M_p⁻¹ (+ α A_p⁻¹) on the pressure and, on each
     /// body's multipliers, the one `settings.multipliers` names (the
-    /// `super::dlm` module docs; the plain iteration of the SPEC crawls
+    /// `super::dlm` module docs; the plain iteration of the seed crawls
     /// below a 1e-3 defect). Converged when
     /// both the relative divergence and the rms rigid-motion defect relative
     /// to the largest speed are below the tolerance. λ starts from the

@@ -1,5 +1,5 @@
 //! The x-periodic saddle system between walls in one pass of Fourier
-//! transforms in x (SPEC Appendix B.1): the walled counterpart of
+//! transforms in x (docs/method.md Appendix B.1): the walled counterpart of
 //! `super::fourier`, and the periodic solve inside `super::capacitance`.
 //!
 //! A real FFT of each fine row makes H = αM + νA tridiagonal in y per fine

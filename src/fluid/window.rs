@@ -1,4 +1,4 @@
-//! Grid fields carried along a moving window (SPEC §9): when the window
+//! Grid fields carried along a moving window (docs/method.md §9): when the window
 //! moves right by whole columns, each row drops its leftmost values and the
 //! kept ones move left unchanged, bit for bit.
 

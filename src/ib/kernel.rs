@@ -1,7 +1,7 @@
 //! Peskin's 4-point kernel, r = |z|/h:
 //! δh(z) = (3 − 2r + √(1 + 4r − 4r²)) / (8h) for r ≤ 1,
 //!         (5 − 2r − √(−7 + 12r − 4r²)) / (8h) for 1 ≤ r ≤ 2, 0 beyond
-//! (SPEC §4), and its one-dimensional stencil.
+//! (docs/method.md §4), and its one-dimensional stencil.
 
 /// Peskin's 4-point function φ(r) = h δh(r h), dimensionless, r in grid units.
 #[inline]

@@ -1,4 +1,4 @@
-//! The immersed boundary (SPEC §4): Peskin's 4-point kernel ([`kernel`]),
+//! The immersed boundary (docs/method.md §4): Peskin's 4-point kernel ([`kernel`]),
 //! spreading and interpolation on a [`Lattice`] ([`transfer`]).
 //!
 //! 1D kernel, r = |z|/h:

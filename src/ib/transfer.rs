@@ -1,5 +1,5 @@
 //! Spreading and interpolation between membrane nodes and the grid
-//! (SPEC §4): f(x) = Σ_i F_i Dh(x − r_i) and U(r_i) = Σ_x h² u(x) Dh(x − r_i).
+//! (docs/method.md §4): f(x) = Σ_i F_i Dh(x − r_i) and U(r_i) = Σ_x h² u(x) Dh(x − r_i).
 //! Periodic directions wrap; in a walled direction the grid holds the wall
 //! nodes and weights on nodes beyond the wall are dropped.
 

@@ -1,5 +1,5 @@
 //! The membrane force kernels: each adds −∂E/∂r of one energy to a force
-//! slice and returns the energy (SPEC §3).
+//! slice and returns the energy (docs/method.md §3).
 //!
 //! - [`spring_force`]: E_l = k_l/2 · Σ_i ((l_i − l0)/l0)², l_i = |r_{i+1} − r_i| (eq. 3.2.6);
 //! - [`bending_force`]: E_b = k_b/2 · Σ_i tan²(θ_i/2), θ_i the turning angle

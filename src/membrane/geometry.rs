@@ -1,5 +1,5 @@
 //! Membrane geometry on node slices: area, perimeter, centroid, moments,
-//! inclination, strain and tank-treading velocity (SPEC §3, §10).
+//! inclination, strain and tank-treading velocity (docs/method.md §3, §10).
 //!
 //! Every function takes the nodes of one closed polygon, counter-clockwise,
 //! and returns a number; the diagnostics of cells.csv are built from them.

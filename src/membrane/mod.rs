@@ -1,4 +1,4 @@
-//! Membranes as numbers (SPEC §3, §10): the geometry of a closed node
+//! Membranes as numbers (docs/method.md §3, §10): the geometry of a closed node
 //! polygon, the force kernels of the three membrane energies, the elastic
 //! constants, and rest-shape generation. Plain functions on slices: the
 //! systems map them over cells, and nothing here knows of entities, files or

@@ -1,4 +1,4 @@
-//! Rest-shape generation (SPEC §3, Remark 3.2.1): the N-gon relaxed to
+//! Rest-shape generation (docs/method.md §3, Remark 3.2.1): the N-gon relaxed to
 //! the minimum of E_l + E_b + Γ_s at the target area s*·πR0².
 
 use std::collections::HashMap;
@@ -52,7 +52,7 @@ impl RestShape {
     }
 }
 
-/// Generates the rest shape of a cell (SPEC §3, Remark 3.2.1): from the N-gon
+/// Generates the rest shape of a cell (docs/method.md §3, Remark 3.2.1): from the N-gon
 /// in the circle of radius R0, the area target se = s*·πR0² is imposed and the
 /// total energy E_l + E_b + Γ_s is minimised.
 ///

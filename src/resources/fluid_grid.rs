@@ -84,7 +84,7 @@ impl FluidGrid {
     }
 
     /// Moves the window `strides` coarse columns (2·`strides` fine columns)
-    /// to the right (SPEC §9): every row drops its leftmost values and the
+    /// to the right (docs/method.md §9): every row drops its leftmost values and the
     /// kept ones move left unchanged, bit for bit; the new right columns get
     /// the undisturbed flow (velocity), zero (force) and the pressure
     /// extrapolated linearly along the row (which continues the undisturbed

@@ -28,7 +28,7 @@ pub struct ScenarioFile {
     pub units: UnitsSpec,
     pub domain: DomainSpec,
     pub fluid: FluidSpec,
-    /// A window that moves with a cell (SPEC §9); fixed when absent.
+    /// A window that moves with a cell (docs/method.md §9); fixed when absent.
     #[serde(default)]
     pub window: WindowSpec,
     /// Named membrane materials, used by cells.
@@ -68,7 +68,7 @@ pub struct DomainSpec {
     pub origin: DVec2,
 }
 
-/// What the computational window follows (SPEC §9).
+/// What the computational window follows (docs/method.md §9).
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum WindowSpec {
@@ -94,7 +94,7 @@ pub enum FluidSpec {
         /// γ \[viscosity\]: drag per unit length, node velocity = force / γ.
         drag: f64,
     },
-    /// Steady Stokes each step (SPEC §7a without particles): −µΔu + ∇p = f, ∇·u = 0.
+    /// Steady Stokes each step (docs/method.md §7a without particles): −µΔu + ∇p = f, ∇·u = 0.
     Stokes {
         /// µ \[viscosity\]
         #[serde(alias = "mu")]
@@ -110,7 +110,7 @@ pub enum FluidSpec {
         #[serde(default)]
         solver: Option<crate::fluid::Solver>,
     },
-    /// Navier–Stokes by the Lie scheme of SPEC §7b: advection (wave-like
+    /// Navier–Stokes by the Lie scheme of docs/method.md §7b: advection (wave-like
     /// equation method), then a quasi-Stokes problem.
     NavierStokes {
         /// ρ \[density\]
@@ -188,7 +188,7 @@ pub enum InitialSpec {
     Rest,
 }
 
-/// Membrane elastic constants \[force\]; the defaults are the seed's (SPEC §2).
+/// Membrane elastic constants \[force\]; the defaults are the seed's (docs/method.md §2).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
@@ -244,7 +244,7 @@ fn one() -> f64 {
 #[serde(deny_unknown_fields)]
 pub enum BodySpec {
     /// A membrane generated from the N-gon in the circle of radius R0, shrunk to
-    /// the swelling ratio s* (SPEC §3).
+    /// the swelling ratio s* (docs/method.md §3).
     Cell {
         /// A key of `materials`.
         material: String,
@@ -266,7 +266,7 @@ pub enum BodySpec {
         #[serde(default = "no_stretch")]
         stretch: (f64, f64),
     },
-    /// A compound vesicle (SPEC §8, seed §2.3.2): a cell generated as
+    /// A compound vesicle (docs/method.md §8, seed §2.3.2): a cell generated as
     /// `Cell` with a rigid disk at its centre whose area is `filling_fraction`
     /// times the membrane's enclosed area.
     CompoundVesicle {

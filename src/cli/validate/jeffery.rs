@@ -1,6 +1,6 @@
 //! The Jeffery-orbit cases: a rigid circle and a rigid ellipse centred
 //! between walls in shear, Stokes, DLM/FD (seed §2.3.1, Figs. 2.3 and 2.4;
-//! reference/validation.md §1–§2).
+//! docs/references.md §1–§2).
 
 use std::path::Path;
 use std::time::Instant;
@@ -488,7 +488,7 @@ fn write_ellipse_tables(dir: &Path, rows: &[EllipseRow]) -> Result<(), String> {
     let mut t = Table::new(
         &format!(
             "# jeffery_ellipse: ellipse 0.1 × 0.05 from θ0 = π/4 between walls in shear (H = 2, Gs = 1, Stokes)\n\n\
-             Against the confined Stokes reference (reference/validation.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
+             Against the confined Stokes reference (docs/references.md §2): |ω|max = {rmax}, |ω|min = {rmin},\n\
              period {rper} (unbounded Jeffery: 0.8, 0.2, 5π = 15.708). The period is the time θ takes to fall by 2π\n\
              (full orbit), or twice the time it takes to fall by π (half orbit: ω(θ) has period π and the\n\
              centred ellipse is symmetric under the half turn, so the second half repeats the first).\n\

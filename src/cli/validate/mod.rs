@@ -18,7 +18,7 @@
 //!
 //! Cases:
 //! - `jeffery_circle`: the rotation rate of a circle centred between walls in
-//!   shear against confinement (seed Fig. 2.3; reference/validation.md §1),
+//!   shear against confinement (seed Fig. 2.3; docs/references.md §1),
 //!   for a = 0.1, 0.15, 0.2, 0.25 at h = 1/64 and 1/128, in the seed's
 //!   periodic length L = 2 and in L = 4 (`--quick`: a = 0.1, 0.15 at h = 1/32
 //!   and 1/64, L = 2).
@@ -47,7 +47,7 @@
 //!   `--quick`: case II at s* = 0.6–0.9 on a grid twice as coarse in a 20 µm
 //!   window (tank_treading_quick.ron).
 //! - `capillary`: red blood cells behind an interface advancing in a
-//!   capillary (seed Figs. 3.5–3.9; SPEC §11 rows 7–9): 12 cells at 64 and
+//!   capillary (seed Figs. 3.5–3.9; docs/method.md §11 rows 7–9): 12 cells at 64 and
 //!   80 points per 10 µm and with doubled repulsion, 68 cells in a 20 µm
 //!   channel; hematocrit, ν_eff/ν and the advancing velocity against time.
 //!   `--quick`: 12 cells at 32 and 40 points per 10 µm to 1.5 ms.
