@@ -307,8 +307,21 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
         let j = ((y / d.h).round() as usize).min(ny - 1);
         f.idx(i, j)
     };
+    // the colour range over the fluid outside the particles (and more than
+    // h from them): inside, the fictitious-domain fluid carries the
+    // multipliers' pressure, which would set the scale of the whole frame
+    let mut particles = Vec::new();
+    sim.for_each_particle(|_, p| particles.push(p.clone()));
+    let outside = |k: usize| {
+        let x = d.origin + d.h * DVec2::new((k % nx) as f64, (k / nx) as f64);
+        particles.iter().all(|p| p.surface_point(x).1 > d.h)
+    };
     let scaled = field.as_ref().map(|(v, unit, signed)| {
-        let m = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let m = v
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| particles.is_empty() || outside(*k))
+            .fold(0.0f64, |a, (_, x)| a.max(x.abs()));
         (v, unit, *signed, m)
     });
     let colour = |x: f64, signed: bool, m: f64| {

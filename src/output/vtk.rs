@@ -7,8 +7,11 @@
 //! its readers (ParaView, `vtkXMLImageDataReader`, meshio) load. The XML is
 //! written by hand: the format is small and stable, and a VTK dependency
 //! would cost more build time than this file. Against the ASCII files of
-//! earlier versions a frame is about a tenth of the size (VALIDATION.md,
-//! "Outputs").
+//! earlier versions a frame is 3.8 times smaller on a developed flow and
+//! far smaller on a smooth one, and quicker to write (VALIDATION.md,
+//! "Outputs"). zlib at level 1 (fast): the float data of a developed flow
+//! compress little more at higher levels, and a frame of a large grid
+//! should not cost steps.
 
 use std::fmt::Write as _;
 use std::io::{self, Write as _};

@@ -70,7 +70,7 @@ fn provenance(case: &str, opts: &Options) -> String {
     let mut s = format!(
         "# {case}: provenance\n\n\
          Published by `cellflow validate {case} --publish{}` on {} by build {} from the runs in `{}`.\n\
-         `cellflow validate {case}` reruns them (hours: see VALIDATION.md).\n\n",
+         `cellflow validate {case}` reruns them (their wall times are in the table and VALIDATION.md).\n\n",
         opts.solver
             .map_or(String::new(), |s| format!(" --solver {s:?}")),
         utc_timestamp(std::time::SystemTime::now()),
