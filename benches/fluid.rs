@@ -225,13 +225,29 @@ fn periodic_step(c: &mut Criterion) {
 }
 
 /// The seed's Jeffery domain ([0, 2]², h = 1/128, periodic in x, Couette
-/// flow between walls, Stokes, Δt = 1e-3) holding `body` (or nothing).
-fn jeffery_domain(body: &str, multipliers: &str) -> Simulation {
+/// flow between walls, Stokes, Δt = 1e-3) holding `body` (or nothing),
+/// solved by `solver`.
+fn jeffery_domain(body: &str, multipliers: &str, solver: &str) -> Simulation {
     let text = format!(
         "Scenario(name: \"bench\", domain: (size: (2.0, 2.0), h: 0.0078125, periodic: (true, false)),
          fluid: Stokes(viscosity: 1.0, flow: Shear(rate: 1.0)),
-         systems: [StokesStep(tolerance: 1e-5, max_iterations: 3000, multiplier_preconditioner: {multipliers})],
+         systems: [StokesStep(solver: {solver}, tolerance: 1e-5, max_iterations: 3000, multiplier_preconditioner: {multipliers})],
          bodies: [{body}], time: (dt: 1e-3, max_steps: 1000000000), outputs: (csv: None), nan_check: false)"
+    );
+    common::simulation(&text)
+}
+
+/// A free disk of radius 0.2 H in Stokes Poiseuille flow (periodic in x,
+/// 4 × 1, h = 1/64: 256 × 64 cells, centre-line speed 1), off the centre
+/// line, solved by `solver` (the issue's case: 292 Uzawa iterations a
+/// step at tolerance 1e-8 with the `Local` preconditioner).
+fn poiseuille_disk(solver: &str, multipliers: &str) -> Simulation {
+    let text = format!(
+        "Scenario(name: \"bench\", domain: (size: (4.0, 1.0), h: 0.015625, periodic: (true, false)),
+         fluid: Stokes(viscosity: 1.0, flow: Poiseuille(centre_speed: 1.0)),
+         systems: [StokesStep(solver: {solver}, tolerance: 1e-8, max_iterations: 5000, multiplier_preconditioner: {multipliers})],
+         bodies: [Particle(shape: Disk(radius: 0.2), centre: (2.0, 0.4), density: 1.0)],
+         time: (dt: 1e-3, max_steps: 1000000000), outputs: (csv: None), nan_check: false)"
     );
     common::simulation(&text)
 }
@@ -239,21 +255,33 @@ fn jeffery_domain(body: &str, multipliers: &str) -> Simulation {
 /// The cost of a Stokes step with one rigid particle against one without,
 /// in the seed's Jeffery domain, after 20 steps (spin-up from rest, so the
 /// multipliers' warm start is in its steady regime), with the default
-/// `Green` multiplier preconditioner and with `Local` (`_local`).
+/// `Green` multiplier preconditioner and with `Local` (`_local`), by Uzawa
+/// (the one-shot CG) and by `Direct` (`_direct`: CG on the multipliers, each
+/// iteration one exact solve); and the disk in Poiseuille flow.
 fn particle_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("system");
     g.sample_size(10);
     g.warm_up_time(Duration::from_secs(1));
     let disk = "Particle(shape: Disk(radius: 0.15), centre: (1.0, 1.0), density: 1.0)";
     let ellipse = "Particle(shape: Ellipse(semi_major: 0.1, semi_minor: 0.05), centre: (1.0, 1.0), angle: 0.7853981633974483, density: 1.0)";
-    for (name, body, multipliers) in [
-        ("none", "", "Green"),
-        ("disk", disk, "Green"),
-        ("disk_local", disk, "Local"),
-        ("ellipse", ellipse, "Green"),
-        ("ellipse_local", ellipse, "Local"),
+    for (name, body, multipliers, solver) in [
+        ("none", "", "Green", "Uzawa"),
+        ("none_direct", "", "Green", "Direct"),
+        ("disk", disk, "Green", "Uzawa"),
+        ("disk_direct", disk, "Green", "Direct"),
+        ("disk_local", disk, "Local", "Uzawa"),
+        ("ellipse", ellipse, "Green", "Uzawa"),
+        ("ellipse_direct", ellipse, "Green", "Direct"),
+        ("ellipse_local", ellipse, "Local", "Uzawa"),
+        ("poiseuille_disk_local", "poiseuille", "Local", "Uzawa"),
+        ("poiseuille_disk", "poiseuille", "Green", "Uzawa"),
+        ("poiseuille_disk_direct", "poiseuille", "Green", "Direct"),
     ] {
-        let mut sim = jeffery_domain(body, multipliers);
+        let mut sim = if body == "poiseuille" {
+            poiseuille_disk(solver, multipliers)
+        } else {
+            jeffery_domain(body, multipliers, solver)
+        };
         sim.proceed(20).unwrap();
         let before = sim.res.counters.get("StokesStep.iterations").copied();
         g.throughput(Throughput::Elements(sim.res.fluid.len() as u64));

@@ -512,7 +512,7 @@ fn a_run_too_large_for_the_memory_is_refused_before_it_allocates() {
         err.contains("of it a solver's factorisation (solver: Uzawa needs none)"),
         "{err}"
     );
-    assert!(String::from_utf8_lossy(&r.stdout).contains("memory     about 66.812 GiB"));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("memory     about 66.8 GiB"));
     // the estimate is printed by check, and a limit above it passes
     let r = cellflow(&["check", small.to_str().unwrap(), "--max-memory", "1G"]);
     assert_eq!(r.status.code(), Some(0));

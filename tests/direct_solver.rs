@@ -210,10 +210,11 @@ fn direct_matches_uzawa_on_every_boundary_set() {
     }
 }
 
-/// With a rigid disk (Stokes, one-shot DLM): the Direct route (the same CG on
-/// the pressure and the multipliers, its pressure block preconditioned by the
-/// exact S⁻¹) and Uzawa, both to 1e-12, give the same u, p and the same disk
-/// motion to 1e-9 relative; the exact pressure block takes fewer iterations.
+/// With a rigid disk (Stokes, DLM): the Direct route (CG on the multipliers
+/// alone, each iteration one exact saddle solve) and Uzawa (the one-shot CG
+/// on the pressure and the multipliers), both to 1e-12, give the same u, p
+/// and the same disk motion to 1e-9 relative, on every boundary set; Direct
+/// takes fewer iterations (each about the cost of one of Uzawa's).
 #[test]
 fn direct_matches_uzawa_with_a_rigid_particle() {
     for (name, mesh) in meshes().into_iter().filter(|(_, m)| m.h > 1e-3).chain([(

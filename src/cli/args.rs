@@ -87,44 +87,7 @@ pub enum Command {
     /// and CSV table and a PNG plot in the output folder. Long runs are
     /// checkpointed run folders inside it; running the case again continues
     /// them.
-    Validate {
-        /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
-        /// compound_vesicle_poiseuille, tank_treading, capillary.
-        case: String,
-        /// Output folder [default: out/validate/<case>/, <case>-quick/ with
-        /// --quick, with -uzawa or -direct after it with --solver].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// The coarse version (minutes instead of hours).
-        #[arg(long)]
-        quick: bool,
-        /// Run only this run folder of the case (e.g. case=II_s=0.7); the others
-        /// that have ended are still tabulated, before the run starts. Lets
-        /// several processes share a case's runs. A name that is not one of
-        /// the case's folders is an error that lists them.
-        #[arg(long, value_name = "FOLDER")]
-        only: Option<String>,
-        /// Worker threads, 1 to 1024 [default: all cores].
-        #[arg(long)]
-        threads: Option<usize>,
-        /// The fluid solver of every run (Uzawa or Direct, as the
-        /// scenarios' `fluid.solver`) [default: the scenarios' own]; the
-        /// default output folder then ends in -uzawa or -direct.
-        #[arg(long, value_parser = parse_solver)]
-        solver: Option<crate::fluid::Solver>,
-        /// End every run folder's run after N steps: the harness end to end
-        /// in seconds (runs, analysis, tables, plots), into its own folder
-        /// [default: out/validate/<case>[-quick]-steps<N>/]; the numbers are
-        /// not the validation's. (jeffery_circle runs in memory, uncapped.)
-        #[arg(long, value_name = "N")]
-        steps: Option<u64>,
-        /// Once the case is done, copy its tables and plots into
-        /// docs/validation/<case>/ of the repository (run from its root),
-        /// with PROVENANCE.md: the builds, threads, steps and wall time of
-        /// every run. The full runs only: not with --quick, --steps or --only.
-        #[arg(long, conflicts_with_all = ["quick", "steps", "only"])]
-        publish: bool,
-    },
+    Validate(ValidateArgs),
     /// Run a sweep: a base scenario over axes of `--set` overrides, each
     /// point in a run folder of its own under the sweep's folder (format:
     /// scenarios/README.md). Running it again skips the points that have
@@ -222,4 +185,45 @@ fn parse_solver(s: &str) -> Result<crate::fluid::Solver, String> {
         "direct" => Ok(crate::fluid::Solver::Direct),
         _ => Err(format!("expected Uzawa or Direct, got `{s}`")),
     }
+}
+
+/// `cellflow validate`'s arguments.
+#[derive(clap::Args)]
+pub struct ValidateArgs {
+    /// The case: jeffery_circle, jeffery_ellipse, compound_vesicle_shear,
+    /// compound_vesicle_poiseuille, tank_treading, capillary.
+    pub case: String,
+    /// Output folder [default: out/validate/<case>/, <case>-quick/ with
+    /// --quick, with -uzawa or -direct after it with --solver].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The coarse version (minutes instead of hours).
+    #[arg(long)]
+    pub quick: bool,
+    /// Run only this run folder of the case (e.g. case=II_s=0.7); the others
+    /// that have ended are still tabulated, before the run starts. Lets
+    /// several processes share a case's runs. A name that is not one of
+    /// the case's folders is an error that lists them.
+    #[arg(long, value_name = "FOLDER")]
+    pub only: Option<String>,
+    /// Worker threads, 1 to 1024 [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// The fluid solver of every run (Uzawa or Direct, as the
+    /// scenarios' `fluid.solver`) [default: the scenarios' own]; the
+    /// default output folder then ends in -uzawa or -direct.
+    #[arg(long, value_parser = parse_solver)]
+    pub solver: Option<crate::fluid::Solver>,
+    /// End every run folder's run after N steps: the harness end to end
+    /// in seconds (runs, analysis, tables, plots), into its own folder
+    /// [default: out/validate/<case>[-quick]-steps<N>/]; the numbers are
+    /// not the validation's. (jeffery_circle runs in memory, uncapped.)
+    #[arg(long, value_name = "N")]
+    pub steps: Option<u64>,
+    /// Once the case is done, copy its tables and plots into
+    /// docs/validation/<case>/ of the repository (run from its root),
+    /// with PROVENANCE.md: the builds, threads, steps and wall time of
+    /// every run. The full runs only: not with --quick, --steps or --only.
+    #[arg(long, conflicts_with_all = ["quick", "steps", "only"])]
+    pub publish: bool,
 }

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use clap::Parser;
 
-use super::args::{Cli, Command};
+use super::args::{Cli, Command, ValidateArgs};
 use super::print::{bytes, print_setup, print_systems, print_timing, rest_shape_short};
 use super::progress::Progress;
 use super::signals;
@@ -140,70 +140,75 @@ where
             };
             run(from, steps, threads, quiet, &registry)
         }
-        Command::Validate {
-            case,
-            out,
-            quick,
-            only,
-            threads,
-            solver,
-            steps,
-            publish,
-        } => {
-            if let Err(code) = set_threads(threads) {
-                return code;
+        Command::Validate(args) => validate(args, &registry),
+    }
+}
+
+/// `cellflow validate`: the case's runs, tables and plots, and with
+/// `--publish` their copy into docs/validation/.
+fn validate(args: ValidateArgs, registry: &Registry) -> ExitCode {
+    let ValidateArgs {
+        case,
+        out,
+        quick,
+        only,
+        threads,
+        solver,
+        steps,
+        publish,
+    } = args;
+    if let Err(code) = set_threads(threads) {
+        return code;
+    }
+    let out = out.unwrap_or_else(|| {
+        let quick = if quick { "-quick" } else { "" };
+        let solver = solver.map_or(String::new(), |s| format!("-{s:?}").to_lowercase());
+        let capped = steps.map_or(String::new(), |n| format!("-steps{n}"));
+        PathBuf::from("out/validate").join(format!("{case}{quick}{solver}{capped}"))
+    });
+    let mut opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
+    opts.solver = solver;
+    opts.steps = steps;
+    let root = Path::new(".");
+    if let Err(e) = super::validate::check_only(&case, &opts, registry).and_then(|()| {
+        if publish {
+            super::validate::publish::check_root(root)
+        } else {
+            Ok(())
+        }
+    }) {
+        eprintln!("error: validate {case}: {e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    signals::install();
+    match super::validate::run(&case, &opts, registry) {
+        Ok(()) => {
+            eprintln!("tables and plot in {}", opts.out.display());
+            if !publish {
+                return ExitCode::SUCCESS;
             }
-            let out = out.unwrap_or_else(|| {
-                let quick = if quick { "-quick" } else { "" };
-                let solver = solver.map_or(String::new(), |s| format!("-{s:?}").to_lowercase());
-                let capped = steps.map_or(String::new(), |n| format!("-steps{n}"));
-                PathBuf::from("out/validate").join(format!("{case}{quick}{solver}{capped}"))
-            });
-            let mut opts = super::validate::Options::new(out, quick, only, &signals::INTERRUPT);
-            opts.solver = solver;
-            opts.steps = steps;
-            let root = Path::new(".");
-            if let Err(e) = super::validate::check_only(&case, &opts, &registry).and_then(|()| {
-                if publish {
-                    super::validate::publish::check_root(root)
-                } else {
-                    Ok(())
-                }
-            }) {
-                eprintln!("error: validate {case}: {e}");
-                return ExitCode::from(EXIT_BAD_INPUT);
-            }
-            signals::install();
-            match super::validate::run(&case, &opts, &registry) {
-                Ok(()) => {
-                    eprintln!("tables and plot in {}", opts.out.display());
-                    if !publish {
-                        return ExitCode::SUCCESS;
+            match super::validate::publish::publish(&case, &opts, root) {
+                Ok(files) => {
+                    for f in files {
+                        println!("published {}", f.display());
                     }
-                    match super::validate::publish::publish(&case, &opts, root) {
-                        Ok(files) => {
-                            for f in files {
-                                println!("published {}", f.display());
-                            }
-                            ExitCode::SUCCESS
-                        }
-                        Err(e) => {
-                            eprintln!("error: validate {case} --publish: {e}");
-                            ExitCode::from(EXIT_FAILED)
-                        }
-                    }
+                    ExitCode::SUCCESS
                 }
                 Err(e) => {
-                    eprintln!("error: validate {case}: {e}");
-                    ExitCode::from(if signals::INTERRUPT.load(Ordering::SeqCst) {
-                        signals::exit_code()
-                    } else if super::validate::CASES.contains(&case.as_str()) {
-                        EXIT_FAILED
-                    } else {
-                        EXIT_BAD_INPUT
-                    })
+                    eprintln!("error: validate {case} --publish: {e}");
+                    ExitCode::from(EXIT_FAILED)
                 }
             }
+        }
+        Err(e) => {
+            eprintln!("error: validate {case}: {e}");
+            ExitCode::from(if signals::INTERRUPT.load(Ordering::SeqCst) {
+                signals::exit_code()
+            } else if super::validate::CASES.contains(&case.as_str()) {
+                EXIT_FAILED
+            } else {
+                EXIT_BAD_INPUT
+            })
         }
     }
 }

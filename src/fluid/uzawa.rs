@@ -444,8 +444,12 @@ impl StokesSolver {
         settings: &SolverSettings,
     ) -> SolveReport {
         let exact = self.direct.is_some() || self.ends.is_some();
-        if settings.solver == Solver::Direct && exact && bodies.is_empty() {
-            return self.solve_direct(u, p, f, settings);
+        if settings.solver == Solver::Direct && exact {
+            return if bodies.is_empty() {
+                self.solve_direct(u, p, f, settings)
+            } else {
+                self.solve_multipliers(u, p, f, bodies, dt, settings)
+            };
         }
         let direct = settings.solver == Solver::Direct && self.direct.is_some();
         if settings.extrapolate && !direct {
@@ -495,9 +499,17 @@ impl StokesSolver {
         settings: &SolverSettings,
     ) -> SolveReport {
         self.assemble_rhs(u, f);
+        let grad_sq = self.exact_pass(u, p);
+        self.direct_report(u, settings, grad_sq)
+    }
+
+    /// The exact saddle solve of the assembled right-hand side `self.rhs`,
+    /// the Dirichlet values being those of `u` on entry: u and p in place
+    /// (p in the zero-mean gauge where the pressure has a constant mode);
+    /// ‖∇u‖² where the doubly periodic pass gives it.
+    fn exact_pass(&mut self, u: &mut [DVec2], p: &mut [f64]) -> Option<f64> {
         if let Some(fourier) = self.fourier.as_mut() {
-            let grad_sq = fourier.solve(&self.rhs, u, p);
-            return self.direct_report(u, settings, Some(grad_sq));
+            return Some(fourier.solve(&self.rhs, u, p));
         }
         if self.walled.is_some() {
             self.solve_walled(u, p);
@@ -507,7 +519,149 @@ impl StokesSolver {
         if self.mesh.boundary.pressure_has_constant_mode() {
             self.fix_gauge(p);
         }
-        self.direct_report(u, settings, None)
+        None
+    }
+
+    /// `Direct` with rigid bodies (docs/method.md Appendix B.1): CG on the
+    /// multipliers alone, every product one exact saddle solve.
+    ///
+    /// For given λ the exact solve of H u − Bᵀ-side p = F + Cᵀλ, B u = 0
+    /// gives u(λ), and each body's momentum balance gives V(λ), ω(λ); the
+    /// rigid-motion defect g(λ) = C u(λ) − V(λ) − ω(λ)(x − G)^⊥ is affine in
+    /// λ with the operator A = C S Cᵀ + R D Rᵀ (S the velocity block of the
+    /// saddle system's inverse, symmetric and positive on the
+    /// divergence-free fields; R D Rᵀ the bodies' own response), so CG
+    /// applies, preconditioned by each body's block of `settings.multipliers`
+    /// (`Green`: the dense inverse of C H⁻¹ Cᵀ + R D Rᵀ, which lacks only
+    /// the incompressibility). The divergence is zero to round-off at
+    /// every iterate, so the stopping test is the defect alone, relative to
+    /// the largest speed as in the one-shot CG. λ starts from the bodies'
+    /// `lambda`.
+    fn solve_multipliers(
+        &mut self,
+        u: &mut [DVec2],
+        p: &mut [f64],
+        f: &[DVec2],
+        bodies: &mut [RigidBody],
+        dt: f64,
+        settings: &SolverSettings,
+    ) -> SolveReport {
+        let body_speed = bodies.iter().fold(0.0_f64, |m, b| {
+            m.max(b.velocity.length() + b.omega.abs() * b.reach())
+        });
+        // the flow's scale on entry (the last step's), as `first_iterate`
+        let entry = flow_scales(&self.mesh, u, body_speed);
+        self.assemble_rhs(u, f);
+        for b in bodies.iter() {
+            b.scatter(&b.lambda, &mut self.rhs);
+        }
+        self.exact_pass(u, p);
+        let (mut blocks, local_fallbacks) = self.body_blocks(u, bodies, dt, settings);
+        // the largest speed of the first iterate, or on entry where that is
+        // smaller: a poor warm start drives spurious flow in the first
+        // iterate (see `first_iterate`)
+        let (_, speed) = flow_scales(&self.mesh, u, body_speed);
+        let speed = if entry.1 > 0.0 {
+            speed.min(entry.1)
+        } else {
+            speed
+        };
+        let speed = if speed > 0.0 { speed } else { 1.0 };
+        // the product's fields: ū, p̄ of the exact solve of Cᵀw with zero
+        // Dirichlet values, and the collocated ū
+        let mut ubar = vec![DVec2::ZERO; u.len()];
+        let mut pbar = vec![0.0; p.len()];
+        let mut at = Vec::new();
+        let mut residual = defect(&blocks, speed);
+        let mut iterations = 0;
+        while residual > settings.tolerance && iterations < settings.max_iterations {
+            for blk in blocks.iter_mut() {
+                blk.precondition();
+                blk.w.copy_from_slice(&blk.z);
+            }
+            let mut rz = blocks.iter().map(BodyBlock::rz).sum::<f64>();
+            loop {
+                iterations += 1;
+                self.rhs
+                    .par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .for_each(|r| *r = DVec2::ZERO);
+                for (b, blk) in bodies.iter().zip(&blocks) {
+                    b.scatter(&blk.w, &mut self.rhs);
+                }
+                ubar.par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .for_each(|x| *x = DVec2::ZERO);
+                self.exact_pass(&mut ubar, &mut pbar);
+                let mut wq = 0.0;
+                for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
+                    let (sl, tl) = b.load(&blk.w);
+                    blk.vbar = -sl * (dt / b.mass);
+                    blk.obar = -tl * (dt / b.inertia);
+                    b.collocate(&ubar, &mut at);
+                    for (k, q) in blk.q.iter_mut().enumerate() {
+                        *q = at[k] - b.rigid_velocity(blk.vbar, blk.obar, k);
+                    }
+                    wq += blk
+                        .w
+                        .iter()
+                        .zip(&blk.q)
+                        .map(|(w, q)| w.dot(*q))
+                        .sum::<f64>();
+                }
+                if !(wq > 0.0) {
+                    break;
+                }
+                let rho = rz / wq;
+                u.par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .zip(&ubar)
+                    .for_each(|(u, b)| *u += *b * rho);
+                p.par_iter_mut()
+                    .with_min_len(PAR_ELEMS)
+                    .zip(&pbar)
+                    .for_each(|(p, b)| *p += rho * b);
+                for (b, blk) in bodies.iter_mut().zip(blocks.iter_mut()) {
+                    blk.step(b, rho);
+                }
+                residual = defect(&blocks, speed);
+                if residual <= settings.tolerance || iterations >= settings.max_iterations {
+                    break;
+                }
+                for blk in blocks.iter_mut() {
+                    blk.precondition();
+                }
+                let rz_new = blocks.iter().map(BodyBlock::rz).sum::<f64>();
+                let beta = rz_new / rz;
+                rz = rz_new;
+                for blk in blocks.iter_mut() {
+                    blk.w
+                        .iter_mut()
+                        .zip(&blk.z)
+                        .for_each(|(w, z)| *w = *z + *w * beta);
+                }
+            }
+            // the true defect of the current fields: restart from it if the
+            // recursively updated one has drifted below the tolerance alone
+            for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
+                blk.defect(b, u);
+            }
+            let true_residual = defect(&blocks, speed);
+            let done = residual <= settings.tolerance && true_residual <= settings.tolerance;
+            residual = true_residual;
+            if done || !true_residual.is_finite() || iterations >= settings.max_iterations {
+                break;
+            }
+        }
+        if self.mesh.boundary.pressure_has_constant_mode() {
+            self.fix_gauge(p);
+        }
+        SolveReport {
+            iterations,
+            residual,
+            converged: residual <= settings.tolerance,
+            local_fallbacks,
+        }
     }
 
     /// The report of an exact solve: the divergence left, relative to the

@@ -268,159 +268,231 @@ impl FrameLayout {
     }
 }
 
-/// Draws one frame of `sim` to `path`: the chosen field as a colour map
-/// (none without a fluid), optional velocity arrows, walls, particles with
-/// their orientation, cells, axes in the scenario's length unit, colour
-/// bars and the time in the scenario's time unit.
-pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), String> {
-    let d = &sim.res.domain;
-    let f = &sim.res.fluid;
-    let u = &sim.setup.units;
-    let FrameLayout {
-        left,
-        top,
-        plot_w,
-        plot_h,
-        height,
-    } = FrameLayout::of(d.size, png);
-    let scale = plot_w as f64 / d.size.x;
-    let root = BitMapBackend::new(path, (png.width, height)).into_drawing_area();
-    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let to_px = |p: DVec2| -> (i32, i32) {
-        let q = p - d.origin;
-        (
-            left + (q.x * scale).round() as i32,
-            top + plot_h - (q.y * scale).round() as i32,
-        )
-    };
-    let font = ("sans-serif", 15).into_font().color(&BLACK);
-    let text = |s: String, at: (i32, i32)| root.draw(&Text::new(s, at, font.clone())).map_err(e);
+/// The plot's frame of reference: where the domain lies in the image.
+struct Plot<'a> {
+    d: &'a crate::resources::Domain,
+    layout: FrameLayout,
+    /// Pixels per metre.
+    scale: f64,
+}
 
-    // the field, nearest grid node per pixel
-    let field = field_values(sim, png.field);
-    let [nx, ny] = f.nodes;
-    let node_of = |px: i32, py: i32| {
-        let x = (px as f64 + 0.5) / scale;
-        let y = (plot_h as f64 - py as f64 - 0.5) / scale;
-        let i = ((x / d.h).round() as usize).min(nx - 1);
-        let j = ((y / d.h).round() as usize).min(ny - 1);
+impl Plot<'_> {
+    fn to_px(&self, p: DVec2) -> (i32, i32) {
+        let q = p - self.d.origin;
+        (
+            self.layout.left + (q.x * self.scale).round() as i32,
+            self.layout.top + self.layout.plot_h - (q.y * self.scale).round() as i32,
+        )
+    }
+
+    /// The velocity node nearest the centre of plot pixel (px, py).
+    fn node_of(&self, f: &crate::resources::FluidGrid, px: i32, py: i32) -> usize {
+        let [nx, ny] = f.nodes;
+        let x = (px as f64 + 0.5) / self.scale;
+        let y = (self.layout.plot_h as f64 - py as f64 - 0.5) / self.scale;
+        let i = ((x / self.d.h).round() as usize).min(nx - 1);
+        let j = ((y / self.d.h).round() as usize).min(ny - 1);
         f.idx(i, j)
-    };
-    // the colour range over the fluid outside the particles (and more than
-    // h from them): inside, the fictitious-domain fluid carries the
-    // multipliers' pressure, which would set the scale of the whole frame
+    }
+}
+
+type Area<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
+
+fn ink<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
+    e.to_string()
+}
+
+/// The field in scenario units, its unit, whether signed, and the largest
+/// |value| over the fluid outside the particles (and more than h from
+/// them): inside, the fictitious-domain fluid carries the multipliers'
+/// pressure, which would set the scale of the whole frame.
+type Scaled = (Vec<f64>, String, bool, f64);
+
+fn scaled_field(sim: &Simulation, field: FrameField) -> Option<Scaled> {
+    let (v, unit, signed) = field_values(sim, field)?;
+    let d = &sim.res.domain;
+    let nx = sim.res.fluid.nodes[0];
     let mut particles = Vec::new();
     sim.for_each_particle(|_, p| particles.push(p.clone()));
     let outside = |k: usize| {
         let x = d.origin + d.h * DVec2::new((k % nx) as f64, (k / nx) as f64);
         particles.iter().all(|p| p.surface_point(x).1 > d.h)
     };
-    let scaled = field.as_ref().map(|(v, unit, signed)| {
-        let m = v
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| particles.is_empty() || outside(*k))
-            .fold(0.0f64, |a, (_, x)| a.max(x.abs()));
-        (v, unit, *signed, m)
-    });
-    let colour = |x: f64, signed: bool, m: f64| {
-        if m <= 0.0 {
-            return if signed {
-                diverging(0.5)
-            } else {
-                colormap(0.0)
-            };
-        }
-        if signed {
-            diverging(0.5 + 0.5 * x / m)
-        } else {
-            colormap(x / m)
-        }
+    let m = v
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| particles.is_empty() || outside(*k))
+        .fold(0.0f64, |a, (_, x)| a.max(x.abs()));
+    Some((v, unit, signed, m))
+}
+
+/// Draws one frame of `sim` to `path`: the chosen field as a colour map
+/// (none without a fluid), optional velocity arrows, walls, particles with
+/// their orientation, cells, axes in the scenario's length unit, colour
+/// bars and the time in the scenario's time unit.
+pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), String> {
+    let d = &sim.res.domain;
+    let layout = FrameLayout::of(d.size, png);
+    let plot = Plot {
+        d,
+        layout,
+        scale: layout.plot_w as f64 / d.size.x,
     };
-    for py in 0..plot_h {
-        for px in 0..plot_w {
-            let c = match scaled {
-                Some((v, _, signed, m)) => colour(v[node_of(px, py)], signed, m),
+    let root = BitMapBackend::new(path, (png.width, layout.height)).into_drawing_area();
+    root.fill(&WHITE).map_err(ink)?;
+    let field = scaled_field(sim, png.field);
+    draw_field(&root, sim, &plot, field.as_ref())?;
+    if png.arrows && field.is_some() {
+        draw_arrows(&root, sim, &plot, png.field)?;
+    }
+    draw_walls(&root, sim, &plot, field.is_some())?;
+    draw_particles(&root, sim, &plot)?;
+    let strain = draw_cells(&root, sim, &plot, png)?;
+    draw_axes(&root, sim, &plot)?;
+    draw_footer(&root, sim, &plot, png, field.as_ref(), strain)?;
+    root.present().map_err(ink)?;
+    Ok(())
+}
+
+/// The field, nearest grid node per pixel; light grey without a fluid.
+fn draw_field(
+    root: &Area,
+    sim: &Simulation,
+    plot: &Plot,
+    field: Option<&Scaled>,
+) -> Result<(), String> {
+    let l = plot.layout;
+    let f = &sim.res.fluid;
+    for py in 0..l.plot_h {
+        for px in 0..l.plot_w {
+            let c = match field {
+                Some((v, _, signed, m)) => {
+                    let x = v[plot.node_of(f, px, py)];
+                    match (*m > 0.0, *signed) {
+                        (false, true) => diverging(0.5),
+                        (false, false) => colormap(0.0),
+                        (true, true) => diverging(0.5 + 0.5 * x / m),
+                        (true, false) => colormap(x / m),
+                    }
+                }
                 None => RGBColor(245, 245, 245),
             };
-            root.draw_pixel((left + px, top + py), &c).map_err(e)?;
+            root.draw_pixel((l.left + px, l.top + py), &c)
+                .map_err(ink)?;
         }
     }
-    // velocity arrows on a lattice, their length in proportion to the speed
-    if png.arrows && field.is_some() {
-        let vmax = f.max_speed();
-        let spacing = (plot_w / 36).max(14);
-        let ink = if png.field == FrameField::Speed {
-            WHITE
-        } else {
-            BLACK
-        };
-        for py in (spacing / 2..plot_h).step_by(spacing as usize) {
-            for px in (spacing / 2..plot_w).step_by(spacing as usize) {
-                let v = f.velocity[node_of(px, py)];
-                let l = 0.9 * spacing as f64 * v.length() / vmax.max(1e-300);
-                if l < 2.0 {
-                    continue;
-                }
-                let dir = v / v.length();
-                let (x0, y0) = ((left + px) as f64, (top + py) as f64);
-                let tip = (x0 + l * dir.x, y0 - l * dir.y);
-                let barb = |a: f64| {
-                    let (s, c) = a.sin_cos();
-                    let (bx, by) = (-dir.x * c + dir.y * s, -dir.y * c - dir.x * s);
-                    (
-                        (tip.0 + 0.35 * l * bx) as i32,
-                        (tip.1 - 0.35 * l * by) as i32,
-                    )
-                };
-                let t = (tip.0 as i32, tip.1 as i32);
-                root.draw(&PathElement::new(vec![(x0 as i32, y0 as i32), t], ink))
-                    .map_err(e)?;
-                root.draw(&PathElement::new(vec![barb(0.45), t, barb(-0.45)], ink))
-                    .map_err(e)?;
+    Ok(())
+}
+
+/// Velocity arrows on a lattice, their length in proportion to the speed.
+fn draw_arrows(
+    root: &Area,
+    sim: &Simulation,
+    plot: &Plot,
+    field: FrameField,
+) -> Result<(), String> {
+    let l = plot.layout;
+    let f = &sim.res.fluid;
+    let vmax = f.max_speed();
+    let spacing = (l.plot_w / 36).max(14);
+    let ink_colour = if field == FrameField::Speed {
+        WHITE
+    } else {
+        BLACK
+    };
+    for py in (spacing / 2..l.plot_h).step_by(spacing as usize) {
+        for px in (spacing / 2..l.plot_w).step_by(spacing as usize) {
+            let v = f.velocity[plot.node_of(f, px, py)];
+            let len = 0.9 * spacing as f64 * v.length() / vmax.max(1e-300);
+            if len < 2.0 {
+                continue;
             }
+            let dir = v / v.length();
+            let (x0, y0) = ((l.left + px) as f64, (l.top + py) as f64);
+            let tip = (x0 + len * dir.x, y0 - len * dir.y);
+            let barb = |a: f64| {
+                let (s, c) = a.sin_cos();
+                let (bx, by) = (-dir.x * c + dir.y * s, -dir.y * c - dir.x * s);
+                (
+                    (tip.0 + 0.35 * len * bx) as i32,
+                    (tip.1 - 0.35 * len * by) as i32,
+                )
+            };
+            let t = (tip.0 as i32, tip.1 as i32);
+            root.draw(&PathElement::new(
+                vec![(x0 as i32, y0 as i32), t],
+                ink_colour,
+            ))
+            .map_err(ink)?;
+            root.draw(&PathElement::new(
+                vec![barb(0.45), t, barb(-0.45)],
+                ink_colour,
+            ))
+            .map_err(ink)?;
         }
     }
-    // walls (none in the free-draining model, which has no fluid)
+    Ok(())
+}
+
+/// The walls and Dirichlet ends; a thin frame only without a fluid (the
+/// free-draining model has none).
+fn draw_walls(root: &Area, sim: &Simulation, plot: &Plot, fluid: bool) -> Result<(), String> {
+    let l = plot.layout;
+    let d = plot.d;
     let wall = ShapeStyle::from(&BLACK).stroke_width(4);
-    let (x0, y0) = (left, top + plot_h);
-    let (x1, y1) = (left + plot_w, top);
-    if field.is_none() {
-        root.draw(&Rectangle::new([(x0, y1), (x1, y0)], BLACK.stroke_width(1)))
-            .map_err(e)?;
-    } else if !d.periodic[1] {
-        root.draw(&PathElement::new(vec![(x0, y0), (x1, y0)], wall))
-            .map_err(e)?;
-        root.draw(&PathElement::new(vec![(x0, y1), (x1, y1)], wall))
-            .map_err(e)?;
+    let (x0, y0) = (l.left, l.top + l.plot_h);
+    let (x1, y1) = (l.left + l.plot_w, l.top);
+    if !fluid {
+        return root
+            .draw(&Rectangle::new([(x0, y1), (x1, y0)], BLACK.stroke_width(1)))
+            .map_err(ink);
     }
-    if !d.periodic[0] && field.is_some() {
+    if !d.periodic[1] {
+        root.draw(&PathElement::new(vec![(x0, y0), (x1, y0)], wall))
+            .map_err(ink)?;
+        root.draw(&PathElement::new(vec![(x0, y1), (x1, y1)], wall))
+            .map_err(ink)?;
+    }
+    if !d.periodic[0] {
         // a do-nothing left end is open: no line there
-        if f.boundary.x != crate::fluid::XBoundary::DoNothingLeft {
+        if sim.res.fluid.boundary.x != crate::fluid::XBoundary::DoNothingLeft {
             root.draw(&PathElement::new(vec![(x0, y0), (x0, y1)], wall))
-                .map_err(e)?;
+                .map_err(ink)?;
         }
         root.draw(&PathElement::new(vec![(x1, y0), (x1, y1)], wall))
-            .map_err(e)?;
+            .map_err(ink)?;
     }
-    // particles, with a radius along the body's x axis so the spin shows
+    Ok(())
+}
+
+/// Particles, with a radius along the body's x axis so the spin shows.
+fn draw_particles(root: &Area, sim: &Simulation, plot: &Plot) -> Result<(), String> {
     let mut err = Ok(());
     sim.for_each_particle(|_, p| {
         let outline = p.shape.outline(p.centre, p.angle, 64);
-        let rim = to_px(outline[0]);
-        let pts: Vec<(i32, i32)> = outline.into_iter().map(to_px).collect();
-        let c = to_px(p.centre);
+        let rim = plot.to_px(outline[0]);
+        let pts: Vec<(i32, i32)> = outline.into_iter().map(|q| plot.to_px(q)).collect();
+        let c = plot.to_px(p.centre);
         if err.is_ok() {
             err = root
                 .draw(&Polygon::new(pts, RGBColor(110, 110, 110).filled()))
                 .and_then(|()| root.draw(&PathElement::new(vec![c, rim], WHITE.stroke_width(2))))
                 .and_then(|()| root.draw(&Circle::new(c, 3, WHITE.filled())))
-                .map_err(e);
+                .map_err(ink);
         }
     });
-    // cells: one neutral colour inside; the outline red (or grey when
-    // another cell is highlighted), or coloured by the membrane's strain
+    err
+}
+
+/// Cells: one neutral colour inside; the outline red (or grey when another
+/// cell is highlighted), or coloured by the membrane's strain. Returns the
+/// largest |strain| drawn (for its colour bar), if the cells show strain.
+fn draw_cells(
+    root: &Area,
+    sim: &Simulation,
+    plot: &Plot,
+    png: &PngSetup,
+) -> Result<Option<f64>, String> {
     let strains: Vec<Vec<f64>> = if png.cells == CellFill::Strain {
         let mut v = Vec::new();
         sim.for_each_cell(|_, m| v.push(node_strain(m)));
@@ -433,6 +505,7 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
         .flatten()
         .fold(0.0f64, |a, x| a.max(x.abs()))
         .max(1e-12);
+    let mut err = Ok(());
     let mut k = 0;
     sim.for_each_cell(|id, m| {
         let red = png.highlight.is_none_or(|h| h == id.0);
@@ -441,12 +514,12 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
         } else {
             RGBColor(60, 60, 60)
         };
-        let pts: Vec<(i32, i32)> = m.positions.iter().map(|p| to_px(*p)).collect();
+        let pts: Vec<(i32, i32)> = m.positions.iter().map(|p| plot.to_px(*p)).collect();
         let n = pts.len();
         if err.is_ok() {
             err = root
                 .draw(&Polygon::new(pts.clone(), RGBColor(250, 246, 240).filled()))
-                .map_err(e);
+                .map_err(ink);
         }
         for i in 0..n {
             let (c, w) = match strains.get(k) {
@@ -460,40 +533,62 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
                         vec![pts[i], pts[(i + 1) % n]],
                         c.stroke_width(w),
                     ))
-                    .map_err(e);
+                    .map_err(ink);
             }
         }
         k += 1;
     });
-    err?;
+    err.map(|()| (!strains.is_empty()).then_some(smax))
+}
 
-    // axes: ticks and labels in the scenario's length unit, lab frame
+/// Text in the frames' font.
+fn text(root: &Area, s: String, at: (i32, i32)) -> Result<(), String> {
+    let font = ("sans-serif", 15).into_font().color(&BLACK);
+    root.draw(&Text::new(s, at, font)).map_err(ink)
+}
+
+/// Ticks and labels in the scenario's length unit, in the lab frame.
+fn draw_axes(root: &Area, sim: &Simulation, plot: &Plot) -> Result<(), String> {
+    let (d, l, u) = (plot.d, plot.layout, &sim.setup.units);
+    let (x0, y0) = (l.left, l.top + l.plot_h);
     let lu = u.factor(Dim::Length);
-    for x in ticks(d.origin.x / lu, (d.origin.x + d.size.x) / lu, plot_w, 90) {
-        let (px, _) = to_px(DVec2::new(x * lu, d.origin.y));
+    for x in ticks(d.origin.x / lu, (d.origin.x + d.size.x) / lu, l.plot_w, 90) {
+        let (px, _) = plot.to_px(DVec2::new(x * lu, d.origin.y));
         root.draw(&PathElement::new(vec![(px, y0 + 2), (px, y0 + 8)], BLACK))
-            .map_err(e)?;
+            .map_err(ink)?;
         let label = crate::units::round_sig(x, 6);
         let w = 4 * label.chars().count() as i32;
-        text(label, (px - w, y0 + 11))?;
+        text(root, label, (px - w, y0 + 11))?;
     }
     text(
+        root,
         format!("x [{}]", u.names.length),
-        (left + plot_w / 2 - 20, y0 + 27),
+        (l.left + l.plot_w / 2 - 20, y0 + 27),
     )?;
-    for y in ticks(d.origin.y / lu, (d.origin.y + d.size.y) / lu, plot_h, 60) {
-        let (_, py) = to_px(DVec2::new(d.origin.x, y * lu));
+    for y in ticks(d.origin.y / lu, (d.origin.y + d.size.y) / lu, l.plot_h, 60) {
+        let (_, py) = plot.to_px(DVec2::new(d.origin.x, y * lu));
         root.draw(&PathElement::new(vec![(x0 - 8, py), (x0 - 2, py)], BLACK))
-            .map_err(e)?;
+            .map_err(ink)?;
         let label = crate::units::round_sig(y, 6);
         let w = 8 * label.chars().count() as i32;
-        text(label, (x0 - 12 - w, py - 8))?;
+        text(root, label, (x0 - 12 - w, py - 8))?;
     }
-    text(format!("y [{}]", u.names.length), (4, 4))?;
+    text(root, format!("y [{}]", u.names.length), (4, 4))
+}
 
-    // footer: the field's colour bar (and the strain's), then the time
-    let fy = y0 + AXIS_BAND + 4;
-    let cb_x = left + 60;
+/// The field's colour bar (and the strain's, `strain` its largest), then
+/// the scenario, the time in its time unit and the step.
+fn draw_footer(
+    root: &Area,
+    sim: &Simulation,
+    plot: &Plot,
+    png: &PngSetup,
+    field: Option<&Scaled>,
+    strain: Option<f64>,
+) -> Result<(), String> {
+    let l = plot.layout;
+    let fy = l.top + l.plot_h + AXIS_BAND + 4;
+    let cb_x = l.left + 60;
     let bar = |y: i32, signed: bool| -> Result<(), String> {
         for k in 0..200 {
             let t = f64::from(k) / 199.0;
@@ -502,28 +597,37 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
                 [(cb_x + k, y), (cb_x + k + 1, y + 12)],
                 c.filled(),
             ))
-            .map_err(e)?;
+            .map_err(ink)?;
         }
         Ok(())
     };
     let ends = |lo: String, hi: String, label: String, y: i32| -> Result<(), String> {
         text(
+            root,
             lo.clone(),
             (cb_x - 6 - 8 * lo.chars().count() as i32, y - 2),
         )?;
-        text(format!("{hi}   {label}"), (cb_x + 208, y - 2))
+        text(root, format!("{hi}   {label}"), (cb_x + 208, y - 2))
     };
-    match scaled {
+    match field {
         Some((_, unit, signed, m)) => {
-            bar(fy, signed)?;
-            let hi = crate::units::round_sig(m, 3);
-            let lo = if signed { format!("-{hi}") } else { "0".into() };
+            bar(fy, *signed)?;
+            let hi = crate::units::round_sig(*m, 3);
+            let lo = if *signed {
+                format!("-{hi}")
+            } else {
+                "0".into()
+            };
             ends(lo, hi, format!("{} [{unit}]", png.field.describe()), fy)?;
         }
-        None => text("free draining: no fluid field".into(), (left, fy - 2))?,
+        None => text(
+            root,
+            "free draining: no fluid field".into(),
+            (l.left, fy - 2),
+        )?,
     }
     let mut ty = fy + 26;
-    if !strains.is_empty() {
+    if let Some(smax) = strain {
         bar(ty, true)?;
         let s = crate::units::round_sig(smax, 3);
         ends(format!("-{s}"), s, "membrane strain l/l0 - 1".into(), ty)?;
@@ -531,16 +635,15 @@ pub fn draw_frame(sim: &Simulation, path: &Path, png: &PngSetup) -> Result<(), S
     }
     let c = &sim.res.clock;
     text(
+        root,
         format!(
             "{}    t = {}    step {}",
             sim.setup.name,
-            u.show(Dim::Time, c.time),
+            sim.setup.units.show(Dim::Time, c.time),
             c.step
         ),
-        (left, ty),
-    )?;
-    root.present().map_err(e)?;
-    Ok(())
+        (l.left, ty),
+    )
 }
 
 /// One cell's rest shape, its dimensions and how it was generated.
