@@ -6,6 +6,19 @@
 mod common;
 use common::*;
 
+/// `validate jeffery_circle --quick` into `<temp>/<name>/out`, which it returns.
+fn circle_quick(name: &str) -> std::path::PathBuf {
+    let out = temp_dir(name).join("out");
+    ok(&[
+        "validate",
+        "jeffery_circle",
+        "--quick",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    out
+}
+
 /// `validate jeffery_circle --quick`: the rotation rate of a circle between
 /// walls, a = 0.1 and 0.15 at h = 1/32 and 1/64. Every row within 1 % of
 /// the confined Stokes reference (measured −0.52 %, +0.00 %, +0.55 %,
@@ -16,15 +29,7 @@ use common::*;
 /// reference 0.98747) fails at a = 0.15.
 #[test]
 fn validate_jeffery_circle_quick_end_to_end() {
-    let dir = temp_dir("validate_circle");
-    let out = dir.join("out");
-    ok(&[
-        "validate",
-        "jeffery_circle",
-        "--quick",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let out = circle_quick("validate_circle");
     for f in ["jeffery_circle.md", "jeffery_circle.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
@@ -131,15 +136,8 @@ fn cellflow_run_folders(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
 /// full runs only) into a folder standing in for a repository.
 #[test]
 fn publish_copies_the_tables_and_plot_with_their_provenance() {
-    let dir = temp_dir("validate_publish");
-    let out = dir.join("out");
-    ok(&[
-        "validate",
-        "jeffery_circle",
-        "--quick",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let out = circle_quick("validate_publish");
+    let dir = out.parent().unwrap().to_path_buf();
     let repo = dir.join("repo");
     std::fs::create_dir_all(repo.join("docs")).unwrap();
     static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);

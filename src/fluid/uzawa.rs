@@ -546,9 +546,7 @@ impl StokesSolver {
         dt: f64,
         settings: &SolverSettings,
     ) -> SolveReport {
-        let body_speed = bodies.iter().fold(0.0_f64, |m, b| {
-            m.max(b.velocity.length() + b.omega.abs() * b.reach())
-        });
+        let body_speed = rigid_speed(bodies);
         // the flow's scale on entry (the last step's), as `first_iterate`
         let entry = flow_scales(&self.mesh, u, body_speed);
         self.assemble_rhs(u, f);
@@ -595,19 +593,7 @@ impl StokesSolver {
                 self.exact_pass(&mut ubar, &mut pbar);
                 let mut wq = 0.0;
                 for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
-                    let (sl, tl) = b.load(&blk.w);
-                    blk.vbar = -sl * (dt / b.mass);
-                    blk.obar = -tl * (dt / b.inertia);
-                    b.collocate(&ubar, &mut at);
-                    for (k, q) in blk.q.iter_mut().enumerate() {
-                        *q = at[k] - b.rigid_velocity(blk.vbar, blk.obar, k);
-                    }
-                    wq += blk
-                        .w
-                        .iter()
-                        .zip(&blk.q)
-                        .map(|(w, q)| w.dot(*q))
-                        .sum::<f64>();
+                    wq += blk.respond(b, &ubar, dt, &mut at);
                 }
                 if !(wq > 0.0) {
                     break;
@@ -635,10 +621,7 @@ impl StokesSolver {
                 let beta = rz_new / rz;
                 rz = rz_new;
                 for blk in blocks.iter_mut() {
-                    blk.w
-                        .iter_mut()
-                        .zip(&blk.z)
-                        .for_each(|(w, z)| *w = *z + *w * beta);
+                    blk.new_direction(beta);
                 }
             }
             // the true defect of the current fields: restart from it if the
@@ -786,9 +769,7 @@ impl StokesSolver {
         // stayed 1e-2). The rigid speeds are those on entry, not after the
         // warm start's load below, which kicks V and ω by Δt/Mp and Δt/Ip,
         // large for a small body.
-        let body_speed = bodies.iter().fold(0.0_f64, |m, b| {
-            m.max(b.velocity.length() + b.omega.abs() * b.reach())
-        });
+        let body_speed = rigid_speed(bodies);
         let entry = (!bodies.is_empty())
             .then(|| flow_scales(mesh, u, body_speed))
             .filter(|(grad, speed)| *grad > 0.0 || *speed > 0.0);
@@ -908,19 +889,7 @@ impl StokesSolver {
                 mesh.divergence(&self.ubar, &mut self.sw, &mut self.fine);
                 let mut wq = dot(&self.w, &self.sw);
                 for (b, blk) in bodies.iter().zip(blocks.iter_mut()) {
-                    let (sl, tl) = b.load(&blk.w);
-                    blk.vbar = -sl * (dt / b.mass);
-                    blk.obar = -tl * (dt / b.inertia);
-                    b.collocate(&self.ubar, &mut ubar_at);
-                    for (k, q) in blk.q.iter_mut().enumerate() {
-                        *q = ubar_at[k] - b.rigid_velocity(blk.vbar, blk.obar, k);
-                    }
-                    wq += blk
-                        .w
-                        .iter()
-                        .zip(&blk.q)
-                        .map(|(w, q)| w.dot(*q))
-                        .sum::<f64>();
+                    wq += blk.respond(b, &self.ubar, dt, &mut ubar_at);
                 }
                 if !(wq > 0.0) {
                     break;
@@ -958,10 +927,8 @@ impl StokesSolver {
                     .with_min_len(PAR_ELEMS)
                     .zip(&self.z)
                     .for_each(|(w, z)| *w = z + beta * *w);
-                for b in blocks.iter_mut() {
-                    b.w.iter_mut()
-                        .zip(&b.z)
-                        .for_each(|(w, z)| *w = *z + *w * beta);
+                for blk in blocks.iter_mut() {
+                    blk.new_direction(beta);
                 }
             }
             // the true residual of the current fields
@@ -1075,6 +1042,13 @@ fn defect(blocks: &[BodyBlock], speed: f64) -> f64 {
 
 /// (‖∇u‖, the largest of |u| and `body_speed`): the scales the one-shot
 /// solve's residuals are measured against.
+/// The largest rigid-motion speed of the bodies, |V| + |ω| reach.
+fn rigid_speed(bodies: &[RigidBody]) -> f64 {
+    bodies.iter().fold(0.0_f64, |m, b| {
+        m.max(b.velocity.length() + b.omega.abs() * b.reach())
+    })
+}
+
 fn flow_scales(mesh: &Mesh, u: &[DVec2], body_speed: f64) -> (f64, f64) {
     let speed = u.iter().fold(body_speed, |m, x| m.max(x.length()));
     (mesh.gradient_norm_sq(u).sqrt(), speed)
@@ -1225,6 +1199,29 @@ impl BodyBlock {
 
     fn rz(&self) -> f64 {
         self.r.iter().zip(&self.z).map(|(r, z)| r.dot(*z)).sum()
+    }
+
+    /// The operator applied to the direction w, given ū (the fluid's
+    /// response to Cᵀw, collocated into `at`): the body's own response
+    /// (V̄, ω̄) = −(Δt/Mp Σ w, Δt/Ip Σ w·(x − G)^⊥) and q = C ū − V̄ − ω̄ r⊥;
+    /// returns w·q.
+    fn respond(&mut self, b: &RigidBody, ubar: &[DVec2], dt: f64, at: &mut Vec<DVec2>) -> f64 {
+        let (sl, tl) = b.load(&self.w);
+        self.vbar = -sl * (dt / b.mass);
+        self.obar = -tl * (dt / b.inertia);
+        b.collocate(ubar, at);
+        for (k, q) in self.q.iter_mut().enumerate() {
+            *q = at[k] - b.rigid_velocity(self.vbar, self.obar, k);
+        }
+        self.w.iter().zip(&self.q).map(|(w, q)| w.dot(*q)).sum()
+    }
+
+    /// w = z + β w.
+    fn new_direction(&mut self, beta: f64) {
+        self.w
+            .iter_mut()
+            .zip(&self.z)
+            .for_each(|(w, z)| *w = *z + *w * beta);
     }
 
     /// λ += ρ w, (V, ω) += ρ (V̄, ω̄), r −= ρ q.

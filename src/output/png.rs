@@ -72,6 +72,16 @@ impl Writer for PngWriter {
     }
 }
 
+/// The colour at t in [0, 1] of a map given by its stops, linear between.
+fn from_stops(stops: &[(f64, [f64; 3]); 5], t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    let k = stops.iter().position(|(s, _)| *s >= t).unwrap_or(4).max(1);
+    let ((t0, c0), (t1, c1)) = (stops[k - 1], stops[k]);
+    let w = (t - t0) / (t1 - t0);
+    let c = |i: usize| (c0[i] + w * (c1[i] - c0[i])).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
 /// A perceptually ordered colour map (dark blue → teal → yellow), t in [0, 1].
 pub fn colormap(t: f64) -> RGBColor {
     const STOPS: [(f64, [f64; 3]); 5] = [
@@ -81,12 +91,7 @@ pub fn colormap(t: f64) -> RGBColor {
         (0.75, [94.0, 201.0, 98.0]),
         (1.0, [253.0, 231.0, 37.0]),
     ];
-    let t = t.clamp(0.0, 1.0);
-    let k = STOPS.iter().position(|(s, _)| *s >= t).unwrap_or(4).max(1);
-    let ((t0, c0), (t1, c1)) = (STOPS[k - 1], STOPS[k]);
-    let w = (t - t0) / (t1 - t0);
-    let c = |i: usize| (c0[i] + w * (c1[i] - c0[i])).round() as u8;
-    RGBColor(c(0), c(1), c(2))
+    from_stops(&STOPS, t)
 }
 
 /// A diverging colour map (blue → light grey → red), t in [0, 1], 0.5 the
@@ -99,12 +104,7 @@ pub fn diverging(t: f64) -> RGBColor {
         (0.75, [244.0, 154.0, 123.0]),
         (1.0, [180.0, 4.0, 38.0]),
     ];
-    let t = t.clamp(0.0, 1.0);
-    let k = STOPS.iter().position(|(s, _)| *s >= t).unwrap_or(4).max(1);
-    let ((t0, c0), (t1, c1)) = (STOPS[k - 1], STOPS[k]);
-    let w = (t - t0) / (t1 - t0);
-    let c = |i: usize| (c0[i] + w * (c1[i] - c0[i])).round() as u8;
-    RGBColor(c(0), c(1), c(2))
+    from_stops(&STOPS, t)
 }
 
 /// A round length (1, 2 or 5 × 10^k) near a fifth of `span`.
