@@ -1,10 +1,13 @@
-//! The membrane forces are the exact gradients of their energies, and
-//! internal forces exert no net force or torque (docs/method.md §3).
+//! The membrane forces are the exact gradients of their energies,
+//! internal forces exert no net force or torque (docs/method.md §3), and
+//! their Jacobian–vector products are the forces' exact derivatives
+//! (docs/method.md Appendix B.2).
 
 mod common;
 use common::Rng;
 
 use cellflow::membrane::{area_penalty, bending_force, spring_force};
+use cellflow::membrane::{area_penalty_jvp, bending_force_jvp, spring_force_jvp};
 use cellflow::membrane::{regular_polygon, rest_length};
 use glam::DVec2;
 
@@ -105,4 +108,68 @@ fn energies_vanish_at_their_rest_state() {
         (eb - expected).abs() < 1e-12 * expected,
         "{eb} vs {expected}"
     );
+}
+
+type Jvp = fn(&[DVec2], &[DVec2], &mut [DVec2]);
+
+fn spring_jvp(p: &[DVec2], v: &[DVec2], out: &mut [DVec2]) {
+    spring_force_jvp(p, l0(), 5e-8, v, out)
+}
+fn bending_jvp(p: &[DVec2], v: &[DVec2], out: &mut [DVec2]) {
+    bending_force_jvp(p, 5e-10, v, out)
+}
+fn area_jvp(p: &[DVec2], v: &[DVec2], out: &mut [DVec2]) {
+    area_penalty_jvp(p, 0.6 * std::f64::consts::PI * R0 * R0, 1e-5, v, out)
+}
+
+/// (∂F/∂r) v against the central difference (F(r + εv) − F(r − εv))/(2ε),
+/// on perturbed circles (nodes moved by up to 0.3 l0, so every spring is
+/// stretched or compressed and every joint bent) along random directions
+/// v of unit size per node, to 1e-6 of the largest |δF|. ε = 1e-5 l0:
+/// truncation ~ (1e-5)² relative, round-off ~ 1e-16/1e-5 = 1e-11 relative.
+/// A JVP that drops one term (the e eᵀ part of a spring, the variation of
+/// t or of d in the bending, δk or δ∂s in the area) is off by O(1).
+fn check_jvp(name: &str, force: Energy, jvp: Jvp) {
+    let mut rng = Rng(0x1ac0b ^ name.len() as u64);
+    for trial in 0..5 {
+        let p = perturbed(&mut rng, 0.3);
+        let v: Vec<DVec2> = (0..N)
+            .map(|_| DVec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
+            .collect();
+        let eps = 1e-5 * l0();
+        let at = |s: f64| {
+            let q: Vec<DVec2> = p.iter().zip(&v).map(|(p, v)| *p + *v * s).collect();
+            let mut f = vec![DVec2::ZERO; N];
+            force(&q, &mut f);
+            f
+        };
+        let (fp, fm) = (at(eps), at(-eps));
+        let mut dv = vec![DVec2::ZERO; N];
+        jvp(&p, &v, &mut dv);
+        let scale = dv.iter().fold(0.0_f64, |m, x| m.max(x.length()));
+        let worst = (0..N)
+            .map(|i| ((fp[i] - fm[i]) / (2.0 * eps) - dv[i]).length())
+            .fold(0.0_f64, f64::max);
+        let rel = worst / scale;
+        println!("{name} trial {trial}: max |JVP - central difference| / max |JVP| = {rel:.2e}");
+        assert!(
+            scale > 0.0 && rel < 1e-6,
+            "{name}: relative JVP error {rel:e}"
+        );
+    }
+}
+
+#[test]
+fn spring_jvp_is_the_force_derivative() {
+    check_jvp("spring", spring, spring_jvp);
+}
+
+#[test]
+fn bending_jvp_is_the_force_derivative() {
+    check_jvp("bending", bending, bending_jvp);
+}
+
+#[test]
+fn area_jvp_is_the_force_derivative() {
+    check_jvp("area", area, area_jvp);
 }

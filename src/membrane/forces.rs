@@ -94,3 +94,102 @@ pub fn area_penalty(
     }
     0.5 * stiffness * rel * rel
 }
+
+// Jacobian–vector products: δF = (∂F/∂r) v, exact (the derivatives of the
+// kernels above written out, not differenced), for the semi-implicit
+// coupling of docs/method.md Appendix B.2, which linearises F about the
+// current positions. Each adds δF to `out`.
+
+/// Adds (∂F_l/∂r) v of [`spring_force`] to `out`: per spring, with
+/// d = r_j − r_i, l = |d|, e = d/l, the force on r_i is
+/// f = (k_l/l0²)(l − l0) e, and δf = (k_l/l0²)[(1 − l0/l) δd + (l0/l)(e·δd) e].
+pub fn spring_force_jvp(
+    positions: &[DVec2],
+    rest_length: f64,
+    stiffness: f64,
+    v: &[DVec2],
+    out: &mut [DVec2],
+) {
+    let n = positions.len();
+    let c = stiffness / (rest_length * rest_length);
+    for i in 0..n {
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let d = positions[j] - positions[i];
+        let l = d.length();
+        let e = d / l;
+        let dd = v[j] - v[i];
+        let df = (dd * (1.0 - rest_length / l) + e * (rest_length / l * e.dot(dd))) * c;
+        out[i] += df;
+        out[j] -= df;
+    }
+}
+
+/// Adds (∂F_b/∂r) v of [`bending_force`] to `out`: the derivative of its
+/// ∂E/∂a = k_b t (∂c/∂a d − ∂d/∂a c)/d² (and of ∂E/∂b) along
+/// δa = v_i − v_h, δb = v_j − v_i, term by term.
+pub fn bending_force_jvp(positions: &[DVec2], stiffness: f64, v: &[DVec2], out: &mut [DVec2]) {
+    let n = positions.len();
+    for i in 0..n {
+        let h = if i == 0 { n - 1 } else { i - 1 };
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let (a, b) = (positions[i] - positions[h], positions[j] - positions[i]);
+        let (da, db) = (v[i] - v[h], v[j] - v[i]);
+        let (la, lb) = (a.length(), b.length());
+        let (dla, dlb) = (a.dot(da) / la, b.dot(db) / lb);
+        let c = cross(a, b);
+        let d = la * lb + a.dot(b);
+        let t = c / d;
+        let dc_da = DVec2::new(b.y, -b.x);
+        let dc_db = DVec2::new(-a.y, a.x);
+        let dd_da = a * (lb / la) + b;
+        let dd_db = b * (la / lb) + a;
+        // first variations of c, d, t and of the four gradients
+        let delta_c = dc_da.dot(da) + dc_db.dot(db);
+        let delta_d = dd_da.dot(da) + dd_db.dot(db);
+        let delta_t = (delta_c * d - c * delta_d) / (d * d);
+        let delta_dc_da = DVec2::new(db.y, -db.x);
+        let delta_dc_db = DVec2::new(-da.y, da.x);
+        let delta_dd_da = da * (lb / la) + a * ((dlb * la - lb * dla) / (la * la)) + db;
+        let delta_dd_db = db * (la / lb) + b * ((dla * lb - la * dlb) / (lb * lb)) + da;
+        // g = k_b t N / d², N = ∂c d − ∂d c
+        let na = dc_da * d - dd_da * c;
+        let nb = dc_db * d - dd_db * c;
+        let delta_na = delta_dc_da * d + dc_da * delta_d - delta_dd_da * c - dd_da * delta_c;
+        let delta_nb = delta_dc_db * d + dc_db * delta_d - delta_dd_db * c - dd_db * delta_c;
+        let d2 = d * d;
+        let vary = |nv: DVec2, delta_nv: DVec2| {
+            (nv * (delta_t / d2) + delta_nv * (t / d2) - nv * (2.0 * t * delta_d / (d2 * d)))
+                * stiffness
+        };
+        let (dga, dgb) = (vary(na, delta_na), vary(nb, delta_nb));
+        out[h] += dga;
+        out[i] -= dga - dgb;
+        out[j] -= dgb;
+    }
+}
+
+/// Adds (∂F_s/∂r) v of [`area_penalty`] to `out`: F_i = −k ∂s/∂r_i with
+/// k = k_s (s − se)/se², so δF_i = −(k_s/se²) δs ∂s/∂r_i − k δ(∂s/∂r_i),
+/// δs = Σ_i ∂s/∂r_i · v_i.
+pub fn area_penalty_jvp(
+    positions: &[DVec2],
+    target_area: f64,
+    stiffness: f64,
+    v: &[DVec2],
+    out: &mut [DVec2],
+) {
+    let n = positions.len();
+    let s = polygon_area(positions);
+    let k = stiffness * (s - target_area) / (target_area * target_area);
+    let grad = |p: &[DVec2], i: usize| {
+        let prev = p[if i == 0 { n - 1 } else { i - 1 }];
+        let next = p[if i + 1 == n { 0 } else { i + 1 }];
+        DVec2::new(next.y - prev.y, prev.x - next.x) * 0.5
+    };
+    let delta_s: f64 = (0..n).map(|i| grad(positions, i).dot(v[i])).sum();
+    let dk = stiffness * delta_s / (target_area * target_area);
+    for i in 0..n {
+        // ∂s/∂r_i is linear in the positions: its variation is itself at v
+        out[i] -= grad(positions, i) * dk + grad(v, i) * k;
+    }
+}

@@ -9,7 +9,10 @@ pub mod geometry;
 pub mod material;
 pub mod rest_shape;
 
-pub use forces::{area_penalty, bending_force, spring_force};
+pub use forces::{
+    area_penalty, area_penalty_jvp, bending_force, bending_force_jvp, spring_force,
+    spring_force_jvp,
+};
 pub use geometry::*;
 pub use material::Material;
 pub use rest_shape::{
