@@ -265,7 +265,7 @@ fn params_in_units(params: &str, docs: &[ParamDoc], u: &UnitsReport) -> String {
             let token: String = chars[start..i].iter().collect();
             let dim = docs
                 .iter()
-                .find(|p| depth == 1 && p.name == key)
+                .find(|p| depth >= 1 && p.name == key)
                 .map_or(Dim::None, |p| p.dim);
             match token.parse::<f64>() {
                 Ok(x) if dim != Dim::None => {
@@ -406,5 +406,54 @@ pub fn bytes(n: u64) -> String {
         format!("{n} B")
     } else {
         format!("{} {}", crate::units::round_sig(x, 3), units[k])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::units::{UnitNames, UnitPreset, UnitsSpec};
+
+    /// A system's SI parameters printed in the scenario's units: lengths in
+    /// µm inside a list too (the Hematocrit widths), 1/m as 1/µm, numbers
+    /// without a dimension rounded but kept, enum values and booleans as
+    /// they are, a space after each `:` and `,`.
+    #[test]
+    fn parameters_are_shown_in_the_scenario_s_units() {
+        let spec = UnitsSpec {
+            base: UnitPreset::Seed,
+            ..Default::default()
+        };
+        let u = UnitsReport {
+            length: 1e-6,
+            time: 1e-3,
+            velocity: 1e-2,
+            rate: 1.0,
+            density: 1e3,
+            viscosity: 0.1,
+            force: 1.0,
+            names: UnitNames::of(&spec),
+        };
+        let docs = [
+            ParamDoc {
+                name: "widths",
+                dim: Dim::Length,
+                doc: "",
+            },
+            ParamDoc {
+                name: "steepness",
+                dim: Dim::InverseLength,
+                doc: "",
+            },
+        ];
+        let shown = params_in_units(
+            "(widths:[4e-6,6e-6],strength:1e-9,solver:Uzawa,steepness:1000000.0,tolerance:0.0072699999999999996,walls:true)",
+            &docs,
+            &u,
+        );
+        assert_eq!(
+            shown,
+            "(widths: [4, 6], strength: 1e-9, solver: Uzawa, steepness: 1, tolerance: 0.00727, walls: true)"
+        );
     }
 }
