@@ -300,6 +300,20 @@ impl UnitsReport {
         crate::units::round_sig(si / self.factor(dim), 4)
     }
 
+    /// The record of the resolved factors `u` and the units' `names`.
+    pub fn new(u: &crate::units::Units, names: crate::units::UnitNames) -> Self {
+        UnitsReport {
+            length: u.length,
+            time: u.time,
+            velocity: u.velocity,
+            rate: u.rate,
+            density: u.density,
+            viscosity: u.viscosity,
+            force: u.force,
+            names,
+        }
+    }
+
     /// The factor that turns a scenario value of `dim` into SI.
     pub fn factor(&self, dim: crate::units::Dim) -> f64 {
         crate::units::Units {

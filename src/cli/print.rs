@@ -412,7 +412,7 @@ pub fn bytes(n: u64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::units::{UnitNames, UnitPreset, UnitsSpec};
+    use crate::units::{UnitNames, UnitPreset, Units, UnitsSpec};
 
     /// A system's SI parameters printed in the scenario's units: lengths in
     /// µm inside a list too (the Hematocrit widths), 1/m as 1/µm, numbers
@@ -424,16 +424,7 @@ mod tests {
             base: UnitPreset::Seed,
             ..Default::default()
         };
-        let u = UnitsReport {
-            length: 1e-6,
-            time: 1e-3,
-            velocity: 1e-2,
-            rate: 1.0,
-            density: 1e3,
-            viscosity: 0.1,
-            force: 1.0,
-            names: UnitNames::of(&spec),
-        };
+        let u = UnitsReport::new(&Units::resolve(&spec).unwrap(), UnitNames::of(&spec));
         let docs = [
             ParamDoc {
                 name: "widths",
