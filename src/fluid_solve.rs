@@ -50,6 +50,20 @@ impl FluidSolve {
         alpha: f64,
         solver: Solver,
     ) -> Result<(), SimError> {
+        self.setup_factorised(system, res, alpha, solver, solver == Solver::Direct)
+    }
+
+    /// [`FluidSolve::setup_with`], factorising the exact solve when
+    /// `factorise` even for `solver: Uzawa` (the implicit coupling's
+    /// products need it; the error then names the coupling).
+    pub fn setup_factorised(
+        &mut self,
+        system: &str,
+        res: &mut Resources,
+        alpha: f64,
+        solver: Solver,
+        factorise: bool,
+    ) -> Result<(), SimError> {
         let (grid, domain) = (&res.fluid, &res.domain);
         if grid.pressure.is_empty() || domain.cells.iter().any(|c| c % 2 != 0) {
             return Err(SimError::Setup {
@@ -58,10 +72,14 @@ impl FluidSolve {
             });
         }
         let mut stokes = StokesSolver::new(grid.mesh(domain), alpha, res.params.viscosity);
-        if solver == Solver::Direct {
+        if factorise {
             stokes.factorise().map_err(|e| SimError::Setup {
                 system: system.to_string(),
-                message: format!("solver: Direct: {e}; use solver: Uzawa"),
+                message: if solver == Solver::Direct {
+                    format!("solver: Direct: {e}; use solver: Uzawa")
+                } else {
+                    format!("coupling: Implicit needs the exact solve, which cannot be built here: {e}; use coupling: Explicit")
+                },
             })?;
             res.counters.record(
                 &format!("{system}.factor_bytes"),
@@ -142,6 +160,20 @@ impl FluidSolve {
         columns
     }
 
+    /// The exact linear solve u, p = L⁻¹ f (zero boundary values, no u*
+    /// term, no bodies: `StokesSolver::solve_linear`); false where the
+    /// solve is not factorised.
+    pub fn solve_linear(&mut self, f: &[DVec2], u: &mut [DVec2], p: &mut [f64]) -> bool {
+        self.solver
+            .as_mut()
+            .is_some_and(|s| s.solve_linear(f, u, p))
+    }
+
+    /// The pressure unknowns (coarse nodes) of the solve, once set up.
+    pub fn pressure_len(&self) -> usize {
+        self.solver.as_ref().map_or(0, |s| s.mesh.coarse_len())
+    }
+
     /// The solver, once set up.
     pub fn solver(&self) -> Option<&StokesSolver> {
         self.solver.as_ref()
@@ -158,6 +190,19 @@ impl FluidSolve {
         bodies: &mut [dlm::RigidBody],
         settings: &SolverSettings,
     ) -> Result<SolveReport, SimError> {
+        self.solve_with_extra(system, res, bodies, settings, None)
+    }
+
+    /// [`FluidSolve::solve`] with the force density `extra` [N/m³] added
+    /// to the grid's (the implicit coupling's correction, `crate::coupling`).
+    pub fn solve_with_extra(
+        &mut self,
+        system: &str,
+        res: &mut Resources,
+        bodies: &mut [dlm::RigidBody],
+        settings: &SolverSettings,
+        extra: Option<&[DVec2]>,
+    ) -> Result<SolveReport, SimError> {
         self.follow_window(&res.domain);
         let solver = self.solver.as_mut().ok_or_else(|| SimError::Setup {
             system: system.to_string(),
@@ -167,6 +212,9 @@ impl FluidSolve {
         let body = grid.boundary.body_force;
         self.force.clear();
         self.force.extend(grid.force.iter().map(|f| *f + body));
+        if let Some(extra) = extra {
+            self.force.iter_mut().zip(extra).for_each(|(f, e)| *f += *e);
+        }
         let rep = solver.solve_with_bodies(
             &mut grid.velocity,
             &mut grid.pressure,

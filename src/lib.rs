@@ -15,7 +15,7 @@
 //! list, and no two files import each other in a cycle (`tests/layers.rs`
 //! reads the source and holds it to both):
 //!
-//! 1. **numerics** — [`linalg`], [`fluid`] (meshes, the fast elliptic
+//! 1. **numerics** — [`linalg`], [`krylov`] (GMRES), [`fluid`] (meshes, the fast elliptic
 //!    solver, Uzawa, DLM, advection), [`ib`] (kernel, spread, interpolate),
 //!    [`membrane`] (geometry, force kernels, rest shapes), [`rigid`]
 //!    (shapes, a rigid body's motion). Slices in, slices out: nothing of
@@ -25,7 +25,8 @@
 //!    [`units`], [`error`].
 //! 3. **engine** — [`pipeline`] (the [`System`] contract, [`pipeline::Access`]),
 //!    [`sim`], [`registry`], [`fluid_solve`] (the interface fluid systems
-//!    build on), [`query`], [`prelude`] (the API of a system).
+//!    build on), [`coupling`] (explicit or semi-implicit membrane–fluid
+//!    coupling), [`query`], [`prelude`] (the API of a system).
 //! 4. **systems** — [`systems`]: the built-in systems on the prelude only,
 //!    the built-in registry and the default pipelines.
 //! 5. **files** — [`scenario`] (parse, resolve) and [`output`] (writers,
@@ -74,6 +75,7 @@ pub const BUILD: &str = env!("CELLFLOW_BUILD");
 // numerics: slices and meshes in, slices out
 pub mod fluid;
 pub mod ib;
+pub mod krylov;
 pub mod linalg;
 pub mod membrane;
 pub mod rigid;
@@ -87,6 +89,7 @@ pub mod state;
 pub mod units;
 
 // engine
+pub mod coupling;
 pub mod fluid_solve;
 pub mod pipeline;
 pub mod prelude;

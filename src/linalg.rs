@@ -1,6 +1,7 @@
 //! Small dense linear algebra for the few places that need it (a rigid
 //! body's 3 × 3 momentum fit, least-squares fits in the validations, the
-//! dense multiplier preconditioner of a particle).
+//! dense multiplier preconditioner of a particle, the capacitance matrix,
+//! the implicit coupling's cell blocks).
 
 use glam::DVec2;
 
@@ -168,6 +169,68 @@ fn dot_vec(a: &[f64], b: &[DVec2]) -> DVec2 {
 /// The lanes' sum, as a balanced tree.
 fn pairwise(v: [f64; LANES]) -> f64 {
     ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+}
+
+/// A zero pivot: the matrix is singular.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Singular;
+
+/// LU with partial pivoting of the m × m row-major `a`, in place (the
+/// capacitance matrix, the implicit coupling's cell blocks); fails on a
+/// zero pivot.
+pub fn lu_factor(a: &mut [f64], m: usize) -> Result<Vec<usize>, Singular> {
+    let mut piv = vec![0; m];
+    for k in 0..m {
+        let p = (k..m)
+            .max_by(|&x, &y| a[x * m + k].abs().total_cmp(&a[y * m + k].abs()))
+            .unwrap_or(k);
+        if !(a[p * m + k].abs() > 0.0) {
+            return Err(Singular);
+        }
+        piv[k] = p;
+        if p != k {
+            for c in 0..m {
+                a.swap(k * m + c, p * m + c);
+            }
+        }
+        let d = a[k * m + k];
+        for r in k + 1..m {
+            let f = a[r * m + k] / d;
+            a[r * m + k] = f;
+            if f != 0.0 {
+                let (top, bottom) = a.split_at_mut(r * m);
+                let pivot_row = &top[k * m + k + 1..k * m + m];
+                for (x, y) in bottom[k + 1..m].iter_mut().zip(pivot_row) {
+                    *x -= f * y;
+                }
+            }
+        }
+    }
+    Ok(piv)
+}
+
+/// x ← A⁻¹ x with the factors of [`lu_factor`].
+pub fn lu_solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
+    let m = x.len();
+    for k in 0..m {
+        x.swap(k, piv[k]);
+    }
+    for r in 0..m {
+        let s: f64 = lu[r * m..r * m + r]
+            .iter()
+            .zip(&x[..r])
+            .map(|(a, b)| a * b)
+            .sum();
+        x[r] -= s;
+    }
+    for r in (0..m).rev() {
+        let s: f64 = lu[r * m + r + 1..r * m + m]
+            .iter()
+            .zip(&x[r + 1..])
+            .map(|(a, b)| a * b)
+            .sum();
+        x[r] = (x[r] - s) / lu[r * m + r];
+    }
 }
 
 #[cfg(test)]

@@ -131,10 +131,41 @@ impl std::ops::BitOr for Access {
     }
 }
 
-/// What a system sees while it runs: the world and the resources.
+/// A force system's linearisation on one membrane: what the semi-implicit
+/// coupling (`crate::coupling`) asks of a force system (through
+/// [`System::jacobian`]).
+pub trait MembraneJacobian: Sync {
+    /// Adds K v to `out`, K the linearisation of the force the system's
+    /// `run` adds to `m.forces` with respect to `m.positions`, at the
+    /// membrane's current positions, along the node displacements `v`:
+    /// linear in `v`, depending on nothing but `m` and `v`, symmetric and
+    /// negative semi-definite (so that I − Δt Sᵀ L⁻¹ S K, which the
+    /// coupling solves, is definite). The exact Jacobian ∂F/∂X where it is
+    /// so; else its negative semi-definite part (the built-in springs drop
+    /// a compressed spring's transverse term, the area penalty its
+    /// pressure-like term): what is dropped stays explicit. Not a
+    /// difference quotient.
+    fn add_jvp(&self, m: &Membrane, v: &[DVec2], out: &mut [DVec2]);
+}
+
+/// The force systems that ran before a fluid system, as its coupling sees
+/// them: the linearisations of those that have one, and the names of those
+/// that have none (their force is taken explicitly).
+#[derive(Default)]
+pub struct Linearised<'a> {
+    pub jacobians: Vec<&'a dyn MembraneJacobian>,
+    /// The names of the systems of `jacobians`, in order.
+    pub implicit: Vec<&'static str>,
+    pub explicit: Vec<&'static str>,
+}
+
+/// What a system sees while it runs: the world and the resources, and for
+/// a fluid-stage system the force systems' linearisations.
 pub struct StepCtx<'a> {
     pub world: &'a mut World,
     pub res: &'a mut Resources,
+    /// The force stage's linearisations (empty outside the fluid stage).
+    pub forces: Linearised<'a>,
     items: u64,
 }
 
@@ -143,6 +174,7 @@ impl<'a> StepCtx<'a> {
         StepCtx {
             world,
             res,
+            forces: Linearised::default(),
             items: 0,
         }
     }
@@ -178,6 +210,21 @@ pub trait System: Send {
 
     /// One step's work.
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError>;
+
+    /// A force system's Jacobian–vector product, for the semi-implicit
+    /// coupling (the default: none, and the coupling takes this system's
+    /// force explicitly, at Xⁿ). A plug-in force provides one by
+    /// implementing [`MembraneJacobian`] and returning `Some(self)`.
+    fn jacobian(&self) -> Option<&dyn MembraneJacobian> {
+        None
+    }
+
+    /// The stability estimates of `Setup::stability` (by name) that this
+    /// system's scheme is not bound by, so that `check` and `run` do not
+    /// warn about a Δt past them (the default: none).
+    fn lifted_limits(&self) -> &'static [&'static str] {
+        &[]
+    }
 
     /// What `run` may read of the world and the resources. Its writes
     /// must not depend on anything else (the default: everything).
@@ -322,9 +369,14 @@ impl Pipeline {
 
     /// Runs every system once, in order. The clock is advanced by the caller.
     pub fn run_step(&mut self, world: &mut World, res: &mut Resources) -> Result<(), SimError> {
-        for e in &mut self.entries {
+        for k in 0..self.entries.len() {
+            let (before, rest) = self.entries.split_at_mut(k);
+            let e = &mut rest[0];
             let t0 = Instant::now();
             let mut ctx = StepCtx::new(world, res);
+            if e.stage == Stage::Fluid {
+                ctx.forces = linearised(before);
+            }
             e.system.run(&mut ctx)?;
             let items = ctx.items;
             e.timing.add(t0.elapsed().as_secs_f64(), items);
@@ -368,6 +420,20 @@ impl Pipeline {
             };
         }
         Ok(())
+    }
+
+    /// The force systems, split as a fluid system's coupling sees them:
+    /// those with a linearisation ([`System::jacobian`]) and those without.
+    pub fn force_linearisation(&self) -> Linearised<'_> {
+        linearised(&self.entries)
+    }
+
+    /// The stability estimates some system lifts, each with the system's name.
+    pub fn lifted_limits(&self) -> Vec<(&'static str, &'static str)> {
+        self.entries
+            .iter()
+            .flat_map(|e| e.system.lifted_limits().iter().map(|l| (*l, e.system.name())))
+            .collect()
     }
 
     /// The systems' [`System::memory_estimate`]s, summed.
@@ -418,6 +484,21 @@ impl fmt::Display for Pipeline {
         }
         Ok(())
     }
+}
+
+/// The force stage's linearisations among `entries`.
+fn linearised(entries: &[Entry]) -> Linearised<'_> {
+    let mut out = Linearised::default();
+    for e in entries.iter().filter(|e| e.stage == Stage::Forces) {
+        match e.system.jacobian() {
+            Some(j) => {
+                out.jacobians.push(j);
+                out.implicit.push(e.system.name());
+            }
+            None => out.explicit.push(e.system.name()),
+        }
+    }
+    out
 }
 
 /// Finds the first non-finite value among what `writes` covers.

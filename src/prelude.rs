@@ -10,6 +10,10 @@ pub use crate::components::{
     CellDiagnostics, CellId, DomainShifter, Follow, Material, Membrane, ParticleId, ParticleShape,
     RigidParticle,
 };
+pub use crate::coupling::{
+    COUPLING_PARAMS, Coupling, ImplicitCoupling, ImplicitSettings, coupled_reads, implicit_settings,
+    lifted_limits,
+};
 pub use crate::error::{ScenarioError, SimError};
 pub use crate::fluid::advection::Advection;
 pub use crate::fluid::dlm::{LambdaGuess, MultiplierPreconditioner, RigidBody};
@@ -17,10 +21,11 @@ pub use crate::fluid::{Mesh, SolveReport, Solver, SolverSettings};
 pub use crate::fluid_solve::{FluidSolve, SOLVER_PARAMS, load_lambda, save_lambda};
 pub use crate::ib::{Lattice, interpolate, spread, spread_contributions};
 pub use crate::membrane::{
-    area_in_strip, area_penalty, aspect_ratio, bending_force, centroid, perimeter, polygon_area,
-    spring_force,
+    area_in_strip, area_penalty, area_penalty_jvp, area_penalty_jvp_definite, aspect_ratio,
+    bending_force, bending_force_jvp, centroid, perimeter, polygon_area, spring_force,
+    spring_force_jvp, spring_force_jvp_definite,
 };
-pub use crate::pipeline::{Access, Pipeline, Stage, StepCtx, System};
+pub use crate::pipeline::{Access, Linearised, MembraneJacobian, Pipeline, Stage, StepCtx, System};
 pub use crate::query::{cells_mut, followed_x, par_membranes, particles_mut};
 pub use crate::registry::{Configurable, ParamDoc, Registry};
 pub use crate::resources::{Clock, Domain, FluidGrid, Params, Resources, Series};

@@ -228,6 +228,15 @@ pub struct Setup {
     pub stability: BTreeMap<String, f64>,
 }
 
+/// The name of the explicit immersed-boundary estimate in `Setup::stability`
+/// (a fluid system with `coupling: Implicit` is not bound by it:
+/// `System::lifted_limits`).
+pub const IB_ESTIMATE: &str = "immersed boundary (explicit membrane forces, an estimate)";
+/// The name of the advection estimate: past it `NavierStokesStep` needs more
+/// than its default 1000 sub-steps of CFL 0.5 and fails.
+pub const CFL_ESTIMATE: &str =
+    "advection (1000 sub-steps of CFL 0.5 at the largest undisturbed speed)";
+
 /// Bytes one grid node costs in a fluid model: the fields, the solvers'
 /// work arrays and the fast solvers' factors. Measured: 378 B per node for
 /// Navier–Stokes on grids of 5e4 to 2e5 nodes (peak RSS); 450 leaves room.

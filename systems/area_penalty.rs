@@ -4,6 +4,9 @@
 //! ∂s/∂r_i = ½ (y_{i+1} − y_{i−1}, x_{i−1} − x_{i+1}) (docs/method.md §3, eq. 3.2.9).
 //!
 //! The total energy of all cells is recorded in the counter `energy.area` \[N\].
+//! The semi-implicit coupling takes the negative semi-definite part of its
+//! Jacobian (`area_penalty_jvp_definite`: the rank-one −(k_s/se²) ∇s ∇sᵀ;
+//! the indefinite pressure-like term stays explicit).
 //!
 //! Reads: Membrane.positions, target_area, material. Writes: Membrane.forces (+=).
 
@@ -33,12 +36,22 @@ impl System for AreaPenalty {
         Ok(())
     }
 
+    fn jacobian(&self) -> Option<&dyn MembraneJacobian> {
+        Some(self)
+    }
+
     fn reads(&self) -> Access {
         Access::MEMBRANE_POSITIONS
     }
 
     fn writes(&self) -> Access {
         Access::MEMBRANE_FORCES | Access::DIAGNOSTICS
+    }
+}
+
+impl MembraneJacobian for AreaPenalty {
+    fn add_jvp(&self, m: &Membrane, v: &[DVec2], out: &mut [DVec2]) {
+        area_penalty_jvp_definite(&m.positions, m.target_area, m.material.area_stiffness, v, out);
     }
 }
 

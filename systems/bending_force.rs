@@ -5,6 +5,7 @@
 //! tan(θ/2) = (a×b)/(|a||b| + a·b) (docs/method.md §3, eq. 3.2.7).
 //!
 //! The total energy of all cells is recorded in the counter `energy.bending` \[N\].
+//! The semi-implicit coupling takes its exact Jacobian (`bending_force_jvp`).
 //!
 //! Reads: Membrane.positions, material. Writes: Membrane.forces (+=).
 
@@ -29,12 +30,22 @@ impl System for BendingForce {
         Ok(())
     }
 
+    fn jacobian(&self) -> Option<&dyn MembraneJacobian> {
+        Some(self)
+    }
+
     fn reads(&self) -> Access {
         Access::MEMBRANE_POSITIONS
     }
 
     fn writes(&self) -> Access {
         Access::MEMBRANE_FORCES | Access::DIAGNOSTICS
+    }
+}
+
+impl MembraneJacobian for BendingForce {
+    fn add_jvp(&self, m: &Membrane, v: &[DVec2], out: &mut [DVec2]) {
+        bending_force_jvp(&m.positions, m.material.bending_stiffness, v, out);
     }
 }
 

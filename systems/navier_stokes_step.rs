@@ -47,8 +47,18 @@ pub struct NavierStokesStep {
     /// flow has blown up (an unstable Δt), and the sub-steps, whose count
     /// grows with the speed, would otherwise run on for hours.
     pub max_advection_substeps: usize,
+    /// Explicit (the seed's) or Implicit (`cellflow::coupling`).
+    pub coupling: Coupling,
+    /// Implicit: GMRES stops at this residual relative to the explicit displacement.
+    pub coupling_tolerance: f64,
+    /// Implicit: the step fails beyond this many GMRES products.
+    pub coupling_max_iterations: usize,
+    /// Implicit: the preconditioner is rebuilt every this many steps.
+    pub coupling_refresh: u64,
     #[serde(skip)]
     solve: FluidSolve,
+    #[serde(skip)]
+    implicit: ImplicitCoupling,
     #[serde(skip)]
     advection: Advection,
     #[serde(skip)]
@@ -67,7 +77,12 @@ impl Default for NavierStokesStep {
             extrapolate_pressure: s.extrapolate,
             cfl: 0.5,
             max_advection_substeps: 1000,
+            coupling: Coupling::default(),
+            coupling_tolerance: ImplicitSettings::default().tolerance,
+            coupling_max_iterations: ImplicitSettings::default().max_iterations,
+            coupling_refresh: ImplicitSettings::default().refresh,
             solve: FluidSolve::default(),
+            implicit: ImplicitCoupling::default(),
             advection: Advection::default(),
             frozen: Vec::new(),
             dt: 0.0,
@@ -117,6 +132,18 @@ impl NavierStokesStep {
     }
 }
 
+impl NavierStokesStep {
+    /// The implicit coupling's settings, checked.
+    fn implicit_settings(&self) -> Result<ImplicitSettings, SimError> {
+        implicit_settings(
+            self.name(),
+            self.coupling_tolerance,
+            self.coupling_max_iterations,
+            self.coupling_refresh,
+        )
+    }
+}
+
 impl System for NavierStokesStep {
     fn name(&self) -> &'static str {
         "NavierStokesStep"
@@ -134,8 +161,15 @@ impl System for NavierStokesStep {
         }
         self.dt = res.clock.dt;
         let alpha = res.params.density / self.dt;
-        self.solve
-            .setup_with("NavierStokesStep", res, alpha, self.solver)
+        self.implicit = ImplicitCoupling::new(self.implicit_settings()?);
+        let implicit = self.coupling == Coupling::Implicit;
+        self.solve.setup_factorised(
+            "NavierStokesStep",
+            res,
+            alpha,
+            self.solver,
+            self.solver == Solver::Direct || implicit,
+        )
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
@@ -178,14 +212,32 @@ impl System for NavierStokesStep {
             .record("NavierStokesStep.advection_substeps", q as f64);
         self.solve
             .solve("NavierStokesStep", res, &mut [], &settings)?;
+        if self.coupling == Coupling::Implicit {
+            self.implicit.step(
+                "NavierStokesStep",
+                ctx.world,
+                res,
+                &mut self.solve,
+                &ctx.forces,
+                &mut [],
+                &settings,
+            )?;
+        }
         self.move_particles(ctx.world, res);
         let n = res.fluid.len();
         ctx.processed(n);
         Ok(())
     }
 
+    fn lifted_limits(&self) -> &'static [&'static str] {
+        lifted_limits(self.coupling)
+    }
+
     fn reads(&self) -> Access {
-        Access::FLUID | Access::PARTICLES | Access::DOMAIN
+        coupled_reads(
+            self.coupling,
+            Access::FLUID | Access::PARTICLES | Access::DOMAIN,
+        )
     }
 
     fn writes(&self) -> Access {
@@ -196,7 +248,7 @@ impl System for NavierStokesStep {
     }
 
     fn memory_estimate(&self, setup: &Setup) -> u64 {
-        if self.solver == Solver::Direct {
+        if self.solver == Solver::Direct || self.coupling == Coupling::Implicit {
             FluidSolve::factor_estimate(setup)
         } else {
             0
@@ -204,11 +256,15 @@ impl System for NavierStokesStep {
     }
 
     fn save_state(&self) -> State {
-        self.solve.save_state()
+        let mut s = self.solve.save_state();
+        s.nest("coupling", self.implicit.save_state());
+        s
     }
 
     fn load_state(&mut self, s: &State) -> Result<(), String> {
-        self.solve.load_state(s)
+        self.solve.load_state(s)?;
+        self.implicit.load_state(&s.sub("coupling"));
+        Ok(())
     }
 }
 
@@ -219,6 +275,10 @@ impl Configurable for NavierStokesStep {
         SOLVER_PARAMS[1],
         SOLVER_PARAMS[2],
         SOLVER_PARAMS[3],
+        COUPLING_PARAMS[0],
+        COUPLING_PARAMS[1],
+        COUPLING_PARAMS[2],
+        COUPLING_PARAMS[3],
         ParamDoc {
             name: "cfl",
             dim: Dim::None,

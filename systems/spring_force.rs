@@ -3,6 +3,9 @@
 //! E_l = k_l/2 · Σ_i ((l_i − l0)/l0)², l_i = |r_{i+1} − r_i| (docs/method.md §3, eq. 3.2.6).
 //!
 //! The total energy of all cells is recorded in the counter `energy.spring` \[N\].
+//! The semi-implicit coupling takes the negative semi-definite part of its
+//! Jacobian (`spring_force_jvp_definite`: a compressed spring's transverse
+//! term stays explicit).
 //!
 //! Reads: Membrane.positions, rest_length, material. Writes: Membrane.forces (+=).
 
@@ -32,12 +35,22 @@ impl System for SpringForce {
         Ok(())
     }
 
+    fn jacobian(&self) -> Option<&dyn MembraneJacobian> {
+        Some(self)
+    }
+
     fn reads(&self) -> Access {
         Access::MEMBRANE_POSITIONS
     }
 
     fn writes(&self) -> Access {
         Access::MEMBRANE_FORCES | Access::DIAGNOSTICS
+    }
+}
+
+impl MembraneJacobian for SpringForce {
+    fn add_jvp(&self, m: &Membrane, v: &[DVec2], out: &mut [DVec2]) {
+        spring_force_jvp_definite(&m.positions, m.rest_length, m.material.stretch_stiffness, v, out);
     }
 }
 

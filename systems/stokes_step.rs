@@ -39,8 +39,18 @@ pub struct StokesStep {
     /// The preconditioner of the particles' multipliers (`Green`, the
     /// default, or `Local`; see `fluid::dlm`).
     pub multiplier_preconditioner: MultiplierPreconditioner,
+    /// Explicit (the seed's) or Implicit (`cellflow::coupling`).
+    pub coupling: Coupling,
+    /// Implicit: GMRES stops at this residual relative to the explicit displacement.
+    pub coupling_tolerance: f64,
+    /// Implicit: the step fails beyond this many GMRES products.
+    pub coupling_max_iterations: usize,
+    /// Implicit: the preconditioner is rebuilt every this many steps.
+    pub coupling_refresh: u64,
     #[serde(skip)]
     solve: FluidSolve,
+    #[serde(skip)]
+    implicit: ImplicitCoupling,
     /// Each particle's multipliers from the last step (the warm start).
     #[serde(skip)]
     lambda: Vec<LambdaGuess>,
@@ -56,9 +66,26 @@ impl Default for StokesStep {
             extrapolate_pressure: s.extrapolate,
             collocation_depth: 1.0,
             multiplier_preconditioner: s.multipliers,
+            coupling: Coupling::default(),
+            coupling_tolerance: ImplicitSettings::default().tolerance,
+            coupling_max_iterations: ImplicitSettings::default().max_iterations,
+            coupling_refresh: ImplicitSettings::default().refresh,
             solve: FluidSolve::default(),
+            implicit: ImplicitCoupling::default(),
             lambda: Vec::new(),
         }
+    }
+}
+
+impl StokesStep {
+    /// The implicit coupling's settings, checked.
+    fn implicit_settings(&self) -> Result<ImplicitSettings, SimError> {
+        implicit_settings(
+            self.name(),
+            self.coupling_tolerance,
+            self.coupling_max_iterations,
+            self.coupling_refresh,
+        )
     }
 }
 
@@ -77,7 +104,15 @@ impl System for StokesStep {
                 ),
             });
         }
-        self.solve.setup_with("StokesStep", res, 0.0, self.solver)
+        self.implicit = ImplicitCoupling::new(self.implicit_settings()?);
+        let implicit = self.coupling == Coupling::Implicit;
+        self.solve.setup_factorised(
+            "StokesStep",
+            res,
+            0.0,
+            self.solver,
+            self.solver == Solver::Direct || implicit,
+        )
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
@@ -101,9 +136,8 @@ impl System for StokesStep {
         // particles: predict the pose with the last velocity (forward Euler),
         // then solve for the new velocities at the new pose
         let depth = self.collocation_depth;
-        let mut particles = particles_mut(ctx.world);
-        let mut bodies: Vec<RigidBody> = particles
-            .iter_mut()
+        let mut bodies: Vec<RigidBody> = particles_mut(ctx.world)
+            .into_iter()
             .map(|(_, p)| {
                 p.centre += p.velocity * dt;
                 p.angle += p.angular_velocity * dt;
@@ -119,7 +153,19 @@ impl System for StokesStep {
         }
         self.solve
             .solve("StokesStep", res, &mut bodies, &settings)?;
-        for (((_, p), b), g) in particles.iter_mut().zip(&bodies).zip(&mut self.lambda) {
+        if self.coupling == Coupling::Implicit {
+            self.implicit.step(
+                "StokesStep",
+                ctx.world,
+                res,
+                &mut self.solve,
+                &ctx.forces,
+                &mut bodies,
+                &settings,
+            )?;
+        }
+        let particles = particles_mut(ctx.world);
+        for (((_, p), b), g) in particles.into_iter().zip(&bodies).zip(&mut self.lambda) {
             p.velocity = b.velocity;
             p.angular_velocity = b.omega;
             *g = b.warm_start();
@@ -129,8 +175,15 @@ impl System for StokesStep {
         Ok(())
     }
 
+    fn lifted_limits(&self) -> &'static [&'static str] {
+        lifted_limits(self.coupling)
+    }
+
     fn reads(&self) -> Access {
-        Access::FLUID | Access::PARTICLES | Access::DOMAIN
+        coupled_reads(
+            self.coupling,
+            Access::FLUID | Access::PARTICLES | Access::DOMAIN,
+        )
     }
 
     fn writes(&self) -> Access {
@@ -141,7 +194,7 @@ impl System for StokesStep {
     }
 
     fn memory_estimate(&self, setup: &Setup) -> u64 {
-        if self.solver == Solver::Direct {
+        if self.solver == Solver::Direct || self.coupling == Coupling::Implicit {
             FluidSolve::factor_estimate(setup)
         } else {
             0
@@ -150,6 +203,7 @@ impl System for StokesStep {
 
     fn save_state(&self) -> State {
         let mut s = self.solve.save_state();
+        s.nest("coupling", self.implicit.save_state());
         s.put("particles", vec![self.lambda.len() as f64]);
         for (k, g) in self.lambda.iter().enumerate() {
             s.nest(&format!("lambda.{k}"), save_lambda(g));
@@ -159,6 +213,7 @@ impl System for StokesStep {
 
     fn load_state(&mut self, s: &State) -> Result<(), String> {
         self.solve.load_state(s)?;
+        self.implicit.load_state(&s.sub("coupling"));
         let n = s.get_len("particles", Some(1))?[0] as usize;
         self.lambda = (0..n)
             .map(|k| load_lambda(&s.sub(&format!("lambda.{k}"))))
@@ -175,6 +230,10 @@ impl Configurable for StokesStep {
         SOLVER_PARAMS[1],
         SOLVER_PARAMS[2],
         SOLVER_PARAMS[3],
+        COUPLING_PARAMS[0],
+        COUPLING_PARAMS[1],
+        COUPLING_PARAMS[2],
+        COUPLING_PARAMS[3],
         ParamDoc {
             name: "collocation_depth",
             dim: Dim::None,

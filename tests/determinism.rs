@@ -207,3 +207,47 @@ fn a_run_resumed_with_another_thread_count_is_identical() {
     assert!(resumed.contains("at step 2 with 4 threads"), "{resumed}");
     assert_same_csv("threads_resume", &whole, &part);
 }
+
+/// Three cells in a sheared Navier–Stokes channel with the implicit
+/// coupling at 10 × the seed's Δt (GMRES on the nodes, every product an
+/// exact solve; the cells' dense preconditioner blocks built in parallel
+/// and rebuilt every 3 steps from a snapshot the checkpoint keeps).
+fn implicit_cells(steps: u64) -> String {
+    scenario(
+        THREE_CELLS,
+        "NavierStokesStep(solver: Direct, coupling: Implicit, coupling_refresh: 3)",
+        &format!("dt: 1e-4, max_steps: {steps}"),
+    )
+    .replace(
+        "fluid: FreeDraining(drag: 1.0),",
+        "fluid: NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0)),",
+    )
+    .replace("csv: (every: Steps(5))", "csv: (every: Steps(1))")
+}
+
+#[test]
+fn the_implicit_coupling_is_identical_for_any_thread_count() {
+    identical_for_threads("threads_implicit", &implicit_cells(8), ("cells.csv", 9));
+}
+
+/// Stopped at step 4 (between two rebuilds of the preconditioner) with one
+/// thread and resumed with two, the implicit run writes the bytes of one
+/// run straight through: the blocks are rebuilt from the saved snapshot.
+#[test]
+fn an_implicit_run_resumed_between_refreshes_is_identical() {
+    let dir = temp_dir("implicit_resume");
+    let f = dir.join("s.ron");
+    std::fs::write(&f, implicit_cells(8)).unwrap();
+    let (whole, part) = (dir.join("whole"), dir.join("part"));
+    run_threads(&f, &whole, "2", &[]);
+    run_threads(&f, &part, "1", &["--steps", "4"]);
+    ok(&[
+        "run",
+        "--resume",
+        part.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "2",
+    ]);
+    assert_same_csv("implicit_resume", &whole, &part);
+}

@@ -20,6 +20,7 @@ const LAYERS: [(&str, &[&str]); 6] = [
         "numerics",
         &[
             "src/linalg.rs",
+            "src/krylov.rs",
             "src/fluid/",
             "src/ib/",
             "src/membrane/",
@@ -45,6 +46,7 @@ const LAYERS: [(&str, &[&str]); 6] = [
             "src/sim.rs",
             "src/registry.rs",
             "src/fluid_solve.rs",
+            "src/coupling/",
             "src/prelude.rs",
             "src/query.rs",
         ],

@@ -105,7 +105,7 @@ where
                     bytes(limit)
                 );
                 match memory_fits(&loaded, &scenario, max_memory)
-                    .and_then(|()| step_fits(&loaded.setup, &scenario, strict))
+                    .and_then(|()| step_fits(&loaded, &scenario, strict))
                     .and_then(|()| set_up(loaded, &scenario))
                 {
                     Ok(()) => ExitCode::SUCCESS,
@@ -319,13 +319,18 @@ fn memory_fits(
 /// Warns (on stderr) about a time step past a stability estimate of the
 /// fluid models, or refuses it (exit 2) when `strict`. (The free-draining
 /// limit is exact and enforced when the scenario loads.)
-fn step_fits(setup: &Setup, file: &Path, strict: bool) -> Result<(), ExitCode> {
+fn step_fits(loaded: &crate::sim::Loaded, file: &Path, strict: bool) -> Result<(), ExitCode> {
+    let setup = &loaded.setup;
     let dt = setup.time.dt;
+    let lifted = loaded.pipeline.lifted_limits();
     let mut refused = false;
     for name in [scenario::IB_ESTIMATE, scenario::CFL_ESTIMATE] {
         let Some(&limit) = setup.stability.get(name) else {
             continue;
         };
+        if lifted.iter().any(|(l, _)| *l == name) {
+            continue;
+        }
         if dt > limit {
             let what = if strict { "error" } else { "warning" };
             eprintln!(
@@ -399,7 +404,7 @@ fn run(
                 Err(e) => return bad_input(&e),
             };
             if let Err(code) = memory_fits(&loaded, &file, max_memory)
-                .and_then(|()| step_fits(&loaded.setup, &file, strict))
+                .and_then(|()| step_fits(&loaded, &file, strict))
             {
                 return code;
             }

@@ -124,11 +124,25 @@ pub fn print_setup(loaded: &Loaded, registry: &Registry) {
         until.join(", "),
         t.total_steps()
     );
+    let lifted = loaded.pipeline.lifted_limits();
     for (name, limit) in &s.stability {
+        let by = lifted
+            .iter()
+            .find(|(l, _)| *l == name.as_str())
+            .map(|(_, system)| format!("; lifted: {system} couples implicitly"))
+            .unwrap_or_default();
         println!(
-            "stability  {name}: dt <= {} (dt is {} of it)",
+            "stability  {name}: dt <= {} (dt is {} of it{by})",
             time(*limit),
             crate::units::round_sig(t.dt / limit, 2)
+        );
+    }
+    if let Some((_, system)) = lifted.first() {
+        let forces = loaded.pipeline.force_linearisation();
+        println!(
+            "coupling   {system}: implicit in {}; explicit (no Jacobian): {}",
+            list_or_none(&forces.implicit),
+            list_or_none(&forces.explicit)
         );
     }
     println!("bodies     {}", s.bodies.len());
@@ -446,5 +460,14 @@ mod tests {
             shown,
             "(widths: [4, 6], strength: 1e-9, solver: Uzawa, steepness: 1, tolerance: 0.00727, walls: true)"
         );
+    }
+}
+
+/// `a, b, c`, or `none`.
+fn list_or_none(names: &[&str]) -> String {
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
     }
 }

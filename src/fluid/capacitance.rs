@@ -35,6 +35,8 @@
 
 use glam::DVec2;
 
+use crate::linalg::{lu_factor, lu_solve};
+
 use super::boundary::{Boundary, XBoundary};
 use super::mesh::Mesh;
 
@@ -299,7 +301,8 @@ impl Capacitance {
                 cap.lu[row * m + col] = x + if row == col { 1.0 } else { 0.0 };
             }
         }
-        cap.pivots = lu_factor(&mut cap.lu, m)?;
+        cap.pivots = lu_factor(&mut cap.lu, m)
+            .map_err(|_| "the capacitance matrix is singular".to_string())?;
         Ok(cap)
     }
 
@@ -434,58 +437,3 @@ fn probe_rows(probe: &Pair, big: &Pair) -> Result<Vec<SparseRow>, String> {
     Ok(rows.into_iter().collect())
 }
 
-/// LU with partial pivoting of the m × m row-major `a`, in place.
-fn lu_factor(a: &mut [f64], m: usize) -> Result<Vec<usize>, String> {
-    let mut piv = vec![0; m];
-    for k in 0..m {
-        let p = (k..m)
-            .max_by(|&x, &y| a[x * m + k].abs().total_cmp(&a[y * m + k].abs()))
-            .unwrap_or(k);
-        if !(a[p * m + k].abs() > 0.0) {
-            return Err("the capacitance matrix is singular".into());
-        }
-        piv[k] = p;
-        if p != k {
-            for c in 0..m {
-                a.swap(k * m + c, p * m + c);
-            }
-        }
-        let d = a[k * m + k];
-        for r in k + 1..m {
-            let f = a[r * m + k] / d;
-            a[r * m + k] = f;
-            if f != 0.0 {
-                let (top, bottom) = a.split_at_mut(r * m);
-                let pivot_row = &top[k * m + k + 1..k * m + m];
-                for (x, y) in bottom[k + 1..m].iter_mut().zip(pivot_row) {
-                    *x -= f * y;
-                }
-            }
-        }
-    }
-    Ok(piv)
-}
-
-/// x ← A⁻¹ x with the factors of [`lu_factor`].
-fn lu_solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
-    let m = x.len();
-    for k in 0..m {
-        x.swap(k, piv[k]);
-    }
-    for r in 0..m {
-        let s: f64 = lu[r * m..r * m + r]
-            .iter()
-            .zip(&x[..r])
-            .map(|(a, b)| a * b)
-            .sum();
-        x[r] -= s;
-    }
-    for r in (0..m).rev() {
-        let s: f64 = lu[r * m + r + 1..r * m + m]
-            .iter()
-            .zip(&x[r + 1..])
-            .map(|(a, b)| a * b)
-            .sum();
-        x[r] = (x[r] - s) / lu[r * m + r];
-    }
-}

@@ -503,6 +503,33 @@ impl StokesSolver {
         self.direct_report(u, settings, grad_sq)
     }
 
+    /// The linear part of the solution operator, exactly: u, p of
+    /// (α M + ν A) u + Bᵀp = M f, B u = 0 with zero Dirichlet values and no
+    /// α u* term, without bodies (the semi-implicit coupling's products,
+    /// `crate::coupling`). Needs [`Self::factorise`]; returns false (and
+    /// leaves u, p alone) where there is no exact solve.
+    pub fn solve_linear(&mut self, f: &[DVec2], u: &mut [DVec2], p: &mut [f64]) -> bool {
+        if self.direct.is_none() && self.ends.is_none() {
+            return false;
+        }
+        let mesh = &self.mesh;
+        self.rhs
+            .par_chunks_mut(mesh.nodes[0])
+            .with_min_len(rows_per_task(mesh.nodes[0]))
+            .enumerate()
+            .for_each(|(j, row)| {
+                for (i, o) in row.iter_mut().enumerate() {
+                    *o = f[mesh.idx(i, j)] * mesh.mass(i, j);
+                }
+            });
+        u.par_iter_mut()
+            .with_min_len(PAR_ELEMS)
+            .for_each(|x| *x = DVec2::ZERO);
+        p.iter_mut().for_each(|x| *x = 0.0);
+        self.exact_pass(u, p);
+        true
+    }
+
     /// The exact saddle solve of the assembled right-hand side `self.rhs`,
     /// the Dirichlet values being those of `u` on entry: u and p in place
     /// (p in the zero-mean gauge where the pressure has a constant mode);

@@ -110,6 +110,31 @@ pub fn spring_force_jvp(
     v: &[DVec2],
     out: &mut [DVec2],
 ) {
+    spring_jvp(positions, rest_length, stiffness, false, v, out);
+}
+
+/// [`spring_force_jvp`] without the transverse term of the compressed
+/// springs (l < l0, where 1 − l0/l < 0): the negative semi-definite part
+/// of the Jacobian, which the semi-implicit coupling takes (`crate::coupling`;
+/// the dropped term, a compressed chain's buckling, stays explicit).
+pub fn spring_force_jvp_definite(
+    positions: &[DVec2],
+    rest_length: f64,
+    stiffness: f64,
+    v: &[DVec2],
+    out: &mut [DVec2],
+) {
+    spring_jvp(positions, rest_length, stiffness, true, v, out);
+}
+
+fn spring_jvp(
+    positions: &[DVec2],
+    rest_length: f64,
+    stiffness: f64,
+    definite: bool,
+    v: &[DVec2],
+    out: &mut [DVec2],
+) {
     let n = positions.len();
     let c = stiffness / (rest_length * rest_length);
     for i in 0..n {
@@ -118,7 +143,9 @@ pub fn spring_force_jvp(
         let l = d.length();
         let e = d / l;
         let dd = v[j] - v[i];
-        let df = (dd * (1.0 - rest_length / l) + e * (rest_length / l * e.dot(dd))) * c;
+        let transverse = 1.0 - rest_length / l;
+        let transverse = if definite { transverse.max(0.0) } else { transverse };
+        let df = (dd * transverse + e * (rest_length / l * e.dot(dd))) * c;
         out[i] += df;
         out[j] -= df;
     }
@@ -178,9 +205,38 @@ pub fn area_penalty_jvp(
     v: &[DVec2],
     out: &mut [DVec2],
 ) {
+    area_jvp(positions, target_area, stiffness, false, v, out);
+}
+
+/// [`area_penalty_jvp`] without the term −k δ(∂s/∂r) (k times the
+/// area's Hessian, indefinite whatever the sign of s − se): the negative
+/// semi-definite rank-one part −(k_s/se²) ∇s ∇sᵀ, which the semi-implicit
+/// coupling takes (`crate::coupling`).
+pub fn area_penalty_jvp_definite(
+    positions: &[DVec2],
+    target_area: f64,
+    stiffness: f64,
+    v: &[DVec2],
+    out: &mut [DVec2],
+) {
+    area_jvp(positions, target_area, stiffness, true, v, out);
+}
+
+fn area_jvp(
+    positions: &[DVec2],
+    target_area: f64,
+    stiffness: f64,
+    definite: bool,
+    v: &[DVec2],
+    out: &mut [DVec2],
+) {
     let n = positions.len();
     let s = polygon_area(positions);
-    let k = stiffness * (s - target_area) / (target_area * target_area);
+    let k = if definite {
+        0.0
+    } else {
+        stiffness * (s - target_area) / (target_area * target_area)
+    };
     let grad = |p: &[DVec2], i: usize| {
         let prev = p[if i == 0 { n - 1 } else { i - 1 }];
         let next = p[if i + 1 == n { 0 } else { i + 1 }];

@@ -10,8 +10,8 @@ pub mod material;
 pub mod rest_shape;
 
 pub use forces::{
-    area_penalty, area_penalty_jvp, bending_force, bending_force_jvp, spring_force,
-    spring_force_jvp,
+    area_penalty, area_penalty_jvp, area_penalty_jvp_definite, bending_force, bending_force_jvp,
+    spring_force, spring_force_jvp, spring_force_jvp_definite,
 };
 pub use geometry::*;
 pub use material::Material;

@@ -26,4 +26,4 @@ pub use crate::setup::*;
 pub use crate::sim::Loaded;
 pub use bodies::SplitMix;
 pub use load::{load, load_str, simulation};
-pub use resolve::{CFL_ESTIMATE, IB_ESTIMATE};
+pub use crate::setup::{CFL_ESTIMATE, IB_ESTIMATE};

@@ -16,6 +16,7 @@ use crate::error::ScenarioError;
 use crate::fluid::Flow;
 use crate::registry::Registry;
 use crate::resources::Domain;
+use crate::setup::{CFL_ESTIMATE, IB_ESTIMATE};
 use crate::setup::{
     Body, FluidModel, OutputsSetup, PngSetup, Schedule, Setup, TimeSetup, UnitsReport,
 };
@@ -201,12 +202,6 @@ fn resolve_time(f: &ScenarioFile, loc: &Locator, u: &Units) -> Result<TimeSetup,
     Ok(time)
 }
 
-/// The name of the explicit immersed-boundary estimate in `Setup::stability`.
-pub const IB_ESTIMATE: &str = "immersed boundary (explicit membrane forces, an estimate)";
-/// The name of the advection estimate: past it `NavierStokesStep` needs more
-/// than its default 1000 sub-steps of CFL 0.5 and fails.
-pub const CFL_ESTIMATE: &str =
-    "advection (1000 sub-steps of CFL 0.5 at the largest undisturbed speed)";
 
 /// The stability limits of the step: the free-draining limit (a step past
 /// it is refused), the immersed-boundary estimate and the advection limit

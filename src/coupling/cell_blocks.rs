@@ -1,0 +1,289 @@
+//! The implicit coupling's preconditioner: block Jacobi over the cells,
+//! each block P_c = I − Δt M̃_c K_c dense and LU-factorised.
+//!
+//! The stiff part of I − Δt Sᵀ L⁻¹ S K is local: a membrane's short
+//! waves, whose mobility is set by the fluid within a cell's reach. So each
+//! cell's block takes K_c, its own linearised force (2N × 2N, column k the
+//! Jacobian–vector product of the unit displacement k), and M̃_c, the
+//! mobility between its own nodes read off a Green's function of the grid:
+//! the exact linear solve's response to a unit point force (x and y)
+//! spread at a grid node of the cell's row, kept in a box about the source
+//! and interpolated at the node pairs' separations x_i − x_j. That is exact
+//! for a doubly periodic grid up to the kernel's sub-grid variation; walls
+//! and window ends enter through the source's row (and, in x, only as
+//! seen from the window's middle column). Hydrodynamic coupling between
+//! cells is left to GMRES.
+//!
+//! The blocks are rebuilt every `refresh` steps (and when the cells'
+//! node counts change) from a snapshot of the positions that the coupling
+//! saves with its state, so a resumed run rebuilds the same factors and
+//! stays bit for bit an uninterrupted one. The Green's functions depend
+//! only on the row (and the solver), so they are cached by row and
+//! recomputed on demand after a resume. A cell of more than
+//! [`MAX_NODES`] nodes gets no block (the identity): its dense block would
+//! cost more than the iterations it saves.
+
+use std::collections::BTreeMap;
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use crate::components::Membrane;
+use crate::fluid_solve::FluidSolve;
+use crate::ib::{Lattice, spread, stencil};
+use crate::linalg::{lu_factor, lu_solve};
+use crate::pipeline::MembraneJacobian;
+use crate::state::State;
+
+/// Cells with more nodes than this are not preconditioned (a block of
+/// 2N = 512 unknowns costs about 0.2 GFlop to form and factorise).
+pub const MAX_NODES: usize = 256;
+
+/// The cells' factorised blocks and what they were built from.
+#[derive(Clone, Debug, Default)]
+pub struct CellBlocks {
+    /// Each cell's LU factors and pivots (None: the identity).
+    blocks: Vec<Option<(Vec<f64>, Vec<usize>)>>,
+    /// The step and positions the blocks are (to be) built from.
+    snapshot: Option<(u64, Vec<Vec<DVec2>>)>,
+    /// Green's functions by source row: the half-width of the box and the
+    /// responses to a unit x and y force.
+    green: BTreeMap<usize, (usize, [Vec<DVec2>; 2])>,
+}
+
+impl CellBlocks {
+    /// Makes the blocks current for this step: a new snapshot every
+    /// `refresh` steps or when the cells' node counts change, then the
+    /// blocks built from the snapshot if they are not yet.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        step: u64,
+        refresh: u64,
+        cells: &[&Membrane],
+        jacobians: &[&dyn MembraneJacobian],
+        lattice: &Lattice,
+        dt: f64,
+        solve: &mut FluidSolve,
+    ) {
+        let same_shape = |snap: &[Vec<DVec2>]| {
+            snap.len() == cells.len() && snap.iter().zip(cells).all(|(s, m)| s.len() == m.len())
+        };
+        let stale = match &self.snapshot {
+            Some((at, snap)) => step >= at + refresh.max(1) || !same_shape(snap),
+            None => true,
+        };
+        if stale {
+            let positions = cells.iter().map(|m| m.positions.clone()).collect();
+            self.snapshot = Some((step, positions));
+            self.blocks.clear();
+        }
+        if self.blocks.len() != cells.len() {
+            self.build(cells, jacobians, lattice, dt, solve);
+        }
+    }
+
+    /// Builds every cell's block from the snapshot's positions.
+    fn build(
+        &mut self,
+        cells: &[&Membrane],
+        jacobians: &[&dyn MembraneJacobian],
+        lattice: &Lattice,
+        dt: f64,
+        solve: &mut FluidSolve,
+    ) {
+        let Some((_, snap)) = &self.snapshot else {
+            return;
+        };
+        let shapes: Vec<Membrane> = cells
+            .iter()
+            .zip(snap)
+            .map(|(m, p)| Membrane {
+                positions: p.clone(),
+                ..(*m).clone()
+            })
+            .collect();
+        let rows: Vec<usize> = shapes.iter().map(|m| source_row(m, lattice)).collect();
+        let half = shapes
+            .iter()
+            .map(|m| reach(m, lattice.h))
+            .max()
+            .unwrap_or(0);
+        // a box of exactly this half-width, so that the blocks are a
+        // function of the snapshot alone (a wider box kept from earlier
+        // would move the interpolation's origin and change the last bits)
+        for &row in &rows {
+            if !self.green.get(&row).is_some_and(|(h, _)| *h == half) {
+                let g = green_box(row, half, lattice, solve);
+                self.green.insert(row, (half, g));
+            }
+        }
+        let green = &self.green;
+        self.blocks = shapes
+            .par_iter()
+            .zip(&rows)
+            .map(|(m, row)| {
+                (m.len() <= MAX_NODES).then(|| {
+                    let (half, fields) = &green[row];
+                    block(m, jacobians, *half, fields, lattice.h, dt)
+                })
+                .flatten()
+            })
+            .collect();
+    }
+
+    /// z = P⁻¹ r, cell by cell (`r` and `z` flat, the cells in order).
+    pub fn apply(&self, cells: &[&Membrane], r: &[f64], z: &mut [f64]) {
+        z.copy_from_slice(r);
+        let mut at = 0;
+        for (m, b) in cells.iter().zip(&self.blocks) {
+            let seg = &mut z[at..at + 2 * m.len()];
+            if let Some((lu, piv)) = b {
+                lu_solve(lu, piv, seg);
+            }
+            at += 2 * m.len();
+        }
+    }
+
+    /// The snapshot, for the coupling's state.
+    pub fn save_state(&self) -> State {
+        let mut s = State::new();
+        if let Some((step, snap)) = &self.snapshot {
+            s.put("step", vec![*step as f64]);
+            s.put("cells", vec![snap.len() as f64]);
+            for (k, p) in snap.iter().enumerate() {
+                s.put_vec2(&format!("positions.{k}"), p);
+            }
+        }
+        s
+    }
+
+    /// Restores [`CellBlocks::save_state`]; the blocks are rebuilt from the
+    /// snapshot at the next step (absent: built afresh then).
+    pub fn load_state(&mut self, s: &State) {
+        *self = CellBlocks::default();
+        let (Ok(step), Ok(n)) = (s.get_len("step", Some(1)), s.get_len("cells", Some(1))) else {
+            return;
+        };
+        let snap: Result<Vec<Vec<DVec2>>, String> = (0..n[0] as usize)
+            .map(|k| s.get_vec2(&format!("positions.{k}"), None))
+            .collect();
+        if let Ok(snap) = snap {
+            self.snapshot = Some((step[0] as u64, snap));
+        }
+    }
+}
+
+/// The grid row nearest the cell's centroid (clamped to the grid).
+fn source_row(m: &Membrane, lattice: &Lattice) -> usize {
+    let c = crate::membrane::centroid(&m.positions);
+    let y = ((c.y - lattice.origin.y) / lattice.h).round();
+    let rows = lattice.nodes()[1];
+    (y.max(0.0) as usize).min(rows - 1)
+}
+
+/// The box half-width, in nodes, that holds every separation of the
+/// cell's nodes with the kernel's support (2h) to spare.
+fn reach(m: &Membrane, h: f64) -> usize {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for p in &m.positions {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let span = (hi - lo).max_element();
+    (span / h).ceil() as usize + 3
+}
+
+/// The responses to a unit x and a unit y force at node (middle column,
+/// `row`), on the box of `half` nodes each way about it (zero beyond a
+/// wall; wrapped where the grid is periodic).
+fn green_box(row: usize, half: usize, lattice: &Lattice, solve: &mut FluidSolve) -> [Vec<DVec2>; 2] {
+    let [nx, ny] = lattice.nodes();
+    let (i0, len) = (nx / 2, nx * ny);
+    let source = lattice.origin + DVec2::new(i0 as f64, row as f64) * lattice.h;
+    let side = 2 * half + 1;
+    let mut p = vec![0.0; solve.pressure_len()];
+    [DVec2::X, DVec2::Y].map(|unit| {
+        let mut f = vec![DVec2::ZERO; len];
+        spread(lattice, &[source], &[unit], &mut f);
+        let mut u = vec![DVec2::ZERO; len];
+        solve.solve_linear(&f, &mut u, &mut p);
+        let mut out = vec![DVec2::ZERO; side * side];
+        for b in 0..side {
+            for a in 0..side {
+                let at = |k: usize, off: usize, n: usize, periodic: bool| {
+                    let g = (k + off) as isize - half as isize;
+                    if periodic {
+                        Some(g.rem_euclid(n as isize) as usize)
+                    } else {
+                        (0..n as isize).contains(&g).then_some(g as usize)
+                    }
+                };
+                if let (Some(i), Some(j)) = (
+                    at(i0, a, nx, lattice.periodic[0]),
+                    at(row, b, ny, lattice.periodic[1]),
+                ) {
+                    out[b * side + a] = u[lattice.idx(i, j)];
+                }
+            }
+        }
+        out
+    })
+}
+
+/// The LU factors of I − Δt M̃ K for one cell (None: singular). K is
+/// symmetric (the [`MembraneJacobian`] contract), so row r of M̃ K is K
+/// applied to row r of M̃: 2N Jacobian–vector products instead of a dense
+/// product.
+fn block(
+    m: &Membrane,
+    jacobians: &[&dyn MembraneJacobian],
+    half: usize,
+    fields: &[Vec<DVec2>; 2],
+    h: f64,
+    dt: f64,
+) -> Option<(Vec<f64>, Vec<usize>)> {
+    let n = m.len();
+    let dim = 2 * n;
+    // M̃: the box's response at the separations, row-major
+    let side = 2 * half;
+    let lattice = Lattice {
+        origin: DVec2::splat(-(half as f64) * h),
+        h,
+        cells: [side, side],
+        periodic: [false, false],
+    };
+    let mut p = vec![0.0; dim * dim];
+    for (i, xi) in m.positions.iter().enumerate() {
+        for (j, xj) in m.positions.iter().enumerate() {
+            let (mut gx, mut gy) = (DVec2::ZERO, DVec2::ZERO);
+            for (node, w) in stencil(&lattice, *xi - *xj) {
+                gx += fields[0][node] * w;
+                gy += fields[1][node] * w;
+            }
+            p[(2 * i) * dim + 2 * j] = gx.x;
+            p[(2 * i + 1) * dim + 2 * j] = gx.y;
+            p[(2 * i) * dim + 2 * j + 1] = gy.x;
+            p[(2 * i + 1) * dim + 2 * j + 1] = gy.y;
+        }
+    }
+    // P = I − Δt M̃ K, row by row
+    let (mut v, mut kv) = (vec![DVec2::ZERO; n], vec![DVec2::ZERO; n]);
+    for r in 0..dim {
+        let row = &mut p[r * dim..(r + 1) * dim];
+        for (k, x) in v.iter_mut().enumerate() {
+            *x = DVec2::new(row[2 * k], row[2 * k + 1]);
+        }
+        kv.iter_mut().for_each(|x| *x = DVec2::ZERO);
+        for j in jacobians {
+            j.add_jvp(m, &v, &mut kv);
+        }
+        for (k, x) in kv.iter().enumerate() {
+            row[2 * k] = -dt * x.x;
+            row[2 * k + 1] = -dt * x.y;
+        }
+        row[r] += 1.0;
+    }
+    let piv = lu_factor(&mut p, dim).ok()?;
+    Some((p, piv))
+}

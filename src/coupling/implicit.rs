@@ -1,0 +1,249 @@
+//! The implicit step (the module docs of `crate::coupling`): GMRES on
+//! the membrane nodes, every product one spread, one exact fluid solve and
+//! one interpolation, preconditioned by the cells' dense blocks
+//! ([`super::cell_blocks`]).
+
+use glam::DVec2;
+use hecs::World;
+
+use super::ImplicitSettings;
+use super::cell_blocks::CellBlocks;
+use crate::components::Membrane;
+use crate::error::SimError;
+use crate::fluid::SolverSettings;
+use crate::fluid::dlm::RigidBody;
+use crate::fluid_solve::FluidSolve;
+use crate::ib::{Lattice, interpolate, spread};
+use crate::krylov::gmres;
+use crate::pipeline::{Linearised, MembraneJacobian};
+use crate::query::cells_mut;
+use crate::resources::Resources;
+use crate::state::State;
+
+/// The implicit coupling of one fluid system: its settings and what it
+/// carries from step to step (the last displacement, GMRES's start).
+#[derive(Clone, Debug, Default)]
+pub struct ImplicitCoupling {
+    pub settings: ImplicitSettings,
+    /// The last step's ΔX, flat (empty before the first step).
+    last: Vec<f64>,
+    /// The preconditioner.
+    blocks: CellBlocks,
+}
+
+impl ImplicitCoupling {
+    pub fn new(settings: ImplicitSettings) -> Self {
+        ImplicitCoupling {
+            settings,
+            last: Vec::new(),
+            blocks: CellBlocks::default(),
+        }
+    }
+
+    /// Turns the fluid system's explicit solve, in `res.fluid`, into the
+    /// implicit step: solves for ΔX (GMRES from the last step's ΔX while
+    /// the node count is the same, else from the explicit displacement)
+    /// and adds L⁻¹ S K ΔX to the velocity and pressure (without bodies),
+    /// or solves again with the force Fⁿ + K ΔX (with `bodies`, by
+    /// `settings`). Records `<system>.coupling_iterations` and
+    /// `<system>.coupling_residual`; fails, naming the step, when GMRES
+    /// does not converge.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        system: &str,
+        world: &mut World,
+        res: &mut Resources,
+        solve: &mut FluidSolve,
+        forces: &Linearised<'_>,
+        bodies: &mut [RigidBody],
+        settings: &SolverSettings,
+    ) -> Result<(), SimError> {
+        let cells: Vec<&Membrane> = cells_mut(world).into_iter().map(|(_, m)| &*m).collect();
+        let lattice = res.domain.lattice();
+        let dt = res.clock.dt;
+        let nodes: usize = cells.iter().map(|m| m.len()).sum();
+        if nodes == 0 || forces.jacobians.is_empty() {
+            self.last.clear();
+            return Ok(());
+        }
+        // b = Δt Sᵀ u*
+        let mut b = vec![DVec2::ZERO; nodes];
+        for (m, out) in cells.iter().zip(per_cell(&cells, &mut b)) {
+            interpolate(&lattice, &res.fluid.velocity, &m.positions, out);
+        }
+        b.iter_mut().for_each(|v| *v *= dt);
+        self.blocks.update(
+            res.clock.step,
+            self.settings.refresh,
+            &cells,
+            &forces.jacobians,
+            &lattice,
+            dt,
+            solve,
+        );
+        let mut mobility = Mobility::new(res.fluid.velocity.len(), res.fluid.pressure.len());
+        let apply = |v: &[f64], out: &mut [f64]| {
+            let dx = pairs(v);
+            let u = mobility.apply(&cells, &forces.jacobians, &lattice, solve, &dx);
+            for (k, (d, w)) in dx.iter().zip(u).enumerate() {
+                out[2 * k] = d.x - dt * w.x;
+                out[2 * k + 1] = d.y - dt * w.y;
+            }
+        };
+        let rhs = flat(&b);
+        let mut x = if self.last.len() == rhs.len() {
+            std::mem::take(&mut self.last)
+        } else {
+            rhs.clone()
+        };
+        let implicit = &self.settings;
+        let blocks = &self.blocks;
+        let o = gmres(
+            apply,
+            |r, z| blocks.apply(&cells, r, z),
+            &rhs,
+            &mut x,
+            implicit.tolerance,
+            implicit.restart,
+            implicit.max_iterations,
+        );
+        res.counters
+            .record(&format!("{system}.coupling_iterations"), o.iterations as f64);
+        res.counters
+            .record(&format!("{system}.coupling_residual"), o.residual);
+        if !o.converged {
+            return Err(SimError::Step {
+                system: system.to_string(),
+                step: res.clock.step,
+                message: format!(
+                    "the implicit coupling did not converge: GMRES residual {:.2e} after {} products \
+                     (coupling_tolerance {:.0e}, coupling_max_iterations {}); a smaller Δt, or more \
+                     iterations",
+                    o.residual, o.iterations, implicit.tolerance, implicit.max_iterations
+                ),
+            });
+        }
+        // the fluid takes the force Fⁿ + K ΔX
+        mobility.spread_jvp(&cells, &forces.jacobians, &lattice, &pairs(&x));
+        self.last = x;
+        if bodies.is_empty() {
+            mobility.solve(solve);
+            let grid = &mut res.fluid;
+            grid.velocity.iter_mut().zip(&mobility.u).for_each(|(a, b)| *a += *b);
+            grid.pressure.iter_mut().zip(&mobility.p).for_each(|(a, b)| *a += *b);
+            Ok(())
+        } else {
+            solve
+                .solve_with_extra(system, res, bodies, settings, Some(&mobility.grid_force))
+                .map(|_| ())
+        }
+    }
+
+    /// What the coupling carries (the last ΔX), for the system's `save_state`.
+    pub fn save_state(&self) -> State {
+        let mut s = State::new();
+        s.put("last_displacement", self.last.clone());
+        s.nest("blocks", self.blocks.save_state());
+        s
+    }
+
+    /// Restores [`ImplicitCoupling::save_state`] (absent: a fresh start).
+    pub fn load_state(&mut self, s: &State) {
+        self.last = s.get("last_displacement").map(<[f64]>::to_vec).unwrap_or_default();
+        self.blocks.load_state(&s.sub("blocks"));
+    }
+}
+
+/// The product's buffers: K v spread, and the exact solve's fields.
+struct Mobility {
+    force: Vec<DVec2>,
+    grid_force: Vec<DVec2>,
+    u: Vec<DVec2>,
+    p: Vec<f64>,
+    at_nodes: Vec<DVec2>,
+}
+
+impl Mobility {
+    fn new(grid: usize, pressure: usize) -> Self {
+        Mobility {
+            force: Vec::new(),
+            grid_force: vec![DVec2::ZERO; grid],
+            u: vec![DVec2::ZERO; grid],
+            p: vec![0.0; pressure],
+            at_nodes: Vec::new(),
+        }
+    }
+
+    /// `grid_force` = S K v.
+    fn spread_jvp(
+        &mut self,
+        cells: &[&Membrane],
+        jacobians: &[&dyn MembraneJacobian],
+        lattice: &Lattice,
+        v: &[DVec2],
+    ) {
+        self.force.clear();
+        self.force.resize(v.len(), DVec2::ZERO);
+        let mut at = 0;
+        for m in cells {
+            let (dv, df) = (&v[at..at + m.len()], &mut self.force[at..at + m.len()]);
+            for j in jacobians {
+                j.add_jvp(m, dv, df);
+            }
+            at += m.len();
+        }
+        self.grid_force.iter_mut().for_each(|f| *f = DVec2::ZERO);
+        let mut at = 0;
+        for m in cells {
+            spread(lattice, &m.positions, &self.force[at..at + m.len()], &mut self.grid_force);
+            at += m.len();
+        }
+    }
+
+    /// `u`, `p` = L⁻¹ `grid_force`: the exact linear solve.
+    fn solve(&mut self, solve: &mut FluidSolve) {
+        let done = solve.solve_linear(&self.grid_force, &mut self.u, &mut self.p);
+        debug_assert!(done, "the implicit coupling's setup factorises the solve");
+    }
+
+    /// Sᵀ L⁻¹ S K v at the nodes.
+    fn apply(
+        &mut self,
+        cells: &[&Membrane],
+        jacobians: &[&dyn MembraneJacobian],
+        lattice: &Lattice,
+        solve: &mut FluidSolve,
+        v: &[DVec2],
+    ) -> &[DVec2] {
+        self.spread_jvp(cells, jacobians, lattice, v);
+        self.solve(solve);
+        self.at_nodes.clear();
+        self.at_nodes.resize(v.len(), DVec2::ZERO);
+        let mut at = 0;
+        for m in cells {
+            interpolate(lattice, &self.u, &m.positions, &mut self.at_nodes[at..at + m.len()]);
+            at += m.len();
+        }
+        &self.at_nodes
+    }
+}
+
+/// `v` cut into each cell's nodes.
+fn per_cell<'v>(cells: &[&Membrane], mut v: &'v mut [DVec2]) -> Vec<&'v mut [DVec2]> {
+    let mut out = Vec::with_capacity(cells.len());
+    for m in cells {
+        let (head, tail) = v.split_at_mut(m.len());
+        out.push(head);
+        v = tail;
+    }
+    out
+}
+
+fn flat(v: &[DVec2]) -> Vec<f64> {
+    v.iter().flat_map(|d| [d.x, d.y]).collect()
+}
+
+fn pairs(v: &[f64]) -> Vec<DVec2> {
+    v.chunks_exact(2).map(|c| DVec2::new(c[0], c[1])).collect()
+}

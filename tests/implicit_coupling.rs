@@ -1,0 +1,158 @@
+//! The semi-implicit coupling (`coupling: Implicit`, docs/method.md
+//! Appendix B.2): its step is the explicit step with the force at X^{n+1}
+//! linearised, and it runs past the explicit limit where the explicit
+//! coupling blows up.
+
+use cellflow::prelude::*;
+
+/// The stretched ring of `scenarios/relaxing_ring.ron` on a 64² grid
+/// (h = 0.3125 µm), with an area penalty (so all three force systems have
+/// a Jacobian at work), the fluid system set by `fluid_system`, Δt in ms.
+fn ring(fluid_system: &str, dt: f64) -> String {
+    include_str!("../scenarios/relaxing_ring.ron")
+        .replace("h: 0.15625", "h: 0.3125")
+        .replace("ks: 0.0", "ks: 1e-5")
+        .replace(
+            "time: (dt: 1e-5, stop: 0.01),",
+            &format!("systems: [{fluid_system}],\n    time: (dt: {dt:e}, stop: 1.0),"),
+        )
+        .replace("png: (every: Steps(250), width: 800),", "")
+}
+
+fn load(text: &str) -> Simulation {
+    let loaded = cellflow::scenario::load_str(
+        std::path::Path::new("ring.ron"),
+        text,
+        &[],
+        &Registry::builtin(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    Simulation::new(loaded).unwrap()
+}
+
+fn membrane(sim: &Simulation) -> Membrane {
+    let mut out = None;
+    sim.for_each_cell(|_, m| out = Some(m.clone()));
+    out.unwrap()
+}
+
+/// Adds a fixed force to the ring's nodes.
+struct Push(Vec<DVec2>);
+
+impl System for Push {
+    fn name(&self) -> &'static str {
+        "Push"
+    }
+
+    fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
+        for (_, m) in cells_mut(ctx.world) {
+            m.forces.iter_mut().zip(&self.0).for_each(|(f, p)| *f += *p);
+        }
+        Ok(())
+    }
+}
+
+/// One implicit step at 5 × the explicit limit of this grid (8e-5 ms
+/// runs, 1e-4 ms blows up), with GMRES to 1e-12, moves the nodes by ΔX
+/// such that the explicit step with the force Fⁿ + K ΔX added (K the
+/// linearisations the coupling takes: the springs' and the area's
+/// definite parts, bending's exact Jacobian) moves them the same, for
+/// Navier–Stokes and for Stokes. Tolerance 1e-7 of the largest
+/// displacement: the displacement is ΔX plus GMRES's residual (≤ 1e-12 of
+/// the explicit displacement), which K amplifies by at most Δt‖M K‖ (about
+/// 10 here), and the exact solves' round-off. Leaving bending out of K, or
+/// taking the springs' exact Jacobian instead, misses by 1e-3 to 1e-1.
+#[test]
+fn the_implicit_step_is_the_explicit_step_with_the_force_at_the_new_positions() {
+    for (fluid, step) in [
+        ("NavierStokes(density: 1.0, viscosity: 0.012)", "NavierStokesStep"),
+        ("Stokes(viscosity: 0.012)", "StokesStep"),
+    ] {
+        let text = |coupling: &str| {
+            ring(
+                &format!("{step}(solver: Direct, coupling: {coupling}, coupling_tolerance: 1e-12)"),
+                4e-4,
+            )
+            .replace("NavierStokes(density: 1.0, viscosity: 0.012)", fluid)
+        };
+        let mut implicit = load(&text("Implicit"));
+        let m0 = membrane(&implicit);
+        implicit.step().unwrap();
+        let x1 = membrane(&implicit).positions;
+        let dx: Vec<DVec2> = x1.iter().zip(&m0.positions).map(|(a, b)| *a - *b).collect();
+        let mut kdx = vec![DVec2::ZERO; dx.len()];
+        let mat = &m0.material;
+        spring_force_jvp_definite(&m0.positions, m0.rest_length, mat.stretch_stiffness, &dx, &mut kdx);
+        bending_force_jvp(&m0.positions, mat.bending_stiffness, &dx, &mut kdx);
+        area_penalty_jvp_definite(&m0.positions, m0.target_area, mat.area_stiffness, &dx, &mut kdx);
+
+        let mut explicit = load(&text("Explicit"));
+        explicit
+            .pipeline
+            .add(Stage::Forces, Box::new(Push(kdx)), String::new());
+        explicit.step().unwrap();
+        let x1e = membrane(&explicit).positions;
+        let scale = dx.iter().fold(0.0_f64, |a, d| a.max(d.length()));
+        let miss = x1
+            .iter()
+            .zip(&x1e)
+            .fold(0.0_f64, |a, (p, q)| a.max((*p - *q).length()));
+        println!("{step}: largest displacement {scale:.3e} m, implicit − explicit with K ΔX {miss:.3e} m");
+        assert!(scale > 0.0);
+        assert!(
+            miss <= 1e-7 * scale,
+            "{step}: {miss:e} m against a displacement of {scale:e} m"
+        );
+    }
+}
+
+/// At 30 × the explicit limit of this grid (Δt = 2.4e-3 ms, where the
+/// explicit coupling blows up within a few steps), the implicit ring
+/// relaxes as the explicit one does at its limit (8e-5 ms, 1200 steps):
+/// after 0.096 ms (40 steps; each step's GMRES converges, or the run
+/// fails) the aspect ratio, 1.5625 at the start, is within 0.005 of the
+/// explicit run's (measured: 1.0120 against 1.0130; first order in Δt, the
+/// implicit run lags the slow relaxation by a fraction of a step), and the
+/// area error within 1e-4 of the target's of the explicit run's (measured
+/// 5e-7). The first step, which takes the ring a third of the way back to
+/// round, loses 1.3 % of its area (the linearisation's error, quadratic
+/// in ΔX, where the area is quadratic in the positions); the penalty
+/// restores it within five steps: bound 2 %.
+#[test]
+fn the_implicit_ring_relaxes_at_thirty_times_the_explicit_limit() {
+    let dt = 2.4e-3;
+    let mut unstable = load(&ring("NavierStokesStep(solver: Direct)", dt));
+    let blew_up = (0..40).any(|_| unstable.step().is_err());
+    assert!(blew_up, "the explicit coupling ran 40 steps at Δt = {dt} ms");
+
+    let mut explicit = load(&ring("NavierStokesStep(solver: Direct)", 8e-5));
+    explicit.proceed(1200).unwrap();
+    let mut sim = load(&ring("NavierStokesStep(solver: Direct, coupling: Implicit)", dt));
+    let target = membrane(&sim).target_area;
+    let mut worst_area = 0.0_f64;
+    for k in 0..40 {
+        sim.step()
+            .unwrap_or_else(|e| panic!("step {k} at Δt = {dt} ms: {e}"));
+        let x = membrane(&sim).positions;
+        worst_area = worst_area.max((polygon_area(&x) / target - 1.0).abs());
+    }
+    assert!((sim.res.clock.time - explicit.res.clock.time).abs() < 1e-15);
+    let its = sim.res.counters.get("NavierStokesStep.coupling_iterations").unwrap();
+    let (mi, me) = (membrane(&sim), membrane(&explicit));
+    let aspect = [aspect_ratio(&mi.positions), aspect_ratio(&me.positions)];
+    let area = [&mi, &me].map(|m| polygon_area(&m.positions) / target - 1.0);
+    println!(
+        "aspect ratio {:.4} (explicit {:.4}), area error {:.3e} (explicit {:.3e}), worst {:.2} %, \
+         GMRES {:.1} products a step (at most {})",
+        aspect[0],
+        aspect[1],
+        area[0],
+        area[1],
+        100.0 * worst_area,
+        its.sum / its.samples as f64,
+        its.max
+    );
+    assert!((aspect[0] - aspect[1]).abs() < 0.005, "aspect ratios {aspect:?}");
+    assert!((area[0] - area[1]).abs() < 1e-4, "area errors {area:?}");
+    assert!(worst_area < 0.02, "area error {worst_area}");
+}
