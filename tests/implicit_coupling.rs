@@ -156,3 +156,38 @@ fn the_implicit_ring_relaxes_at_thirty_times_the_explicit_limit() {
     assert!((area[0] - area[1]).abs() < 1e-4, "area errors {area:?}");
     assert!(worst_area < 0.02, "area error {worst_area}");
 }
+
+/// First order in Δt, in Stokes flow (no inertia, so the ring relaxes
+/// monotonically): the aspect ratio at t = 0.024 and 0.096 ms from
+/// implicit runs at Δt = 2.4e-3, 1.2e-3 and 6e-4 ms (30, 15 and 7.5 × the
+/// explicit limit of the Navier–Stokes ring). The difference between
+/// successive halvings shrinks by two, as the error of a first-order
+/// scheme does (measured 2.19 and 2.09; with 3e-4 and 1.5e-4 ms too the
+/// ratios go on 2.06, 2.06 and 2.01, 2.02). Bound [1.6, 2.6]: a scheme
+/// of order zero gives 1, of order two 4.
+#[test]
+fn the_implicit_coupling_converges_at_first_order_in_the_step() {
+    let times = [0.024, 0.096];
+    let aspect: Vec<[f64; 2]> = [2.4e-3, 1.2e-3, 6e-4]
+        .iter()
+        .map(|dt| {
+            let text = ring("StokesStep(solver: Direct, coupling: Implicit)", *dt)
+                .replace("NavierStokes(density: 1.0, viscosity: 0.012)", "Stokes(viscosity: 0.012)");
+            let mut sim = load(&text);
+            times.map(|t| {
+                let steps = (t / dt).round() as u64 - sim.res.clock.step;
+                sim.proceed(steps).unwrap();
+                aspect_ratio(&membrane(&sim).positions)
+            })
+        })
+        .collect();
+    for (k, t) in times.iter().enumerate() {
+        let d = [aspect[0][k] - aspect[1][k], aspect[1][k] - aspect[2][k]];
+        let ratio = d[0] / d[1];
+        println!(
+            "t = {t} ms: aspect ratios {:.6} {:.6} {:.6}, differences {:.3e} {:.3e}, ratio {ratio:.2}",
+            aspect[0][k], aspect[1][k], aspect[2][k], d[0], d[1]
+        );
+        assert!((1.6..=2.6).contains(&ratio), "t = {t} ms: ratio {ratio}");
+    }
+}
