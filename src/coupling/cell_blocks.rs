@@ -7,19 +7,21 @@
 //! Jacobian–vector product of the unit displacement k), and M̃_c, the
 //! mobility between its own nodes read off a Green's function of the grid:
 //! the exact linear solve's response to a unit point force (x and y)
-//! spread at a grid node of the cell's row, kept in a box about the source
-//! and interpolated at the node pairs' separations x_i − x_j. That is exact
-//! for a doubly periodic grid up to the kernel's sub-grid variation; walls
-//! and window ends enter through the source's row (and, in x, only as
-//! seen from the window's middle column). Hydrodynamic coupling between
+//! spread at a grid node of the forced node's row, kept in a box about the
+//! source and interpolated at the node pairs' separations x_i − x_j. That
+//! is exact for a doubly periodic grid up to the kernel's sub-grid
+//! variation; walls enter through the source's row (the capillary's 12
+//! cells at 100 × the seed's Δt: 8.0 GMRES products a step, against 12.9
+//! with every node seen from its cell's centroid row), window ends only
+//! as seen from the window's middle column. Hydrodynamic coupling between
 //! cells is left to GMRES.
 //!
 //! The blocks are rebuilt every `refresh` steps (and when the cells'
 //! node counts change) from a snapshot of the positions that the coupling
 //! saves with its state, so a resumed run rebuilds the same factors and
 //! stays bit for bit an uninterrupted one. The Green's functions depend
-//! only on the row (and the solver), so they are cached by row and
-//! recomputed on demand after a resume. A cell of more than
+//! only on the row, the box's size and the solver, so they are cached by
+//! row (2 exact solves each, once) and recomputed on demand after a resume. A cell of more than
 //! [`MAX_NODES`] nodes gets no block (the identity): its dense block would
 //! cost more than the iterations it saves.
 
@@ -46,10 +48,13 @@ pub struct CellBlocks {
     blocks: Vec<Option<(Vec<f64>, Vec<usize>)>>,
     /// The step and positions the blocks are (to be) built from.
     snapshot: Option<(u64, Vec<Vec<DVec2>>)>,
-    /// Green's functions by source row: the half-width of the box and the
-    /// responses to a unit x and y force.
-    green: BTreeMap<usize, (usize, [Vec<DVec2>; 2])>,
+    /// Green's functions by source row.
+    green: Green,
 }
+
+/// Green's functions by source row: the half-width of the box and the
+/// responses to a unit x and y force.
+type Green = BTreeMap<usize, (usize, [Vec<DVec2>; 2])>;
 
 impl CellBlocks {
     /// Makes the blocks current for this step: a new snapshot every
@@ -103,16 +108,21 @@ impl CellBlocks {
                 ..(*m).clone()
             })
             .collect();
-        let rows: Vec<usize> = shapes.iter().map(|m| source_row(m, lattice)).collect();
+        // the rows of every node: each node's force is seen from its own row
+        let rows: Vec<Vec<usize>> = shapes
+            .iter()
+            .map(|m| m.positions.iter().map(|p| node_row(*p, lattice)).collect())
+            .collect();
         let half = shapes
             .iter()
             .map(|m| reach(m, lattice.h))
             .max()
             .unwrap_or(0);
-        // a box of exactly this half-width, so that the blocks are a
+        // boxes of exactly this half-width, so that the blocks are a
         // function of the snapshot alone (a wider box kept from earlier
         // would move the interpolation's origin and change the last bits)
-        for &row in &rows {
+        let needed: std::collections::BTreeSet<usize> = rows.iter().flatten().copied().collect();
+        for row in needed {
             if !self.green.get(&row).is_some_and(|(h, _)| *h == half) {
                 let g = green_box(row, half, lattice, solve);
                 self.green.insert(row, (half, g));
@@ -122,12 +132,10 @@ impl CellBlocks {
         self.blocks = shapes
             .par_iter()
             .zip(&rows)
-            .map(|(m, row)| {
-                (m.len() <= MAX_NODES).then(|| {
-                    let (half, fields) = &green[row];
-                    block(m, jacobians, *half, fields, lattice.h, dt)
-                })
-                .flatten()
+            .map(|(m, rows)| {
+                (m.len() <= MAX_NODES)
+                    .then(|| block(m, rows, jacobians, half, green, lattice.h, dt))
+                    .flatten()
             })
             .collect();
     }
@@ -174,10 +182,9 @@ impl CellBlocks {
     }
 }
 
-/// The grid row nearest the cell's centroid (clamped to the grid).
-fn source_row(m: &Membrane, lattice: &Lattice) -> usize {
-    let c = crate::membrane::centroid(&m.positions);
-    let y = ((c.y - lattice.origin.y) / lattice.h).round();
+/// The grid row nearest `p` (clamped to the grid).
+fn node_row(p: DVec2, lattice: &Lattice) -> usize {
+    let y = ((p.y - lattice.origin.y) / lattice.h).round();
     let rows = lattice.nodes()[1];
     (y.max(0.0) as usize).min(rows - 1)
 }
@@ -237,9 +244,10 @@ fn green_box(row: usize, half: usize, lattice: &Lattice, solve: &mut FluidSolve)
 /// product.
 fn block(
     m: &Membrane,
+    rows: &[usize],
     jacobians: &[&dyn MembraneJacobian],
     half: usize,
-    fields: &[Vec<DVec2>; 2],
+    green: &Green,
     h: f64,
     dt: f64,
 ) -> Option<(Vec<f64>, Vec<usize>)> {
@@ -256,6 +264,7 @@ fn block(
     let mut p = vec![0.0; dim * dim];
     for (i, xi) in m.positions.iter().enumerate() {
         for (j, xj) in m.positions.iter().enumerate() {
+            let fields = &green[&rows[j]].1;
             let (mut gx, mut gy) = (DVec2::ZERO, DVec2::ZERO);
             for (node, w) in stencil(&lattice, *xi - *xj) {
                 gx += fields[0][node] * w;
