@@ -17,6 +17,10 @@
 //!   repulsion kr doubled (Fig. 3.9);
 //! - `n12_h80`: as `n12_tol1e-6` at 80 points per 10 µm, to 4 ms (the seed
 //!   compares the two grids over the first 4 ms);
+//! - `n12_implicit_10x`, `n12_implicit_100x`: as shipped with the
+//!   semi-implicit coupling (`NavierStokesStep(solver: Direct, coupling:
+//!   Implicit)`, docs/method.md B.2) at 10 and 100 times the seed's Δt,
+//!   compared with `n12_h64`;
 //! - `n68`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
 //!   to 10 ms (Fig. 3.6).
 //!
@@ -49,9 +53,11 @@ use crate::prelude::*;
 /// and shows at full resolution that this changes the cells' positions by
 /// far less than the grid does (3 times fewer Uzawa iterations); the runs
 /// that change kr or the grid use it and are compared with it.
-const RUNS: [(&str, Option<&str>); 8] = [
+const RUNS: [(&str, Option<&str>); 10] = [
     ("n12_h64", None),
     ("n12_tol1e-6", Some("n12_h64")),
+    ("n12_implicit_10x", Some("n12_h64")),
+    ("n12_implicit_100x", Some("n12_h64")),
     ("n12_kr2", Some("n12_tol1e-6")),
     ("n12_h80", Some("n12_tol1e-6")),
     ("n68", None),
@@ -151,7 +157,7 @@ struct Row {
     /// interface.csv: per sample t [s], step, x_interface, then per strip width
     /// φ, ν_eff/ν, K/K₀, u [m/s].
     series: Vec<Vec<f64>>,
-    /// (step, cell) → centroid [m], from cells.csv.
+    /// (t [ns], cell) → centroid [m], from cells.csv.
     centroids: BTreeMap<(u64, u64), DVec2>,
 }
 
@@ -210,14 +216,17 @@ fn analyse(
         None,
         &["step", "t", "cell", "cx", "cy", "max_strain"],
     )?;
+    // samples keyed by time in whole nanoseconds, so that runs at
+    // different Δt (the implicit coupling's) meet at their common times
+    let ns = |t: f64| (t * 1e9).round() as u64;
     let centroids: BTreeMap<(u64, u64), DVec2> = cells
         .iter()
-        .map(|r| ((r[0] as u64, r[2] as u64), DVec2::new(r[3], r[4])))
+        .map(|r| ((ns(r[1]), r[2] as u64), DVec2::new(r[3], r[4])))
         .collect();
-    // the interface at each sampled step
-    let interface: BTreeMap<u64, f64> = series.iter().map(|r| (r[1] as u64, r[2])).collect();
+    // the interface at each sample time
+    let interface: BTreeMap<u64, f64> = series.iter().map(|r| (ns(r[0]), r[2])).collect();
     let steps: Vec<u64> = {
-        let mut s: Vec<u64> = cells.iter().map(|r| r[0] as u64).collect();
+        let mut s: Vec<u64> = cells.iter().map(|r| ns(r[1])).collect();
         s.dedup();
         s
     };
@@ -316,7 +325,7 @@ fn analyse(
     })
 }
 
-/// Centroid distances between runs `a` and `b` over the (step, cell)
+/// Centroid distances between runs `a` and `b` over the (time, cell)
 /// samples both have [m]: the mean, the largest, how many samples, and the
 /// mean over the cells at the last step both have (differences grow once
 /// the cells pack, so the mean over the run understates the end).
@@ -329,7 +338,7 @@ fn centroid_difference(a: &Row, b: &Row) -> (f64, f64, usize, f64) {
             sum += d;
             worst = worst.max(d);
             n += 1;
-            // keys are ordered by step: a later step starts a new last sample
+            // keys are ordered by time: a later time starts a new last sample
             if key.0 != last.0 {
                 last = (key.0, 0.0, 0);
             }
@@ -472,9 +481,9 @@ fn write_tables(dir: &Path, rows: &[Row]) -> Result<(), String> {
 fn write_differences(dir: &Path, rows: &[Row]) -> Result<(), String> {
     let mut d = Table::new(
         "# capillary: centroid differences between runs that differ by one thing\n\n\
-         Over the samples (every 1000 steps) both runs have, cells matched by id: the fluid tolerance (1e-6 against\n\
-         1e-8), kr doubled (the seed's Fig. 3.9), 80 against 64 points per 10 µm (the seed compares them over the\n\
-         first 4 ms).\n\n",
+         Over the sample times (every 0.01 ms) both runs have, cells matched by id: the fluid tolerance (1e-6 against\n\
+         1e-8), the implicit coupling at 10 and 100 times the seed's Δt, kr doubled (the seed's Fig. 3.9), 80\n\
+         against 64 points per 10 µm (the seed compares them over the first 4 ms).\n\n",
         &[
             ("run", "run"),
             ("against", "against"),
