@@ -182,30 +182,40 @@ fn a_moving_window_is_identical_for_any_thread_count() {
     assert!(nodes(&d) >= 65_536, "{} nodes", nodes(&d));
 }
 
-/// A run stopped with one thread and resumed with four writes the bytes of
-/// one run straight through with two.
-#[test]
-fn a_run_resumed_with_another_thread_count_is_identical() {
-    let dir = temp_dir("threads_resume");
+/// Runs `text` straight through with two threads, and stopped after
+/// `stop` steps with one thread and resumed with `threads`; asserts every
+/// CSV output is the same bytes and returns the resumed folder's manifest.
+fn resumed_is_identical(name: &str, text: &str, stop: &str, threads: &str) -> serde_json::Value {
+    let dir = temp_dir(name);
     let f = dir.join("s.ron");
-    std::fs::write(&f, ellipse_ns(4)).unwrap();
+    std::fs::write(&f, text).unwrap();
     let (whole, part) = (dir.join("whole"), dir.join("part"));
     run_threads(&f, &whole, "2", &[]);
-    run_threads(&f, &part, "1", &["--steps", "2"]);
-    assert_eq!(read_json(&part.join("summary.json"))["steps"], 2);
+    run_threads(&f, &part, "1", &["--steps", stop]);
+    assert_eq!(
+        read_json(&part.join("summary.json"))["steps"].to_string(),
+        stop
+    );
     ok(&[
         "run",
         "--resume",
         part.to_str().unwrap(),
         "--quiet",
         "--threads",
-        "4",
+        threads,
     ]);
-    let manifest = read_json(&part.join("manifest.json"));
+    assert_same_csv(name, &whole, &part);
+    read_json(&part.join("manifest.json"))
+}
+
+/// A run stopped with one thread and resumed with four writes the bytes of
+/// one run straight through with two.
+#[test]
+fn a_run_resumed_with_another_thread_count_is_identical() {
+    let manifest = resumed_is_identical("threads_resume", &ellipse_ns(4), "2", "4");
     assert_eq!(manifest["threads"], 1);
     let resumed = manifest["resumed"][0].as_str().unwrap();
     assert!(resumed.contains("at step 2 with 4 threads"), "{resumed}");
-    assert_same_csv("threads_resume", &whole, &part);
 }
 
 /// Three cells in a sheared Navier–Stokes channel with the implicit
@@ -235,19 +245,5 @@ fn the_implicit_coupling_is_identical_for_any_thread_count() {
 /// run straight through: the blocks are rebuilt from the saved snapshot.
 #[test]
 fn an_implicit_run_resumed_between_refreshes_is_identical() {
-    let dir = temp_dir("implicit_resume");
-    let f = dir.join("s.ron");
-    std::fs::write(&f, implicit_cells(8)).unwrap();
-    let (whole, part) = (dir.join("whole"), dir.join("part"));
-    run_threads(&f, &whole, "2", &[]);
-    run_threads(&f, &part, "1", &["--steps", "4"]);
-    ok(&[
-        "run",
-        "--resume",
-        part.to_str().unwrap(),
-        "--quiet",
-        "--threads",
-        "2",
-    ]);
-    assert_same_csv("implicit_resume", &whole, &part);
+    resumed_is_identical("implicit_resume", &implicit_cells(8), "4", "2");
 }

@@ -512,16 +512,7 @@ impl StokesSolver {
         if self.direct.is_none() && self.ends.is_none() {
             return false;
         }
-        let mesh = &self.mesh;
-        self.rhs
-            .par_chunks_mut(mesh.nodes[0])
-            .with_min_len(rows_per_task(mesh.nodes[0]))
-            .enumerate()
-            .for_each(|(j, row)| {
-                for (i, o) in row.iter_mut().enumerate() {
-                    *o = f[mesh.idx(i, j)] * mesh.mass(i, j);
-                }
-            });
+        self.weigh_by_mass(None, f);
         u.par_iter_mut()
             .with_min_len(PAR_ELEMS)
             .for_each(|x| *x = DVec2::ZERO);
@@ -714,10 +705,8 @@ impl StokesSolver {
         }
     }
 
-    /// The right-hand side F = M (α u* + f) at the unknowns, less the lift
-    /// −ν A g of the Dirichlet values (g = u on Dirichlet nodes, 0
-    /// elsewhere); A g is kept while those values are the same to the bit.
-    fn assemble_rhs(&mut self, u: &[DVec2], f: &[DVec2]) {
+    /// `rhs` = M (α u* + f), or M f without `u_star`.
+    fn weigh_by_mass(&mut self, u_star: Option<&[DVec2]>, f: &[DVec2]) {
         let mesh = &self.mesh;
         let alpha = self.alpha;
         self.rhs
@@ -727,9 +716,18 @@ impl StokesSolver {
             .for_each(|(j, row)| {
                 for (i, o) in row.iter_mut().enumerate() {
                     let k = mesh.idx(i, j);
-                    *o = (u[k] * alpha + f[k]) * mesh.mass(i, j);
+                    let g = u_star.map_or(f[k], |u| u[k] * alpha + f[k]);
+                    *o = g * mesh.mass(i, j);
                 }
             });
+    }
+
+    /// The right-hand side F = M (α u* + f) at the unknowns, less the lift
+    /// −ν A g of the Dirichlet values (g = u on Dirichlet nodes, 0
+    /// elsewhere); A g is kept while those values are the same to the bit.
+    fn assemble_rhs(&mut self, u: &[DVec2], f: &[DVec2]) {
+        self.weigh_by_mass(Some(u), f);
+        let mesh = &self.mesh;
         // A g is kept while the Dirichlet values are the same to the bit
         // (a steady boundary: walls, an undisturbed profile at the ends)
         let bits = |v: DVec2| [v.x.to_bits(), v.y.to_bits()];
