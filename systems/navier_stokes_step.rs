@@ -22,6 +22,12 @@
 //! an error: the flow has blown up (an unstable Δt sends the speed, and
 //! with it the sub-step count, up by orders of magnitude within steps).
 //!
+//! With `coupling: Implicit` the membrane force is taken at the new
+//! positions, linearised: after the solve above, `cellflow::coupling`
+//! solves for the nodes' displacement by GMRES and corrects the velocity
+//! and pressure (docs/method.md B.2); it then also reads the membrane
+//! positions and records `.coupling_iterations` and `.coupling_residual`.
+//!
 //! Reads: FluidGrid.force, boundary; Params.density, viscosity; Clock.dt;
 //! RigidParticle pose, velocities, force.
 //! Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.

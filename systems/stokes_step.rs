@@ -15,6 +15,12 @@
 //! step's (by index on the boundary; by grid node inside while the interior
 //! nodes stay the same, else from zero: see `RigidBody::start_from`).
 //!
+//! With `coupling: Implicit` the membrane force is taken at the new
+//! positions, linearised: after the solve above, `cellflow::coupling`
+//! solves for the nodes' displacement by GMRES and corrects the velocity
+//! and pressure (docs/method.md B.2); it then also reads the membrane
+//! positions and records `.coupling_iterations` and `.coupling_residual`.
+//!
 //! Reads: FluidGrid.force, boundary; Params.viscosity; RigidParticle force,
 //! torque. Writes: FluidGrid.velocity, pressure; RigidParticle pose and velocities.
 
