@@ -81,6 +81,10 @@ pub const SWEEPS: &[(&str, &str)] = &[
         include_str!("../../scenarios/sweeps/tank_treading_checks.ron"),
     ),
     (
+        "tank_treading_implicit",
+        include_str!("../../scenarios/sweeps/tank_treading_implicit.ron"),
+    ),
+    (
         "tank_treading_quick",
         include_str!("../../scenarios/sweeps/tank_treading_quick.ron"),
     ),

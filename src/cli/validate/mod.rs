@@ -43,7 +43,9 @@
 //!   boundary cases I–III (seed Fig. 3.4; validation.md §4), each run
 //!   stopped by `SteadyState`, at twice the seed's Δt (case II, s* = 0.7
 //!   also at the seed's: the check); the run lists are the sweeps
-//!   scenarios/sweeps/tank_treading.ron and tank_treading_checks.ron.
+//!   scenarios/sweeps/tank_treading.ron, tank_treading_checks.ron and
+//!   tank_treading_implicit.ron (the semi-implicit coupling at 10–200 × the
+//!   seed's Δt).
 //!   `--quick`: case II at s* = 0.6–0.9 on a grid twice as coarse in a 20 µm
 //!   window (tank_treading_quick.ron).
 //! - `capillary`: red blood cells behind an interface advancing in a

@@ -21,6 +21,11 @@
 //! seed-Δt run as a cross. Under the table: the Δt check and, for each s*
 //! that case II and another case have both finished, how closely the other
 //! case follows case II ([`case_agreement`]).
+//! `tank_treading_implicit.ron` runs case II at s* = 0.7 with the
+//! semi-implicit coupling at 10, 50 and 200 × the seed's Δt (folders
+//! `implicit_dt=1e-4` …), each held, settled, to the explicit run at 2e-5 ms
+//! (ψ within 0.1°, v_tt within 0.5 %; the line under the table) and drawn
+//! as triangles.
 //! `--quick` is `tank_treading_quick.ron`, the coarse tier of
 //! `tests/tank_treading.rs` (h = 0.25 µm, a 20 µm window, Δt = 4e-5 ms,
 //! 4 strain units, case II) over s* = 0.6, 0.7, 0.8, 0.9.
@@ -63,8 +68,9 @@ fn reference(s: f64) -> (f64, f64) {
 /// step 148, and so it does with the area stiffness ks or the bending kb
 /// cut tenfold (steps 133 and 66), while with the spring kl cut tenfold it
 /// runs 3000 steps unharmed. A semi-implicit area penalty would not
-/// lengthen the step; implicit springs would need the fluid and membrane
-/// solved together.
+/// lengthen the step; the semi-implicit coupling (`coupling: Implicit`,
+/// tank_treading_implicit.ron) takes the springs, bending and area at the
+/// new positions, with the fluid, and runs at 10–200 × the seed's Δt.
 const FULL_DT: f64 = 2e-5;
 
 /// The seed's Δt [ms] (the scenario file's).
@@ -76,6 +82,8 @@ struct Run {
     case: &'static str,
     s: f64,
     dt: f64,
+    /// The fluid system couples implicitly (tank_treading_implicit.ron).
+    implicit: bool,
     folder: String,
     sets: Vec<String>,
 }
@@ -87,7 +95,7 @@ fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
     let names: &[&str] = if quick {
         &["tank_treading_quick"]
     } else {
-        &["tank_treading", "tank_treading_checks"]
+        &["tank_treading", "tank_treading_checks", "tank_treading_implicit"]
     };
     super::planned(names, registry)?
         .into_iter()
@@ -100,6 +108,7 @@ fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
                 },
                 s: p.number("bodies[0].swelling_ratio", 0.7)?,
                 dt: p.number("time.dt", SEED_DT)?,
+                implicit: p.sets.iter().any(|s| s.contains("coupling: Implicit")),
                 folder: p.folder,
                 sets: p.sets,
             })
@@ -111,6 +120,7 @@ struct Row {
     case: &'static str,
     s: f64,
     dt: f64,
+    implicit: bool,
     ca: f64,
     /// ψ, v_tt over the last strain unit.
     settled: Settled,
@@ -128,6 +138,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         case,
         s,
         dt,
+        implicit,
         folder,
         sets,
     } in runs(opts.quick, registry)?
@@ -136,7 +147,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         let Some(sim) = run_folder(opts, &dir, "tank_treading", &sets, registry)? else {
             continue;
         };
-        let row = analyse(case, s, dt, &dir, &sim)?;
+        let row = analyse(case, s, dt, implicit, &dir, &sim)?;
         let (rp, rv) = reference(s);
         let rp = if rp.is_nan() {
             "none".to_string()
@@ -158,7 +169,7 @@ pub fn tank_treading(opts: &Options, registry: &Registry) -> Result<(), String> 
         rows.push(row);
         opts.tabulate(|| write_table(&opts.out, &rows))?;
     }
-    for line in dt_check(&rows)?.into_iter().chain(case_agreement(&rows)?) {
+    for line in checks(&rows)? {
         opts.say(format_args!("tank_treading: {line}"));
     }
     super::save_plot(&opts.out.join("tank_treading.png"), |path| {
@@ -170,6 +181,7 @@ fn analyse(
     case: &'static str,
     s: f64,
     dt: f64,
+    implicit: bool,
     dir: &Path,
     sim: &Simulation,
 ) -> Result<Row, String> {
@@ -182,6 +194,7 @@ fn analyse(
         case,
         s,
         dt,
+        implicit,
         ca: capillary_number(sim),
         settled: Settled::of(dir, sim, 1.0)?,
         area_error: area.iter().map(|r| r[0].abs()).fold(0.0, f64::max),
@@ -211,6 +224,7 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
                 ("case", "case"),
                 ("s*", "s"),
                 ("Δt [ms]", "dt_ms"),
+                ("coupling", "coupling"),
                 ("Ca", "ca"),
             ][..],
             &SETTLED_COLUMNS,
@@ -235,6 +249,7 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
             cell(r.case, r.case),
             cell(r.s, r.s),
             cell(format!("{:e}", r.dt), r.dt),
+            cell(coupling(r), coupling(r)),
             cell(format!("{:.2}", r.ca), r.ca),
         ];
         cells.extend(st.cells(rp));
@@ -251,7 +266,7 @@ fn write_table(dir: &Path, rows: &[Row]) -> Result<(), String> {
         ]);
         t.row(&cells);
     }
-    for line in dt_check(rows)?.into_iter().chain(case_agreement(rows)?) {
+    for line in checks(rows)? {
         t.md.push_str(&format!("\n{line}\n"));
     }
     t.write(dir, "tank_treading")
@@ -276,12 +291,58 @@ fn verdict(r: &Row) -> super::Verdict {
     }
 }
 
+fn coupling(r: &Row) -> &'static str {
+    if r.implicit { "implicit" } else { "explicit" }
+}
+
+/// The lines under the table: the Δt check, the implicit runs against the
+/// explicit one, the boundary cases' agreement.
+fn checks(rows: &[Row]) -> Result<Vec<String>, String> {
+    let mut lines: Vec<String> = dt_check(rows)?.into_iter().collect();
+    lines.extend(implicit_check(rows));
+    lines.extend(case_agreement(rows)?);
+    Ok(lines)
+}
+
+/// The implicit coupling's runs (case II, s* = 0.7) against the explicit
+/// run at the full runs' Δt, settled: ψ within 0.1° and v_tt within
+/// 0.5 % (the issue "Time steps past the explicit limit").
+fn implicit_check(rows: &[Row]) -> Vec<String> {
+    let Some(base) = rows
+        .iter()
+        .find(|r| !r.implicit && r.case == "II" && (r.s - 0.7).abs() < 1e-9 && r.dt == FULL_DT)
+    else {
+        return Vec::new();
+    };
+    rows.iter()
+        .filter(|r| r.implicit)
+        .map(|r| {
+            let (dpsi, dv) = (
+                r.settled.psi - base.settled.psi,
+                r.settled.vtt / base.settled.vtt - 1.0,
+            );
+            let pass = dpsi.abs() <= 0.1 && dv.abs() <= 0.005 && r.settled.steady;
+            format!(
+                "Implicit coupling, case {}, s* = {}, Δt = {:e} ms ({} × the seed's), against the explicit run at {:e} ms: \
+                 settled ψ differs by {dpsi:+.3}°, v_tt by {:+.2} % (tolerances ±0.1°, ±0.5 %): {}.",
+                r.case,
+                r.s,
+                r.dt,
+                (r.dt / SEED_DT).round(),
+                base.dt,
+                100.0 * dv,
+                if pass { "pass" } else { "**FAIL**" }
+            )
+        })
+        .collect()
+}
+
 /// The Δt check: case II at s* = 0.7 at the full runs' Δt against the
 /// seed's, over their shared times and settled (once both have ended).
 fn dt_check(rows: &[Row]) -> Result<Option<String>, String> {
     let find = |dt: f64| {
         rows.iter()
-            .find(|r| r.case == "II" && (r.s - 0.7).abs() < 1e-9 && r.dt == dt)
+            .find(|r| !r.implicit && r.case == "II" && (r.s - 0.7).abs() < 1e-9 && r.dt == dt)
     };
     let (Some(a), Some(b)) = (find(FULL_DT), find(SEED_DT)) else {
         return Ok(None);
@@ -359,7 +420,7 @@ fn case_agreement(rows: &[Row]) -> Result<Vec<String>, String> {
     for r in rows.iter().filter(|r| r.case != "II") {
         let Some(base) = rows
             .iter()
-            .find(|b| b.case == "II" && b.s == r.s && b.dt == r.dt)
+            .find(|b| b.case == "II" && b.s == r.s && b.dt == r.dt && b.implicit == r.implicit)
         else {
             continue;
         };
@@ -434,7 +495,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         for (case, c, size) in cases {
             let mine: Vec<&Row> = rows
                 .iter()
-                .filter(|r| r.case == case && r.dt == rows[0].dt)
+                .filter(|r| r.case == case && r.dt == rows[0].dt && !r.implicit)
                 .collect();
             if mine.is_empty() {
                 continue;
@@ -462,8 +523,23 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                 ))
                 .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
         }
+        // the implicit coupling's runs: triangles
+        let implicit: Vec<&Row> = rows.iter().filter(|r| r.implicit).collect();
+        if !implicit.is_empty() {
+            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
+            chart
+                .draw_series(implicit.iter().map(|r| {
+                    TriangleMarker::new((r.s, value(r)), 7, CYAN.stroke_width(2))
+                }))
+                .map_err(e)?
+                .label("implicit coupling, Δt 10–200 × the seed's")
+                .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, CYAN.stroke_width(2)));
+        }
         // the runs at another Δt (the seed's): crosses
-        let other: Vec<&Row> = rows.iter().filter(|r| r.dt != rows[0].dt).collect();
+        let other: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.dt != rows[0].dt && !r.implicit)
+            .collect();
         if !other.is_empty() {
             let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
             chart
@@ -481,7 +557,13 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     let series: Vec<(String, Vec<(f64, f64)>)> = rows
         .iter()
         .map(|r| {
-            let label = format!("case {}, s* = {}, Δt = {:e} ms", r.case, r.s, r.dt);
+            let label = format!(
+                "case {}, s* = {}, Δt = {:e} ms{}",
+                r.case,
+                r.s,
+                r.dt,
+                if r.implicit { ", implicit" } else { "" }
+            );
             (label, r.settled.history.clone())
         })
         .collect();
@@ -506,6 +588,7 @@ mod tests {
             case,
             s: 0.7,
             dt: FULL_DT,
+            implicit: false,
             ca: 0.25,
             settled: Settled {
                 strain: 1.0,
@@ -621,5 +704,31 @@ mod tests {
         assert_eq!((f.shared, f.to), (5, 2.0));
         assert!((f.psi - 0.003_f64.to_degrees()).abs() < 1e-12, "{}", f.psi);
         assert!((f.vtt - 2e-4).abs() < 1e-12, "{}", f.vtt);
+    }
+
+    /// The implicit runs are judged against the explicit run at the full
+    /// runs' Δt: within 0.1° and 0.5 % passes, beyond either fails.
+    #[test]
+    fn implicit_check_holds_the_implicit_runs_to_the_explicit_one() {
+        let dir = std::env::temp_dir();
+        let base = row("II", &dir, 18.88, 0.495, 3);
+        let implicit = |dt: f64, psi: f64, vtt: f64| Row {
+            dt,
+            implicit: true,
+            ..row("II", &dir, psi, vtt, 3)
+        };
+        let rows = [
+            base,
+            implicit(2e-3, 18.864, 0.4940),
+            implicit(5e-4, 18.75, 0.495),
+            implicit(1e-4, 18.88, 0.4970),
+        ];
+        let lines = implicit_check(&rows);
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert!(lines[0].contains("200 × the seed's") && lines[0].ends_with("pass."), "{}", lines[0]);
+        assert!(lines[1].contains("-0.130°") && lines[1].contains("FAIL"), "{}", lines[1]);
+        assert!(lines[2].contains("+0.40 %") && lines[2].ends_with("pass."), "{}", lines[2]);
+        // without the explicit run there is nothing to judge by
+        assert!(implicit_check(&rows[1..]).is_empty());
     }
 }
