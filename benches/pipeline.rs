@@ -75,7 +75,11 @@ fn capillary_12_implicit(c: &mut Criterion) {
         let mut sim = Simulation::new(loaded).unwrap();
         sim.proceed(20).unwrap();
         g.bench_function(format!("{factor}x"), |b| b.iter(|| sim.step().unwrap()));
-        let its = sim.res.counters.get("NavierStokesStep.coupling_iterations").unwrap();
+        let its = sim
+            .res
+            .counters
+            .get("NavierStokesStep.coupling_iterations")
+            .unwrap();
         eprintln!(
             "step/capillary_12_implicit/{factor}x: {:.2} GMRES products a step over {} steps (at most {})",
             its.sum / its.samples as f64,

@@ -432,7 +432,12 @@ impl Pipeline {
     pub fn lifted_limits(&self) -> Vec<(&'static str, &'static str)> {
         self.entries
             .iter()
-            .flat_map(|e| e.system.lifted_limits().iter().map(|l| (*l, e.system.name())))
+            .flat_map(|e| {
+                e.system
+                    .lifted_limits()
+                    .iter()
+                    .map(|l| (*l, e.system.name()))
+            })
             .collect()
     }
 

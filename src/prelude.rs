@@ -11,8 +11,8 @@ pub use crate::components::{
     RigidParticle,
 };
 pub use crate::coupling::{
-    COUPLING_PARAMS, Coupling, ImplicitCoupling, ImplicitSettings, coupled_reads, implicit_settings,
-    lifted_limits,
+    COUPLING_PARAMS, Coupling, ImplicitCoupling, ImplicitSettings, coupled_reads,
+    implicit_settings, lifted_limits,
 };
 pub use crate::error::{ScenarioError, SimError};
 pub use crate::fluid::advection::Advection;

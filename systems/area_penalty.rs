@@ -51,7 +51,13 @@ impl System for AreaPenalty {
 
 impl MembraneJacobian for AreaPenalty {
     fn add_jvp(&self, m: &Membrane, v: &[DVec2], out: &mut [DVec2]) {
-        area_penalty_jvp_definite(&m.positions, m.target_area, m.material.area_stiffness, v, out);
+        area_penalty_jvp_definite(
+            &m.positions,
+            m.target_area,
+            m.material.area_stiffness,
+            v,
+            out,
+        );
     }
 }
 

@@ -50,7 +50,13 @@ impl System for SpringForce {
 
 impl MembraneJacobian for SpringForce {
     fn add_jvp(&self, m: &Membrane, v: &[DVec2], out: &mut [DVec2]) {
-        spring_force_jvp_definite(&m.positions, m.rest_length, m.material.stretch_stiffness, v, out);
+        spring_force_jvp_definite(
+            &m.positions,
+            m.rest_length,
+            m.material.stretch_stiffness,
+            v,
+            out,
+        );
     }
 }
 

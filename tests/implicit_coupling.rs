@@ -65,7 +65,10 @@ impl System for Push {
 #[test]
 fn the_implicit_step_is_the_explicit_step_with_the_force_at_the_new_positions() {
     for (fluid, step) in [
-        ("NavierStokes(density: 1.0, viscosity: 0.012)", "NavierStokesStep"),
+        (
+            "NavierStokes(density: 1.0, viscosity: 0.012)",
+            "NavierStokesStep",
+        ),
         ("Stokes(viscosity: 0.012)", "StokesStep"),
     ] {
         let text = |coupling: &str| {
@@ -82,9 +85,21 @@ fn the_implicit_step_is_the_explicit_step_with_the_force_at_the_new_positions() 
         let dx: Vec<DVec2> = x1.iter().zip(&m0.positions).map(|(a, b)| *a - *b).collect();
         let mut kdx = vec![DVec2::ZERO; dx.len()];
         let mat = &m0.material;
-        spring_force_jvp_definite(&m0.positions, m0.rest_length, mat.stretch_stiffness, &dx, &mut kdx);
+        spring_force_jvp_definite(
+            &m0.positions,
+            m0.rest_length,
+            mat.stretch_stiffness,
+            &dx,
+            &mut kdx,
+        );
         bending_force_jvp(&m0.positions, mat.bending_stiffness, &dx, &mut kdx);
-        area_penalty_jvp_definite(&m0.positions, m0.target_area, mat.area_stiffness, &dx, &mut kdx);
+        area_penalty_jvp_definite(
+            &m0.positions,
+            m0.target_area,
+            mat.area_stiffness,
+            &dx,
+            &mut kdx,
+        );
 
         let mut explicit = load(&text("Explicit"));
         explicit
@@ -97,7 +112,9 @@ fn the_implicit_step_is_the_explicit_step_with_the_force_at_the_new_positions() 
             .iter()
             .zip(&x1e)
             .fold(0.0_f64, |a, (p, q)| a.max((*p - *q).length()));
-        println!("{step}: largest displacement {scale:.3e} m, implicit − explicit with K ΔX {miss:.3e} m");
+        println!(
+            "{step}: largest displacement {scale:.3e} m, implicit − explicit with K ΔX {miss:.3e} m"
+        );
         assert!(scale > 0.0);
         assert!(
             miss <= 1e-7 * scale,
@@ -123,11 +140,17 @@ fn the_implicit_ring_relaxes_at_thirty_times_the_explicit_limit() {
     let dt = 2.4e-3;
     let mut unstable = load(&ring("NavierStokesStep(solver: Direct)", dt));
     let blew_up = (0..40).any(|_| unstable.step().is_err());
-    assert!(blew_up, "the explicit coupling ran 40 steps at Δt = {dt} ms");
+    assert!(
+        blew_up,
+        "the explicit coupling ran 40 steps at Δt = {dt} ms"
+    );
 
     let mut explicit = load(&ring("NavierStokesStep(solver: Direct)", 8e-5));
     explicit.proceed(1200).unwrap();
-    let mut sim = load(&ring("NavierStokesStep(solver: Direct, coupling: Implicit)", dt));
+    let mut sim = load(&ring(
+        "NavierStokesStep(solver: Direct, coupling: Implicit)",
+        dt,
+    ));
     let target = membrane(&sim).target_area;
     let mut worst_area = 0.0_f64;
     for k in 0..40 {
@@ -137,7 +160,11 @@ fn the_implicit_ring_relaxes_at_thirty_times_the_explicit_limit() {
         worst_area = worst_area.max((polygon_area(&x) / target - 1.0).abs());
     }
     assert!((sim.res.clock.time - explicit.res.clock.time).abs() < 1e-15);
-    let its = sim.res.counters.get("NavierStokesStep.coupling_iterations").unwrap();
+    let its = sim
+        .res
+        .counters
+        .get("NavierStokesStep.coupling_iterations")
+        .unwrap();
     let (mi, me) = (membrane(&sim), membrane(&explicit));
     let aspect = [aspect_ratio(&mi.positions), aspect_ratio(&me.positions)];
     let area = [&mi, &me].map(|m| polygon_area(&m.positions) / target - 1.0);
@@ -152,7 +179,10 @@ fn the_implicit_ring_relaxes_at_thirty_times_the_explicit_limit() {
         its.sum / its.samples as f64,
         its.max
     );
-    assert!((aspect[0] - aspect[1]).abs() < 0.005, "aspect ratios {aspect:?}");
+    assert!(
+        (aspect[0] - aspect[1]).abs() < 0.005,
+        "aspect ratios {aspect:?}"
+    );
     assert!((area[0] - area[1]).abs() < 1e-4, "area errors {area:?}");
     assert!(worst_area < 0.02, "area error {worst_area}");
 }
@@ -171,8 +201,10 @@ fn the_implicit_coupling_converges_at_first_order_in_the_step() {
     let aspect: Vec<[f64; 2]> = [2.4e-3, 1.2e-3, 6e-4]
         .iter()
         .map(|dt| {
-            let text = ring("StokesStep(solver: Direct, coupling: Implicit)", *dt)
-                .replace("NavierStokes(density: 1.0, viscosity: 0.012)", "Stokes(viscosity: 0.012)");
+            let text = ring("StokesStep(solver: Direct, coupling: Implicit)", *dt).replace(
+                "NavierStokes(density: 1.0, viscosity: 0.012)",
+                "Stokes(viscosity: 0.012)",
+            );
             let mut sim = load(&text);
             times.map(|t| {
                 let steps = (t / dt).round() as u64 - sim.res.clock.step;

@@ -204,7 +204,12 @@ fn reach(m: &Membrane, h: f64) -> usize {
 /// The responses to a unit x and a unit y force at node (middle column,
 /// `row`), on the box of `half` nodes each way about it (zero beyond a
 /// wall; wrapped where the grid is periodic).
-fn green_box(row: usize, half: usize, lattice: &Lattice, solve: &mut FluidSolve) -> [Vec<DVec2>; 2] {
+fn green_box(
+    row: usize,
+    half: usize,
+    lattice: &Lattice,
+    solve: &mut FluidSolve,
+) -> [Vec<DVec2>; 2] {
     let [nx, ny] = lattice.nodes();
     let (i0, len) = (nx / 2, nx * ny);
     let source = lattice.origin + DVec2::new(i0 as f64, row as f64) * lattice.h;

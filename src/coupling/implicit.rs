@@ -108,8 +108,10 @@ impl ImplicitCoupling {
             implicit.restart,
             implicit.max_iterations,
         );
-        res.counters
-            .record(&format!("{system}.coupling_iterations"), o.iterations as f64);
+        res.counters.record(
+            &format!("{system}.coupling_iterations"),
+            o.iterations as f64,
+        );
         res.counters
             .record(&format!("{system}.coupling_residual"), o.residual);
         if !o.converged {
@@ -130,8 +132,14 @@ impl ImplicitCoupling {
         if bodies.is_empty() {
             mobility.solve(solve);
             let grid = &mut res.fluid;
-            grid.velocity.iter_mut().zip(&mobility.u).for_each(|(a, b)| *a += *b);
-            grid.pressure.iter_mut().zip(&mobility.p).for_each(|(a, b)| *a += *b);
+            grid.velocity
+                .iter_mut()
+                .zip(&mobility.u)
+                .for_each(|(a, b)| *a += *b);
+            grid.pressure
+                .iter_mut()
+                .zip(&mobility.p)
+                .for_each(|(a, b)| *a += *b);
             Ok(())
         } else {
             solve
@@ -150,7 +158,10 @@ impl ImplicitCoupling {
 
     /// Restores [`ImplicitCoupling::save_state`] (absent: a fresh start).
     pub fn load_state(&mut self, s: &State) {
-        self.last = s.get("last_displacement").map(<[f64]>::to_vec).unwrap_or_default();
+        self.last = s
+            .get("last_displacement")
+            .map(<[f64]>::to_vec)
+            .unwrap_or_default();
         self.blocks.load_state(&s.sub("blocks"));
     }
 }
@@ -196,7 +207,12 @@ impl Mobility {
         self.grid_force.iter_mut().for_each(|f| *f = DVec2::ZERO);
         let mut at = 0;
         for m in cells {
-            spread(lattice, &m.positions, &self.force[at..at + m.len()], &mut self.grid_force);
+            spread(
+                lattice,
+                &m.positions,
+                &self.force[at..at + m.len()],
+                &mut self.grid_force,
+            );
             at += m.len();
         }
     }
@@ -222,7 +238,12 @@ impl Mobility {
         self.at_nodes.resize(v.len(), DVec2::ZERO);
         let mut at = 0;
         for m in cells {
-            interpolate(lattice, &self.u, &m.positions, &mut self.at_nodes[at..at + m.len()]);
+            interpolate(
+                lattice,
+                &self.u,
+                &m.positions,
+                &mut self.at_nodes[at..at + m.len()],
+            );
             at += m.len();
         }
         &self.at_nodes

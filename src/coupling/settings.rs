@@ -116,4 +116,3 @@ pub const COUPLING_PARAMS: [ParamDoc; 4] = [
         doc: "Implicit: rebuild the preconditioner (each cell's dense block) every this many steps (default 1)",
     },
 ];
-

@@ -436,4 +436,3 @@ fn probe_rows(probe: &Pair, big: &Pair) -> Result<Vec<SparseRow>, String> {
     }
     Ok(rows.into_iter().collect())
 }
-

@@ -144,7 +144,11 @@ fn spring_jvp(
         let e = d / l;
         let dd = v[j] - v[i];
         let transverse = 1.0 - rest_length / l;
-        let transverse = if definite { transverse.max(0.0) } else { transverse };
+        let transverse = if definite {
+            transverse.max(0.0)
+        } else {
+            transverse
+        };
         let df = (dd * transverse + e * (rest_length / l * e.dot(dd))) * c;
         out[i] += df;
         out[j] -= df;

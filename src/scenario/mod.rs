@@ -23,7 +23,7 @@ mod resolve;
 pub mod schema;
 
 pub use crate::setup::*;
+pub use crate::setup::{CFL_ESTIMATE, IB_ESTIMATE};
 pub use crate::sim::Loaded;
 pub use bodies::SplitMix;
 pub use load::{load, load_str, simulation};
-pub use crate::setup::{CFL_ESTIMATE, IB_ESTIMATE};

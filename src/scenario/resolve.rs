@@ -16,10 +16,10 @@ use crate::error::ScenarioError;
 use crate::fluid::Flow;
 use crate::registry::Registry;
 use crate::resources::Domain;
-use crate::setup::{CFL_ESTIMATE, IB_ESTIMATE};
 use crate::setup::{
     Body, FluidModel, OutputsSetup, PngSetup, Schedule, Setup, TimeSetup, UnitsReport,
 };
+use crate::setup::{CFL_ESTIMATE, IB_ESTIMATE};
 use crate::sim::Loaded;
 use crate::units::{Dim, Units};
 
@@ -201,7 +201,6 @@ fn resolve_time(f: &ScenarioFile, loc: &Locator, u: &Units) -> Result<TimeSetup,
     };
     Ok(time)
 }
-
 
 /// The stability limits of the step: the free-draining limit (a step past
 /// it is refused), the immersed-boundary estimate and the advection limit

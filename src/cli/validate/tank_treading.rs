@@ -95,7 +95,11 @@ fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
     let names: &[&str] = if quick {
         &["tank_treading_quick"]
     } else {
-        &["tank_treading", "tank_treading_checks", "tank_treading_implicit"]
+        &[
+            "tank_treading",
+            "tank_treading_checks",
+            "tank_treading_implicit",
+        ]
     };
     super::planned(names, registry)?
         .into_iter()
@@ -528,9 +532,11 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         if !implicit.is_empty() {
             let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
             chart
-                .draw_series(implicit.iter().map(|r| {
-                    TriangleMarker::new((r.s, value(r)), 7, CYAN.stroke_width(2))
-                }))
+                .draw_series(
+                    implicit
+                        .iter()
+                        .map(|r| TriangleMarker::new((r.s, value(r)), 7, CYAN.stroke_width(2))),
+                )
                 .map_err(e)?
                 .label("implicit coupling, Δt 10–200 × the seed's")
                 .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, CYAN.stroke_width(2)));
@@ -725,9 +731,21 @@ mod tests {
         ];
         let lines = implicit_check(&rows);
         assert_eq!(lines.len(), 3, "{lines:?}");
-        assert!(lines[0].contains("200 × the seed's") && lines[0].ends_with("pass."), "{}", lines[0]);
-        assert!(lines[1].contains("-0.130°") && lines[1].contains("FAIL"), "{}", lines[1]);
-        assert!(lines[2].contains("+0.40 %") && lines[2].ends_with("pass."), "{}", lines[2]);
+        assert!(
+            lines[0].contains("200 × the seed's") && lines[0].ends_with("pass."),
+            "{}",
+            lines[0]
+        );
+        assert!(
+            lines[1].contains("-0.130°") && lines[1].contains("FAIL"),
+            "{}",
+            lines[1]
+        );
+        assert!(
+            lines[2].contains("+0.40 %") && lines[2].ends_with("pass."),
+            "{}",
+            lines[2]
+        );
         // without the explicit run there is nothing to judge by
         assert!(implicit_check(&rows[1..]).is_empty());
     }
