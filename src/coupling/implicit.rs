@@ -29,6 +29,8 @@ pub struct ImplicitCoupling {
     last: Vec<f64>,
     /// The preconditioner.
     blocks: CellBlocks,
+    /// The products' buffers.
+    mobility: Mobility,
 }
 
 impl ImplicitCoupling {
@@ -37,6 +39,7 @@ impl ImplicitCoupling {
             settings,
             last: Vec::new(),
             blocks: CellBlocks::default(),
+            mobility: Mobility::default(),
         }
     }
 
@@ -82,7 +85,8 @@ impl ImplicitCoupling {
             dt,
             solve,
         );
-        let mut mobility = Mobility::new(res.fluid.velocity.len(), res.fluid.pressure.len());
+        let mobility = &mut self.mobility;
+        mobility.fit(res.fluid.velocity.len(), res.fluid.pressure.len());
         let apply = |v: &[f64], out: &mut [f64]| {
             let dx = pairs(v);
             let u = mobility.apply(&cells, &forces.jacobians, &lattice, solve, &dx);
@@ -167,6 +171,7 @@ impl ImplicitCoupling {
 }
 
 /// The product's buffers: K v spread, and the exact solve's fields.
+#[derive(Clone, Debug, Default)]
 struct Mobility {
     force: Vec<DVec2>,
     grid_force: Vec<DVec2>,
@@ -176,14 +181,12 @@ struct Mobility {
 }
 
 impl Mobility {
-    fn new(grid: usize, pressure: usize) -> Self {
-        Mobility {
-            force: Vec::new(),
-            grid_force: vec![DVec2::ZERO; grid],
-            u: vec![DVec2::ZERO; grid],
-            p: vec![0.0; pressure],
-            at_nodes: Vec::new(),
-        }
+    /// Sizes the grid buffers (kept from step to step: no allocation on
+    /// the step's path once they fit).
+    fn fit(&mut self, grid: usize, pressure: usize) {
+        self.grid_force.resize(grid, DVec2::ZERO);
+        self.u.resize(grid, DVec2::ZERO);
+        self.p.resize(pressure, 0.0);
     }
 
     /// `grid_force` = S K v.
