@@ -20,8 +20,11 @@
 //! node counts change) from a snapshot of the positions that the coupling
 //! saves with its state, so a resumed run rebuilds the same factors and
 //! stays bit for bit an uninterrupted one. The Green's functions depend
-//! only on the row, the box's size and the solver, so they are cached by
-//! row (2 exact solves each, once) and recomputed on demand after a resume. A cell of more than
+//! only on the row and the solver, so they are cached by row (2 exact
+//! solves each); a box is indexed by the offset from its source, so a
+//! wider box gives the same entries to the bit and the cache may grow (by
+//! a quarter more than asked, so rarely) and be rebuilt after a resume
+//! without changing a result. A cell of more than
 //! [`MAX_NODES`] nodes gets no block (the identity): its dense block would
 //! cost more than the iterations it saves.
 
@@ -32,7 +35,7 @@ use rayon::prelude::*;
 
 use crate::components::Membrane;
 use crate::fluid_solve::FluidSolve;
-use crate::ib::{Lattice, spread, stencil};
+use crate::ib::{Lattice, spread, stencil_1d};
 use crate::linalg::{lu_factor, lu_solve};
 use crate::pipeline::MembraneJacobian;
 use crate::state::State;
@@ -53,7 +56,8 @@ pub struct CellBlocks {
 }
 
 /// Green's functions by source row: the half-width of the box and the
-/// responses to a unit x and y force.
+/// responses to a unit x and y force, stored by offset from the source
+/// (offset o at o mod the box's side).
 type Green = BTreeMap<usize, (usize, [Vec<DVec2>; 2])>;
 
 impl CellBlocks {
@@ -118,14 +122,15 @@ impl CellBlocks {
             .map(|m| reach(m, lattice.h))
             .max()
             .unwrap_or(0);
-        // boxes of exactly this half-width, so that the blocks are a
-        // function of the snapshot alone (a wider box kept from earlier
-        // would move the interpolation's origin and change the last bits)
+        // a box at least this wide about each row (its entries do not
+        // depend on its width, so the blocks are a function of the
+        // snapshot alone); a grown box takes a quarter more than needed
         let needed: std::collections::BTreeSet<usize> = rows.iter().flatten().copied().collect();
         for row in needed {
-            if !self.green.get(&row).is_some_and(|(h, _)| *h == half) {
-                let g = green_box(row, half, lattice, solve);
-                self.green.insert(row, (half, g));
+            if !self.green.get(&row).is_some_and(|(h, _)| *h >= half) {
+                let wider = half + half / 4;
+                let g = green_box(row, wider, lattice, solve);
+                self.green.insert(row, (wider, g));
             }
         }
         let green = &self.green;
@@ -134,7 +139,7 @@ impl CellBlocks {
             .zip(&rows)
             .map(|(m, rows)| {
                 (m.len() <= MAX_NODES)
-                    .then(|| block(m, rows, jacobians, half, green, lattice.h, dt))
+                    .then(|| block(m, rows, jacobians, green, lattice.h, dt))
                     .flatten()
             })
             .collect();
@@ -203,7 +208,8 @@ fn reach(m: &Membrane, h: f64) -> usize {
 
 /// The responses to a unit x and a unit y force at node (middle column,
 /// `row`), on the box of `half` nodes each way about it (zero beyond a
-/// wall; wrapped where the grid is periodic).
+/// wall; wrapped where the grid is periodic), offset o stored at
+/// o mod (2 half + 1) in each direction.
 fn green_box(
     row: usize,
     half: usize,
@@ -235,7 +241,8 @@ fn green_box(
                     at(i0, a, nx, lattice.periodic[0]),
                     at(row, b, ny, lattice.periodic[1]),
                 ) {
-                    out[b * side + a] = u[lattice.idx(i, j)];
+                    let wrap = |k: usize| (k + side - half) % side;
+                    out[wrap(b) * side + wrap(a)] = u[lattice.idx(i, j)];
                 }
             }
         }
@@ -251,29 +258,33 @@ fn block(
     m: &Membrane,
     rows: &[usize],
     jacobians: &[&dyn MembraneJacobian],
-    half: usize,
     green: &Green,
     h: f64,
     dt: f64,
 ) -> Option<(Vec<f64>, Vec<usize>)> {
     let n = m.len();
     let dim = 2 * n;
-    // M̃: the box's response at the separations, row-major
-    let side = 2 * half;
-    let lattice = Lattice {
-        origin: DVec2::splat(-(half as f64) * h),
-        h,
-        cells: [side, side],
-        periodic: [false, false],
-    };
+    // M̃: the box's response at the separations, row-major; the stencil of
+    // a separation d is taken about the source (offset 0 at d = 0), so it
+    // is the same whatever the box's width
     let mut p = vec![0.0; dim * dim];
     for (i, xi) in m.positions.iter().enumerate() {
         for (j, xj) in m.positions.iter().enumerate() {
-            let fields = &green[&rows[j]].1;
+            let (side, fields) = {
+                let (half, f) = &green[&rows[j]];
+                (2 * half + 1, f)
+            };
+            let d = (*xi - *xj) / h;
+            let sx = stencil_1d(d.x, side, true);
+            let sy = stencil_1d(d.y, side, true);
             let (mut gx, mut gy) = (DVec2::ZERO, DVec2::ZERO);
-            for (node, w) in stencil(&lattice, *xi - *xj) {
-                gx += fields[0][node] * w;
-                gy += fields[1][node] * w;
+            for (b, wy) in sy {
+                for (a, wx) in sx {
+                    let (Some(a), Some(b)) = (a, b) else { continue };
+                    let node = b * side + a;
+                    gx += fields[0][node] * (wx * wy);
+                    gy += fields[1][node] * (wx * wy);
+                }
             }
             p[(2 * i) * dim + 2 * j] = gx.x;
             p[(2 * i + 1) * dim + 2 * j] = gx.y;
