@@ -216,19 +216,11 @@ pub fn lu_solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
         x.swap(k, piv[k]);
     }
     for r in 0..m {
-        let s: f64 = lu[r * m..r * m + r]
-            .iter()
-            .zip(&x[..r])
-            .map(|(a, b)| a * b)
-            .sum();
+        let s = dot(&lu[r * m..r * m + r], &x[..r]);
         x[r] -= s;
     }
     for r in (0..m).rev() {
-        let s: f64 = lu[r * m + r + 1..r * m + m]
-            .iter()
-            .zip(&x[r + 1..])
-            .map(|(a, b)| a * b)
-            .sum();
+        let s = dot(&lu[r * m + r + 1..r * m + m], &x[r + 1..]);
         x[r] = (x[r] - s) / lu[r * m + r];
     }
 }
@@ -282,6 +274,39 @@ mod tests {
             cholesky(&mut indefinite, 2),
             Err(NotPositiveDefinite { pivot: 1 })
         );
+    }
+
+    /// A diagonally dominant system with a zero leading entry (so that it
+    /// pivots) of n = 37 (the dot products' lanes and tails): LU with
+    /// partial pivoting is backward stable and κ is below 3 here, so x is
+    /// recovered to 1e-13.
+    #[test]
+    fn lu_solves_a_pivoting_system_through_its_lanes() {
+        let m = 37;
+        let mut a: Vec<f64> = (0..m * m)
+            .map(|k| (((k * 7919) % 97) as f64 / 97.0 - 0.5) / m as f64)
+            .collect();
+        for i in 1..m {
+            a[i * m + i] += 2.0;
+        }
+        a[0] = 0.0;
+        a[1] = 2.0;
+        a[m] = 2.0;
+        let x: Vec<f64> = (0..m).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b: Vec<f64> = (0..m)
+            .map(|i| (0..m).map(|j| a[i * m + j] * x[j]).sum())
+            .collect();
+        let mut lu = a.clone();
+        let piv = lu_factor(&mut lu, m).unwrap();
+        lu_solve(&lu, &piv, &mut b);
+        for i in 0..m {
+            assert!(
+                (b[i] - x[i]).abs() < 1e-13,
+                "{i}: {} against {}",
+                b[i],
+                x[i]
+            );
+        }
     }
 
     #[test]

@@ -296,20 +296,41 @@ fn cholesky(a: &mut [C64], n: usize) -> Result<(), ()> {
     Ok(())
 }
 
-/// x ← (L Lᴴ)⁻¹ x.
+/// x ← (L Lᴴ)⁻¹ x. The forward sums run in [`LANES`] interleaved partial
+/// sums (in a fixed order), so that the multiply-adds pipeline instead of
+/// each waiting on the last; the back substitution goes by rows of L
+/// (x_k −= conj(L_ik) x_i once x_i is known), contiguous and independent.
 fn cholesky_solve(l: &[C64], n: usize, x: &mut [C64]) {
     for i in 0..n {
-        let row = &l[i * n..i * n + i];
-        let s = row.iter().zip(&x[..i]).fold(x[i], |s, (a, y)| s - a * y);
-        x[i] = s / l[i * n + i].re;
+        let s = lanes(i, |k| l[i * n + k] * x[k]);
+        x[i] = (x[i] - s) / l[i * n + i].re;
     }
     for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in i + 1..n {
-            s -= l[k * n + i].conj() * x[k];
+        x[i] /= l[i * n + i].re;
+        let xi = x[i];
+        for (xk, lik) in x[..i].iter_mut().zip(&l[i * n..i * n + i]) {
+            *xk -= lik.conj() * xi;
         }
-        x[i] = s / l[i * n + i].re;
     }
+}
+
+/// Partial sums of [`cholesky_solve`].
+const LANES: usize = 4;
+
+/// Σ_{k < len} term(k), term k added to partial sum k mod [`LANES`].
+#[inline]
+fn lanes(len: usize, term: impl Fn(usize) -> C64) -> C64 {
+    let mut acc = [C64::default(); LANES];
+    let whole = len - len % LANES;
+    for k0 in (0..whole).step_by(LANES) {
+        for (j, a) in acc.iter_mut().enumerate() {
+            *a += term(k0 + j);
+        }
+    }
+    for (j, a) in acc.iter_mut().enumerate().take(len - whole) {
+        *a += term(whole + j);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 #[cfg(test)]

@@ -294,14 +294,8 @@ impl WalledSaddle {
                 1
             }
         };
-        let mut w = [[Vec::new(), Vec::new()], [Vec::new(), Vec::new()]];
-        for (a, &al) in aliases.iter().enumerate() {
-            for c in 0..2 {
-                let mut f = fetch(c, al);
-                self.thomas(al.0, &mut f);
-                w[a][c] = f;
-            }
-        }
+        let mut w = aliases.map(|al| [fetch(0, al), fetch(1, al)]);
+        self.thomas4(aliases.map(|al| al.0), &mut w);
         // r = ĝ − ½ Σ B̂ w
         let mut r: Vec<C64> = self.coarse[k * nc1..(k + 1) * nc1].to_vec();
         for (jc, rj) in r.iter_mut().enumerate() {
@@ -318,8 +312,8 @@ impl WalledSaddle {
         }
         schur.block_solve(k, &mut r);
         // û = w + T⁻¹ Ĝ p̂, Ĝ = s B̂ᴴ
-        for (a, &al) in aliases.iter().enumerate() {
-            for c in 0..2 {
+        let mut gp = aliases.map(|al| {
+            [0, 1].map(|c| {
                 let mut gp = vec![C64::default(); rows];
                 for (jc, pj) in r.iter().enumerate() {
                     for my in 0..5 {
@@ -330,8 +324,13 @@ impl WalledSaddle {
                         }
                     }
                 }
-                self.thomas(al.0, &mut gp);
-                for (x, g) in w[a][c].iter_mut().zip(&gp) {
+                gp
+            })
+        });
+        self.thomas4(aliases.map(|al| al.0), &mut gp);
+        for (wa, ga) in w.iter_mut().zip(&gp) {
+            for (wc, gc) in wa.iter_mut().zip(ga) {
+                for (x, g) in wc.iter_mut().zip(gc) {
                     *x += *g;
                 }
             }
@@ -340,18 +339,35 @@ impl WalledSaddle {
     }
 
     /// x ← T(k)⁻¹ x by its Thomas factors (T: the constant tridiagonal
-    /// (d_k, −ν) over the rows between the walls).
-    fn thomas(&self, kx: usize, x: &mut [C64]) {
-        let f = &self.thomas[kx];
+    /// (d_k, −ν) over the rows between the walls), for both components of
+    /// both aliases at once: four independent recurrences side by side, so
+    /// that each waits on its own previous row only (one alone is bound by
+    /// the latency of its multiply-adds). Each is the same sequence of
+    /// operations as on its own.
+    fn thomas4(&self, kx: [usize; 2], x: &mut [[Vec<C64>; 2]; 2]) {
+        let f = kx.map(|k| &self.thomas[k]);
         let off = -self.nu;
-        x[0] *= f[0].1;
-        for i in 1..x.len() {
-            let prev = x[i - 1];
-            x[i] = (x[i] - prev * off) * f[i].1;
+        let n = x[0][0].len();
+        for (a, xa) in x.iter_mut().enumerate() {
+            for xc in xa.iter_mut() {
+                xc[0] *= f[a][0].1;
+            }
         }
-        for i in (0..x.len() - 1).rev() {
-            let next = x[i + 1];
-            x[i] -= next * f[i + 1].0;
+        for i in 1..n {
+            for (a, xa) in x.iter_mut().enumerate() {
+                for xc in xa.iter_mut() {
+                    let prev = xc[i - 1];
+                    xc[i] = (xc[i] - prev * off) * f[a][i].1;
+                }
+            }
+        }
+        for i in (0..n - 1).rev() {
+            for (a, xa) in x.iter_mut().enumerate() {
+                for xc in xa.iter_mut() {
+                    let next = xc[i + 1];
+                    xc[i] -= next * f[a][i + 1].0;
+                }
+            }
         }
     }
 }
