@@ -11,7 +11,7 @@
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Outcome {
     pub iterations: usize,
-    /// ‖b − A x‖ / ‖b‖ at the end.
+    /// ‖b − A x‖ / ‖b‖ at the end (converged: the rotations' estimate).
     pub residual: f64,
     pub converged: bool,
 }
@@ -21,8 +21,11 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Solves A x = b to ‖b − A x‖ ≤ tol ‖b‖, from the x given, with at most
-/// `max_iterations` products; `apply(v, out)` sets out = A v and
-/// `precondition(r, out)` out = M⁻¹ r (the identity: copy).
+/// `max_iterations` products after the first residual's; `apply(v, out)`
+/// sets out = A v and `precondition(r, out)` out = M⁻¹ r (the identity:
+/// copy). Convergence is judged by the Givens rotations' residual, which
+/// equals ‖b − A x‖ up to rounding, so a converged solve costs
+/// `iterations` + 1 products (the one for b − A x₀).
 pub fn gmres(
     mut apply: impl FnMut(&[f64], &mut [f64]),
     mut precondition: impl FnMut(&[f64], &mut [f64]),
@@ -46,9 +49,13 @@ pub fn gmres(
     let (mut w, mut z) = (vec![0.0; n], vec![0.0; n]);
     let mut iterations = 0;
     loop {
-        // r = b − A x
-        apply(x, &mut w);
-        let r: Vec<f64> = b.iter().zip(&w).map(|(b, a)| b - a).collect();
+        // r = b − A x (b itself from x = 0: no product)
+        let r: Vec<f64> = if x.iter().all(|v| *v == 0.0) {
+            b.to_vec()
+        } else {
+            apply(x, &mut w);
+            b.iter().zip(&w).map(|(b, a)| b - a).collect()
+        };
         let beta = dot(&r, &r).sqrt();
         if beta <= tol * bnorm || iterations >= max_iterations {
             return Outcome {
@@ -110,6 +117,16 @@ pub fn gmres(
         }
         precondition(&update, &mut z);
         x.iter_mut().zip(&z).for_each(|(x, z)| *x += z);
+        // converged by the rotations' residual: no product to recheck it
+        // (a restart recomputes b − A x, so the estimate never carries
+        // over from one cycle to the next)
+        if g[k].abs() <= tol * bnorm {
+            return Outcome {
+                iterations,
+                residual: g[k].abs() / bnorm,
+                converged: true,
+            };
+        }
     }
 }
 
