@@ -38,7 +38,7 @@ impl Default for ImplicitSettings {
             tolerance: 1e-6,
             max_iterations: 200,
             restart: 50,
-            refresh: 1,
+            refresh: 3,
         }
     }
 }
@@ -113,6 +113,6 @@ pub const COUPLING_PARAMS: [ParamDoc; 4] = [
     ParamDoc {
         name: "coupling_refresh",
         dim: Dim::None,
-        doc: "Implicit: rebuild the preconditioner (each cell's dense block) every this many steps (default 1)",
+        doc: "Implicit: rebuild the preconditioner (each cell's dense block) every this many steps (default 3)",
     },
 ];
