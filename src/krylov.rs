@@ -6,14 +6,34 @@
 //! Krylov space of A M⁻¹; Givens rotations keep the least-squares residual,
 //! so ‖b − A x‖ is known at every iteration without forming x. Restarted
 //! every `restart` iterations. Deterministic: every sum in a fixed order.
+//!
+//! The caller is told what each product is of ([`Product`]) and gets the
+//! last cycle's coefficients ([`Outcome::coefficients`]): x at the end is
+//! the cycle's start plus Σ_k y_k z_k over its basis products' vectors
+//! z_k, so whatever is linear in x and falls out of a product (the
+//! coupling's fluid velocity) is had for the solution without one more.
+
+/// What a product `apply(v, out, what)` is of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Product {
+    /// v = x at the start of a cycle (for b − A x); not made when x = 0.
+    Start,
+    /// v = z_k = M⁻¹ q_k, the cycle's k-th basis vector (k from 0).
+    Basis(usize),
+}
 
 /// How a solve ended.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
     pub iterations: usize,
     /// ‖b − A x‖ / ‖b‖ at the end (converged: the rotations' estimate).
     pub residual: f64,
     pub converged: bool,
+    /// The last cycle's x = x_start + Σ_k y_k z_k: its y (empty when it
+    /// ended at its start's residual), and whether x_start was a
+    /// [`Product::Start`] (false: x_start = 0).
+    pub coefficients: Vec<f64>,
+    pub started_from_product: bool,
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -21,13 +41,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Solves A x = b to ‖b − A x‖ ≤ tol ‖b‖, from the x given, with at most
-/// `max_iterations` products after the first residual's; `apply(v, out)`
-/// sets out = A v and `precondition(r, out)` out = M⁻¹ r (the identity:
-/// copy). Convergence is judged by the Givens rotations' residual, which
-/// equals ‖b − A x‖ up to rounding, so a converged solve costs
-/// `iterations` + 1 products (the one for b − A x₀).
+/// `max_iterations` basis products; `apply(v, out, what)` sets out = A v
+/// and `precondition(r, out)` out = M⁻¹ r (the identity: copy).
+/// Convergence is judged by the Givens rotations' residual, which equals
+/// ‖b − A x‖ up to rounding, so a converged solve from x ≠ 0 without a
+/// restart costs `iterations` + 1 products (the one for b − A x₀).
 pub fn gmres(
-    mut apply: impl FnMut(&[f64], &mut [f64]),
+    mut apply: impl FnMut(&[f64], &mut [f64], Product),
     mut precondition: impl FnMut(&[f64], &mut [f64]),
     b: &[f64],
     x: &mut [f64],
@@ -43,6 +63,8 @@ pub fn gmres(
             iterations: 0,
             residual: 0.0,
             converged: true,
+            coefficients: Vec::new(),
+            started_from_product: false,
         };
     }
     let m = restart.max(1);
@@ -50,11 +72,12 @@ pub fn gmres(
     let mut iterations = 0;
     loop {
         // r = b − A x (b itself from x = 0: no product)
-        let r: Vec<f64> = if x.iter().all(|v| *v == 0.0) {
-            b.to_vec()
-        } else {
-            apply(x, &mut w);
+        let from_product = x.iter().any(|v| *v != 0.0);
+        let r: Vec<f64> = if from_product {
+            apply(x, &mut w, Product::Start);
             b.iter().zip(&w).map(|(b, a)| b - a).collect()
+        } else {
+            b.to_vec()
         };
         let beta = dot(&r, &r).sqrt();
         if beta <= tol * bnorm || iterations >= max_iterations {
@@ -62,6 +85,8 @@ pub fn gmres(
                 iterations,
                 residual: beta / bnorm,
                 converged: beta <= tol * bnorm,
+                coefficients: Vec::new(),
+                started_from_product: from_product,
             };
         }
         let mut basis: Vec<Vec<f64>> = vec![r.iter().map(|v| v / beta).collect()];
@@ -73,7 +98,7 @@ pub fn gmres(
         while k < m && iterations < max_iterations {
             iterations += 1;
             precondition(&basis[k], &mut z);
-            apply(&z, &mut w);
+            apply(&z, &mut w, Product::Basis(k));
             for (i, q) in basis.iter().enumerate() {
                 h[i][k] = dot(&w, q);
                 w.iter_mut().zip(q).for_each(|(w, q)| *w -= h[i][k] * q);
@@ -125,6 +150,8 @@ pub fn gmres(
                 iterations,
                 residual: g[k].abs() / bnorm,
                 converged: true,
+                coefficients: y,
+                started_from_product: from_product,
             };
         }
     }
@@ -134,19 +161,88 @@ pub fn gmres(
 mod tests {
     use super::*;
 
+    /// The test operator: non-symmetric, diagonally dominant, tridiagonal.
+    fn tridiagonal(v: &[f64], out: &mut [f64]) {
+        let n = v.len();
+        for i in 0..n {
+            let l = if i > 0 { v[i - 1] } else { 0.0 };
+            let r = if i + 1 < n { v[i + 1] } else { 0.0 };
+            out[i] = (3.0 + i as f64 * 0.1) * v[i] - 1.3 * l - 0.4 * r;
+        }
+    }
+
+    /// The outcome's coefficients rebuild A x from the last cycle's
+    /// products: A x = A x_start + Σ y_k A z_k, to rounding (1e-13 of
+    /// ‖A x‖; the sums are of a few tens of terms of size ‖A x‖), with
+    /// restarts (cycles of 4) from a nonzero x and from x = 0 (no start
+    /// product). Dropping the start's term or shifting the basis index
+    /// leaves an error of order ‖A x‖.
+    #[test]
+    fn coefficients_rebuild_the_products_of_the_solution() {
+        let n = 40;
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).cos()).collect();
+        let jacobi = |r: &[f64], out: &mut [f64]| {
+            for i in 0..n {
+                out[i] = r[i] / (3.0 + i as f64 * 0.1);
+            }
+        };
+        for (x0, restart) in [(0.3, 4), (0.0, 4), (0.0, 100)] {
+            let mut x = vec![x0; n];
+            let (mut start, mut products) = (vec![0.0; n], Vec::<Vec<f64>>::new());
+            let o = gmres(
+                |v, out, what| {
+                    tridiagonal(v, out);
+                    match what {
+                        Product::Start => {
+                            start.copy_from_slice(out);
+                            products.clear();
+                        }
+                        Product::Basis(k) => {
+                            products.resize(k + 1, vec![0.0; n]);
+                            products[k] = out.to_vec();
+                        }
+                    }
+                },
+                jacobi,
+                &b,
+                &mut x,
+                1e-10,
+                restart,
+                500,
+            );
+            assert!(o.converged, "{o:?}");
+            let mut rebuilt = if o.started_from_product {
+                start.clone()
+            } else {
+                vec![0.0; n]
+            };
+            for (y, p) in o.coefficients.iter().zip(&products) {
+                rebuilt.iter_mut().zip(p).for_each(|(r, p)| *r += y * p);
+            }
+            let mut ax = vec![0.0; n];
+            tridiagonal(&x, &mut ax);
+            let err = ax
+                .iter()
+                .zip(&rebuilt)
+                .map(|(a, r)| (a - r).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let size = dot(&ax, &ax).sqrt();
+            assert!(
+                err <= 1e-13 * size,
+                "x0 {x0}, restart {restart}: {err:e} of {size:e}"
+            );
+        }
+    }
+
     /// A non-symmetric, diagonally dominant tridiagonal system: GMRES
     /// reaches 1e-12 and its x satisfies A x = b to that; with restarts
     /// too, and a Jacobi preconditioner takes fewer iterations.
     #[test]
     fn gmres_solves_a_nonsymmetric_system() {
         let n = 60;
-        let apply = |v: &[f64], out: &mut [f64]| {
-            for i in 0..n {
-                let l = if i > 0 { v[i - 1] } else { 0.0 };
-                let r = if i + 1 < n { v[i + 1] } else { 0.0 };
-                out[i] = (3.0 + i as f64 * 0.1) * v[i] - 1.3 * l - 0.4 * r;
-            }
-        };
+        let apply = |v: &[f64], out: &mut [f64], _: Product| tridiagonal(v, out);
+        let apply_plain = |v: &[f64], out: &mut [f64]| tridiagonal(v, out);
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
         let identity = |r: &[f64], out: &mut [f64]| out.copy_from_slice(r);
         let jacobi = |r: &[f64], out: &mut [f64]| {
@@ -163,7 +259,7 @@ mod tests {
                 gmres(apply, identity, &b, &mut x, 1e-12, restart, 500)
             };
             let mut ax = vec![0.0; n];
-            apply(&x, &mut ax);
+            apply_plain(&x, &mut ax);
             let res = ax
                 .iter()
                 .zip(&b)

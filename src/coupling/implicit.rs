@@ -14,7 +14,7 @@ use crate::fluid::SolverSettings;
 use crate::fluid::dlm::RigidBody;
 use crate::fluid_solve::FluidSolve;
 use crate::ib::{Lattice, interpolate, spread};
-use crate::krylov::gmres;
+use crate::krylov::{Outcome, Product, gmres};
 use crate::pipeline::{Linearised, MembraneJacobian};
 use crate::query::cells_mut;
 use crate::resources::Resources;
@@ -87,10 +87,14 @@ impl ImplicitCoupling {
         );
         let mobility = &mut self.mobility;
         mobility.fit(res.fluid.velocity.len(), res.fluid.pressure.len());
-        let apply = |v: &[f64], out: &mut [f64]| {
+        let apply = |v: &[f64], out: &mut [f64], what: Product| {
             let dx = pairs(v);
-            let u = mobility.apply(&cells, &forces.jacobians, &lattice, solve, &dx);
-            for (k, (d, w)) in dx.iter().zip(u).enumerate() {
+            mobility.apply(&cells, &forces.jacobians, &lattice, solve, &dx);
+            mobility.keep(match what {
+                Product::Start => 0,
+                Product::Basis(k) => k + 1,
+            });
+            for (k, (d, w)) in dx.iter().zip(&mobility.at_nodes).enumerate() {
                 out[2 * k] = d.x - dt * w.x;
                 out[2 * k + 1] = d.y - dt * w.y;
             }
@@ -130,22 +134,17 @@ impl ImplicitCoupling {
                 ),
             });
         }
-        // the fluid takes the force Fⁿ + K ΔX
-        mobility.spread_jvp(&cells, &forces.jacobians, &lattice, &pairs(&x));
-        self.last = x;
+        // the fluid takes the force Fⁿ + K ΔX: L⁻¹ S K ΔX is the kept
+        // products' fields combined as ΔX is (no solve more); with bodies,
+        // one DLM solve with that force
         if bodies.is_empty() {
-            mobility.solve(solve);
             let grid = &mut res.fluid;
-            grid.velocity
-                .iter_mut()
-                .zip(&mobility.u)
-                .for_each(|(a, b)| *a += *b);
-            grid.pressure
-                .iter_mut()
-                .zip(&mobility.p)
-                .for_each(|(a, b)| *a += *b);
+            mobility.add_combined(&o, &mut grid.velocity, &mut grid.pressure);
+            self.last = x;
             Ok(())
         } else {
+            mobility.spread_jvp(&cells, &forces.jacobians, &lattice, &pairs(&x));
+            self.last = x;
             solve
                 .solve_with_extra(system, res, bodies, settings, Some(&mobility.grid_force))
                 .map(|_| ())
@@ -170,7 +169,9 @@ impl ImplicitCoupling {
     }
 }
 
-/// The product's buffers: K v spread, and the exact solve's fields.
+/// The product's buffers: K v spread, and the exact solve's fields; and
+/// the fields of GMRES's current cycle (slot 0 its start's, slot k + 1 its
+/// k-th basis product's), allocations kept from step to step.
 #[derive(Clone, Debug, Default)]
 struct Mobility {
     force: Vec<DVec2>,
@@ -178,6 +179,7 @@ struct Mobility {
     u: Vec<DVec2>,
     p: Vec<f64>,
     at_nodes: Vec<DVec2>,
+    kept: Vec<(Vec<DVec2>, Vec<f64>)>,
 }
 
 impl Mobility {
@@ -220,13 +222,42 @@ impl Mobility {
         }
     }
 
+    /// Keeps the last product's fields in `slot`.
+    fn keep(&mut self, slot: usize) {
+        if self.kept.len() <= slot {
+            self.kept.resize_with(slot + 1, Default::default);
+        }
+        let (u, p) = &mut self.kept[slot];
+        u.clear();
+        u.extend_from_slice(&self.u);
+        p.clear();
+        p.extend_from_slice(&self.p);
+    }
+
+    /// Adds L⁻¹ S K ΔX to `u`, `p`: ΔX = x_start + Σ_k y_k z_k over the
+    /// last cycle (`crate::krylov`), so its fields are the start's plus
+    /// Σ_k y_k times the k-th basis product's, summed in that order.
+    fn add_combined(&self, o: &Outcome, u: &mut [DVec2], p: &mut [f64]) {
+        let start = o.started_from_product.then(|| &self.kept[0]);
+        let terms = start.map(|f| (1.0, f)).into_iter().chain(
+            o.coefficients
+                .iter()
+                .zip(&self.kept[1..])
+                .map(|(y, f)| (*y, f)),
+        );
+        for (y, (fu, fp)) in terms {
+            u.iter_mut().zip(fu).for_each(|(a, b)| *a += *b * y);
+            p.iter_mut().zip(fp).for_each(|(a, b)| *a += *b * y);
+        }
+    }
+
     /// `u`, `p` = L⁻¹ `grid_force`: the exact linear solve.
     fn solve(&mut self, solve: &mut FluidSolve) {
         let done = solve.solve_linear(&self.grid_force, &mut self.u, &mut self.p);
         debug_assert!(done, "the implicit coupling's setup factorises the solve");
     }
 
-    /// Sᵀ L⁻¹ S K v at the nodes.
+    /// Sᵀ L⁻¹ S K v at the nodes, into `at_nodes`.
     fn apply(
         &mut self,
         cells: &[&Membrane],
@@ -234,7 +265,7 @@ impl Mobility {
         lattice: &Lattice,
         solve: &mut FluidSolve,
         v: &[DVec2],
-    ) -> &[DVec2] {
+    ) {
         self.spread_jvp(cells, jacobians, lattice, v);
         self.solve(solve);
         self.at_nodes.clear();
@@ -249,7 +280,6 @@ impl Mobility {
             );
             at += m.len();
         }
-        &self.at_nodes
     }
 }
 

@@ -16,12 +16,15 @@
 //!
 //!   (I − Δt Sᵀ L⁻¹ S K) ΔX = Δt Sᵀ u*,
 //!
-//! by GMRES ([`crate::krylov`]) from the explicit displacement Δt Sᵀu*,
+//! by GMRES ([`crate::krylov`]) from the last step's ΔX (the explicit
+//! displacement Δt Sᵀu* at the first step),
 //! every product one spread, one exact fluid solve and one interpolation
 //! (Ceniceros, Fisher & Roma, JCP 2009, do the same with an FFT Stokes
 //! solver). The fluid then takes the force Fⁿ + K ΔX:
-//! u^{n+1} = u* + L⁻¹ S K ΔX (exact, by linearity), so the interpolation
-//! stage that follows moves the nodes by ΔX, to the GMRES tolerance
+//! u^{n+1} = u* + L⁻¹ S K ΔX (exact, by linearity; the products' fields
+//! combined as GMRES combines their vectors into ΔX, so no solve more),
+//! so the interpolation stage that follows moves the nodes by ΔX, to the
+//! GMRES tolerance
 //! relative to the step's displacement. For Stokes this is unconditionally
 //! stable in the linearised forces (Newren et al.); it stays first order in
 //! Δt, as the seed's Lie splitting is.
