@@ -16,8 +16,9 @@
 //! as seen from the window's middle column. Hydrodynamic coupling between
 //! cells is left to GMRES.
 //!
-//! The blocks are rebuilt every `refresh` steps (and when the cells'
-//! node counts change) from a snapshot of the positions that the coupling
+//! The blocks are rebuilt every `refresh` steps, sooner when a cell has
+//! changed shape by [`DEFORMATION`] h or the cells' node counts change,
+//! from a snapshot of the positions that the coupling
 //! saves with its state, so a resumed run rebuilds the same factors and
 //! stays bit for bit an uninterrupted one. The Green's functions depend
 //! only on the row and the solver, so they are cached by row (2 exact
@@ -39,6 +40,15 @@ use crate::ib::{Lattice, spread, stencil_1d};
 use crate::linalg::{lu_factor, lu_solve};
 use crate::pipeline::MembraneJacobian;
 use crate::state::State;
+
+/// The blocks are rebuilt before `refresh` steps have passed once a cell
+/// has changed shape by this many grid spacings (a node about its
+/// centroid): M̃ and K vary on the scale of h and of the node spacing,
+/// and a stale block on a fast-relaxing shape costs many more GMRES
+/// products than its rebuild (relaxing_ring at 100 × the explicit limit:
+/// 20.9 products a step with blocks kept 3 steps regardless, against 8.9
+/// rebuilt every step). A translation alone does not count.
+pub const DEFORMATION: f64 = 0.1;
 
 /// Cells with more nodes than this are not preconditioned (a block of
 /// 2N = 512 unknowns costs about 0.2 GFlop to form and factorise).
@@ -62,8 +72,9 @@ type Green = BTreeMap<usize, (usize, [Vec<DVec2>; 2])>;
 
 impl CellBlocks {
     /// Makes the blocks current for this step: a new snapshot every
-    /// `refresh` steps or when the cells' node counts change, then the
-    /// blocks built from the snapshot if they are not yet.
+    /// `refresh` steps, when a cell has changed shape by [`DEFORMATION`] h
+    /// or when the cells' node counts change, then the blocks built from
+    /// the snapshot if they are not yet. Returns whether they were built.
     #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
@@ -74,12 +85,20 @@ impl CellBlocks {
         lattice: &Lattice,
         dt: f64,
         solve: &mut FluidSolve,
-    ) {
+    ) -> bool {
         let same_shape = |snap: &[Vec<DVec2>]| {
             snap.len() == cells.len() && snap.iter().zip(cells).all(|(s, m)| s.len() == m.len())
         };
         let stale = match &self.snapshot {
-            Some((at, snap)) => step >= at + refresh.max(1) || !same_shape(snap),
+            Some((at, snap)) => {
+                step >= at + refresh.max(1)
+                    || !same_shape(snap)
+                    || deformed(
+                        snap,
+                        cells.iter().map(|m| m.positions.as_slice()),
+                        DEFORMATION * lattice.h,
+                    )
+            }
             None => true,
         };
         if stale {
@@ -87,9 +106,11 @@ impl CellBlocks {
             self.snapshot = Some((step, positions));
             self.blocks.clear();
         }
-        if self.blocks.len() != cells.len() {
+        let build = self.blocks.len() != cells.len();
+        if build {
             self.build(cells, jacobians, lattice, dt, solve);
         }
+        build
     }
 
     /// Builds every cell's block from the snapshot's positions.
@@ -184,6 +205,47 @@ impl CellBlocks {
         if let Ok(snap) = snap {
             self.snapshot = Some((step[0] as u64, snap));
         }
+    }
+}
+
+/// Whether some cell has changed shape by more than `by` since `snap`:
+/// a node's position about its cell's centroid moved that far.
+fn deformed<'a>(snap: &[Vec<DVec2>], now: impl IntoIterator<Item = &'a [DVec2]>, by: f64) -> bool {
+    let centroid = |p: &[DVec2]| p.iter().copied().sum::<DVec2>() / p.len().max(1) as f64;
+    snap.iter().zip(now).any(|(s, m)| {
+        let (cs, cm) = (centroid(s), centroid(m));
+        s.iter()
+            .zip(m)
+            .any(|(a, b)| ((*b - cm) - (*a - cs)).length() > by)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A translation is no change of shape; one node of a square pulled by
+    /// d moves 3d/4 about the centroid (which moves d/4), so the threshold
+    /// `by` is crossed between d = 1.32 and 1.34 `by`.
+    #[test]
+    fn a_change_of_shape_counts_and_a_translation_does_not() {
+        let square = vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(0.0, 1.0),
+        ];
+        let snap = vec![square.clone()];
+        let moved: Vec<DVec2> = square.iter().map(|p| *p + DVec2::new(5.0, -3.0)).collect();
+        assert!(!deformed(&snap, [moved.as_slice()], 0.01));
+        let pulled = |d: f64| {
+            let mut p = square.clone();
+            p[2].x += d;
+            p
+        };
+        // node 2 moves d, the centroid d/4: node 2 is 3d/4 off about it
+        assert!(deformed(&snap, [pulled(0.0134).as_slice()], 0.01));
+        assert!(!deformed(&snap, [pulled(0.0132).as_slice()], 0.01));
     }
 }
 

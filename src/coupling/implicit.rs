@@ -76,7 +76,7 @@ impl ImplicitCoupling {
             interpolate(&lattice, &res.fluid.velocity, &m.positions, out);
         }
         b.iter_mut().for_each(|v| *v *= dt);
-        self.blocks.update(
+        let rebuilt = self.blocks.update(
             res.clock.step,
             self.settings.refresh,
             &cells,
@@ -122,6 +122,10 @@ impl ImplicitCoupling {
         );
         res.counters
             .record(&format!("{system}.coupling_residual"), o.residual);
+        res.counters.record(
+            &format!("{system}.coupling_rebuilt"),
+            f64::from(u8::from(rebuilt)),
+        );
         if !o.converged {
             return Err(SimError::Step {
                 system: system.to_string(),

@@ -28,7 +28,8 @@ pub struct ImplicitSettings {
     /// GMRES restarts after this many.
     pub restart: usize,
     /// The preconditioner's blocks are rebuilt every this many steps (1:
-    /// every step; more saves their cost where the shapes change slowly).
+    /// every step; more saves their cost where the shapes change slowly),
+    /// sooner once a cell has changed shape by 0.1 h.
     pub refresh: u64,
 }
 
@@ -113,6 +114,6 @@ pub const COUPLING_PARAMS: [ParamDoc; 4] = [
     ParamDoc {
         name: "coupling_refresh",
         dim: Dim::None,
-        doc: "Implicit: rebuild the preconditioner (each cell's dense block) every this many steps (default 3)",
+        doc: "Implicit: rebuild the preconditioner (each cell's dense block) every this many steps, sooner once a cell has changed shape by h/10 (default 3)",
     },
 ];
