@@ -223,3 +223,28 @@ fn the_implicit_coupling_converges_at_first_order_in_the_step() {
         assert!((1.6..=2.6).contains(&ratio), "t = {t} ms: ratio {ratio}");
     }
 }
+
+/// A membrane without stiffness (kl = kb = ks = 0) in fluid at rest: the
+/// explicit displacement is zero, GMRES makes no product, and the
+/// implicit step leaves the nodes and the fluid exactly as they were
+/// (this once indexed the products' fields that no product had kept).
+#[test]
+fn the_implicit_step_is_exact_where_nothing_moves() {
+    let text = ring("NavierStokesStep(solver: Direct, coupling: Implicit)", 1e-3)
+        .replace("kl: 5e-8, kb: 5e-10, ks: 1e-5", "kl: 0.0, kb: 0.0, ks: 0.0");
+    assert!(
+        text.contains("kl: 0.0, kb: 0.0, ks: 0.0"),
+        "the ring's material moved"
+    );
+    let mut sim = load(&text);
+    let before = membrane(&sim).positions;
+    sim.proceed(3).unwrap();
+    assert_eq!(membrane(&sim).positions, before);
+    assert!(sim.res.fluid.velocity.iter().all(|u| *u == DVec2::ZERO));
+    let its = sim
+        .res
+        .counters
+        .get("NavierStokesStep.coupling_iterations")
+        .unwrap();
+    assert_eq!((its.sum, its.samples), (0.0, 3));
+}

@@ -246,7 +246,7 @@ impl Mobility {
         let terms = start.map(|f| (1.0, f)).into_iter().chain(
             o.coefficients
                 .iter()
-                .zip(&self.kept[1..])
+                .zip(self.kept.get(1..).unwrap_or_default())
                 .map(|(y, f)| (*y, f)),
         );
         for (y, (fu, fp)) in terms {
