@@ -45,9 +45,9 @@ use crate::state::State;
 /// has changed shape by this many grid spacings (a node about its
 /// centroid): M̃ and K vary on the scale of h and of the node spacing,
 /// and a stale block on a fast-relaxing shape costs many more GMRES
-/// products than its rebuild (relaxing_ring at 100 × the explicit limit:
-/// 20.9 products a step with blocks kept 3 steps regardless, against 8.9
-/// rebuilt every step). A translation alone does not count.
+/// iterations than its rebuild (relaxing_ring at 100 × the explicit
+/// limit: 20.9 a step with blocks kept 3 steps regardless, 9.8 with this
+/// trigger, 8.9 rebuilt every step). A translation alone does not count.
 pub const DEFORMATION: f64 = 0.1;
 
 /// Cells with more nodes than this are not preconditioned (a block of
