@@ -22,11 +22,26 @@ pub enum Product {
     Basis(usize),
 }
 
+/// When a solve stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stop {
+    /// Converged at ‖b − A x‖ ≤ tolerance · scale.
+    pub tolerance: f64,
+    /// The residual's scale (None, or not positive: ‖b‖). A caller that
+    /// solves for a correction, b the residual of its own guess, gives the
+    /// size of the whole.
+    pub scale: Option<f64>,
+    /// Restarted after this many basis products.
+    pub restart: usize,
+    /// Not converged after this many basis products.
+    pub max_iterations: usize,
+}
+
 /// How a solve ended.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
     pub iterations: usize,
-    /// ‖b − A x‖ / ‖b‖ at the end (converged: the rotations' estimate).
+    /// ‖b − A x‖ / scale at the end (converged: the rotations' estimate).
     pub residual: f64,
     pub converged: bool,
     /// The last cycle's x = x_start + Σ_k y_k z_k: its y (empty when it
@@ -40,9 +55,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Solves A x = b to ‖b − A x‖ ≤ tol ‖b‖, from the x given, with at most
-/// `max_iterations` basis products; `apply(v, out, what)` sets out = A v
-/// and `precondition(r, out)` out = M⁻¹ r (the identity: copy).
+/// Solves A x = b to ‖b − A x‖ ≤ tolerance · scale, from the x given,
+/// with at most `max_iterations` basis products ([`Stop`]);
+/// `apply(v, out, what)` sets out = A v and `precondition(r, out)` out =
+/// M⁻¹ r (the identity: copy).
 /// Convergence is judged by the Givens rotations' residual, which equals
 /// ‖b − A x‖ up to rounding, so a converged solve from x ≠ 0 without a
 /// restart costs `iterations` + 1 products (the one for b − A x₀).
@@ -51,13 +67,18 @@ pub fn gmres(
     mut precondition: impl FnMut(&[f64], &mut [f64]),
     b: &[f64],
     x: &mut [f64],
-    tol: f64,
-    restart: usize,
-    max_iterations: usize,
+    stop: Stop,
 ) -> Outcome {
     let n = b.len();
-    let bnorm = dot(b, b).sqrt();
-    if bnorm == 0.0 {
+    let Stop {
+        tolerance: tol,
+        restart,
+        max_iterations,
+        ..
+    } = stop;
+    let bb = dot(b, b).sqrt();
+    let bnorm = stop.scale.filter(|s| *s > 0.0).unwrap_or(bb);
+    if bb == 0.0 {
         x.iter_mut().for_each(|v| *v = 0.0);
         return Outcome {
             iterations: 0,
@@ -161,6 +182,15 @@ pub fn gmres(
 mod tests {
     use super::*;
 
+    fn stop(tolerance: f64, restart: usize) -> Stop {
+        Stop {
+            tolerance,
+            scale: None,
+            restart,
+            max_iterations: 500,
+        }
+    }
+
     /// The test operator: non-symmetric, diagonally dominant, tridiagonal.
     fn tridiagonal(v: &[f64], out: &mut [f64]) {
         let n = v.len();
@@ -206,9 +236,7 @@ mod tests {
                 jacobi,
                 &b,
                 &mut x,
-                1e-10,
-                restart,
-                500,
+                stop(1e-10, restart),
             );
             assert!(o.converged, "{o:?}");
             let mut rebuilt = if o.started_from_product {
@@ -254,9 +282,9 @@ mod tests {
         for (restart, pre) in [(100, false), (7, false), (100, true)] {
             let mut x = vec![0.0; n];
             let o = if pre {
-                gmres(apply, jacobi, &b, &mut x, 1e-12, restart, 500)
+                gmres(apply, jacobi, &b, &mut x, stop(1e-12, restart))
             } else {
-                gmres(apply, identity, &b, &mut x, 1e-12, restart, 500)
+                gmres(apply, identity, &b, &mut x, stop(1e-12, restart))
             };
             let mut ax = vec![0.0; n];
             apply_plain(&x, &mut ax);

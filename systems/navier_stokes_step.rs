@@ -216,8 +216,12 @@ impl System for NavierStokesStep {
             .advect(mesh, &mut res.fluid.velocity, &self.frozen, self.dt, q);
         res.counters
             .record("NavierStokesStep.advection_substeps", q as f64);
+        let start = match self.coupling {
+            Coupling::Implicit => self.implicit.start_force(ctx.world, res, &ctx.forces),
+            Coupling::Explicit => None,
+        };
         self.solve
-            .solve("NavierStokesStep", res, &mut [], &settings)?;
+            .solve_with_extra("NavierStokesStep", res, &mut [], &settings, start)?;
         if self.coupling == Coupling::Implicit {
             self.implicit.step(
                 "NavierStokesStep",

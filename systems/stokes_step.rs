@@ -157,8 +157,14 @@ impl System for StokesStep {
         for (b, g) in bodies.iter_mut().zip(&self.lambda) {
             b.start_from(g);
         }
+        let start = match self.coupling {
+            Coupling::Implicit if bodies.is_empty() => {
+                self.implicit.start_force(ctx.world, res, &ctx.forces)
+            }
+            _ => None,
+        };
         self.solve
-            .solve("StokesStep", res, &mut bodies, &settings)?;
+            .solve_with_extra("StokesStep", res, &mut bodies, &settings, start)?;
         if self.coupling == Coupling::Implicit {
             self.implicit.step(
                 "StokesStep",

@@ -36,8 +36,8 @@ fn membrane(sim: &Simulation) -> Membrane {
     out.unwrap()
 }
 
-/// Adds a fixed force to the ring's nodes.
-struct Push(Vec<DVec2>);
+/// Adds a given force to the ring's nodes, the next of the list each step.
+struct Push(Vec<Vec<DVec2>>);
 
 impl System for Push {
     fn name(&self) -> &'static str {
@@ -45,25 +45,34 @@ impl System for Push {
     }
 
     fn run(&mut self, ctx: &mut StepCtx<'_>) -> Result<(), SimError> {
+        let push = self.0.remove(0);
         for (_, m) in cells_mut(ctx.world) {
-            m.forces.iter_mut().zip(&self.0).for_each(|(f, p)| *f += *p);
+            m.forces.iter_mut().zip(&push).for_each(|(f, p)| *f += *p);
         }
         Ok(())
     }
 }
 
-/// One implicit step at 5 × the explicit limit of this grid (8e-5 ms
-/// runs, 1e-4 ms blows up), with GMRES to 1e-12, moves the nodes by ΔX
-/// such that the explicit step with the force Fⁿ + K ΔX added (K the
-/// linearisations the coupling takes: the springs' and the area's
-/// definite parts, bending's exact Jacobian) moves them the same, for
-/// Navier–Stokes and for Stokes. Tolerance 1e-7 of the largest
-/// displacement: the displacement is ΔX plus GMRES's residual (≤ 1e-12 of
-/// the explicit displacement), which K amplifies by at most Δt‖M K‖ (about
-/// 10 here), and the exact solves' round-off. Leaving bending out of K, or
-/// taking the springs' exact Jacobian instead, misses by 1e-3 to 1e-1.
+/// Three implicit steps at 5 × the explicit limit of this grid (8e-5 ms
+/// runs, 1e-4 ms blows up), with GMRES to 1e-12, move the nodes by ΔX
+/// such that the explicit steps with the force Fⁿ + K ΔX added (K the
+/// linearisations the coupling takes at Xⁿ: the springs' and the area's
+/// definite parts, bending's exact Jacobian) move them the same, for
+/// Navier–Stokes and for Stokes. The first step starts GMRES from the
+/// explicit displacement; the later ones fold the start's force S K ΔX₀
+/// into the explicit solve and solve for the correction. Tolerance 1e-7
+/// of the largest displacement: the displacement is ΔX plus GMRES's
+/// residual (≤ 1e-12 of the explicit displacement), which K amplifies by
+/// at most Δt‖M K‖ (about 10 here), and the exact solves' round-off. Each
+/// explicit step starts from the implicit run's state (nodes, velocity,
+/// pressure): run on, the explicit coupling at 5 × its limit would
+/// amplify their round-off apart about 25 × a step. Leaving bending
+/// out of K, or taking the springs' exact Jacobian instead, misses by 1e-3
+/// to 1e-1; leaving the start's force out of the explicit solve misses
+/// by about the second step's displacement.
 #[test]
 fn the_implicit_step_is_the_explicit_step_with_the_force_at_the_new_positions() {
+    const STEPS: usize = 3;
     for (fluid, step) in [
         (
             "NavierStokes(density: 1.0, viscosity: 0.012)",
@@ -79,47 +88,74 @@ fn the_implicit_step_is_the_explicit_step_with_the_force_at_the_new_positions() 
             .replace("NavierStokes(density: 1.0, viscosity: 0.012)", fluid)
         };
         let mut implicit = load(&text("Implicit"));
-        let m0 = membrane(&implicit);
-        implicit.step().unwrap();
-        let x1 = membrane(&implicit).positions;
-        let dx: Vec<DVec2> = x1.iter().zip(&m0.positions).map(|(a, b)| *a - *b).collect();
-        let mut kdx = vec![DVec2::ZERO; dx.len()];
-        let mat = &m0.material;
-        spring_force_jvp_definite(
-            &m0.positions,
-            m0.rest_length,
-            mat.stretch_stiffness,
-            &dx,
-            &mut kdx,
-        );
-        bending_force_jvp(&m0.positions, mat.bending_stiffness, &dx, &mut kdx);
-        area_penalty_jvp_definite(
-            &m0.positions,
-            m0.target_area,
-            mat.area_stiffness,
-            &dx,
-            &mut kdx,
-        );
+        let state = |sim: &Simulation| {
+            let f = &sim.res.fluid;
+            (f.velocity.clone(), f.pressure.clone())
+        };
+        let (mut shapes, mut fluids) = (vec![membrane(&implicit)], vec![state(&implicit)]);
+        for _ in 0..STEPS {
+            implicit.step().unwrap();
+            shapes.push(membrane(&implicit));
+            fluids.push(state(&implicit));
+        }
+        // K(Xⁿ) ΔX of each step, ΔX = X^{n+1} − Xⁿ of the implicit run
+        let pushes: Vec<Vec<DVec2>> = shapes
+            .windows(2)
+            .map(|w| {
+                let (m0, x1) = (&w[0], &w[1].positions);
+                let dx: Vec<DVec2> = x1.iter().zip(&m0.positions).map(|(a, b)| *a - *b).collect();
+                let mut kdx = vec![DVec2::ZERO; dx.len()];
+                let mat = &m0.material;
+                spring_force_jvp_definite(
+                    &m0.positions,
+                    m0.rest_length,
+                    mat.stretch_stiffness,
+                    &dx,
+                    &mut kdx,
+                );
+                bending_force_jvp(&m0.positions, mat.bending_stiffness, &dx, &mut kdx);
+                area_penalty_jvp_definite(
+                    &m0.positions,
+                    m0.target_area,
+                    mat.area_stiffness,
+                    &dx,
+                    &mut kdx,
+                );
+                kdx
+            })
+            .collect();
 
         let mut explicit = load(&text("Explicit"));
         explicit
             .pipeline
-            .add(Stage::Forces, Box::new(Push(kdx)), String::new());
-        explicit.step().unwrap();
-        let x1e = membrane(&explicit).positions;
-        let scale = dx.iter().fold(0.0_f64, |a, d| a.max(d.length()));
-        let miss = x1
-            .iter()
-            .zip(&x1e)
-            .fold(0.0_f64, |a, (p, q)| a.max((*p - *q).length()));
-        println!(
-            "{step}: largest displacement {scale:.3e} m, implicit − explicit with K ΔX {miss:.3e} m"
-        );
-        assert!(scale > 0.0);
-        assert!(
-            miss <= 1e-7 * scale,
-            "{step}: {miss:e} m against a displacement of {scale:e} m"
-        );
+            .add(Stage::Forces, Box::new(Push(pushes)), String::new());
+        for n in 1..=STEPS {
+            let (u, p) = &fluids[n - 1];
+            explicit.res.fluid.velocity.clone_from(u);
+            explicit.res.fluid.pressure.clone_from(p);
+            for (_, m) in cells_mut(&mut explicit.world) {
+                m.positions.clone_from(&shapes[n - 1].positions);
+            }
+            explicit.step().unwrap();
+            let x1e = membrane(&explicit).positions;
+            let (x0, x1) = (&shapes[n - 1].positions, &shapes[n].positions);
+            let scale = x1
+                .iter()
+                .zip(x0)
+                .fold(0.0_f64, |a, (p, q)| a.max((*p - *q).length()));
+            let miss = x1
+                .iter()
+                .zip(&x1e)
+                .fold(0.0_f64, |a, (p, q)| a.max((*p - *q).length()));
+            println!(
+                "{step}, step {n}: largest displacement {scale:.3e} m, implicit − explicit with K ΔX {miss:.3e} m"
+            );
+            assert!(scale > 0.0);
+            assert!(
+                miss <= 1e-7 * scale,
+                "{step}, step {n}: {miss:e} m against a displacement of {scale:e} m"
+            );
+        }
     }
 }
 

@@ -14,7 +14,7 @@ use crate::fluid::SolverSettings;
 use crate::fluid::dlm::RigidBody;
 use crate::fluid_solve::FluidSolve;
 use crate::ib::{Lattice, interpolate, spread};
-use crate::krylov::{Outcome, Product, gmres};
+use crate::krylov::{Outcome, Product, Stop, gmres};
 use crate::pipeline::{Linearised, MembraneJacobian};
 use crate::query::cells_mut;
 use crate::resources::Resources;
@@ -31,6 +31,9 @@ pub struct ImplicitCoupling {
     blocks: CellBlocks,
     /// The products' buffers.
     mobility: Mobility,
+    /// Whether this step's explicit solve took the start's force S K ΔX₀
+    /// ([`ImplicitCoupling::start_force`]).
+    folded: bool,
 }
 
 impl ImplicitCoupling {
@@ -40,13 +43,41 @@ impl ImplicitCoupling {
             last: Vec::new(),
             blocks: CellBlocks::default(),
             mobility: Mobility::default(),
+            folded: false,
         }
+    }
+
+    /// The force density S K ΔX₀ of GMRES's start ΔX₀ (the last step's
+    /// ΔX) for the fluid system to add to its explicit solve, or None
+    /// (a first step, the node count changed, no Jacobian). By linearity
+    /// the solve then gives ũ = u* + L⁻¹ S K ΔX₀, from which the step
+    /// solves for the correction δ = ΔX − ΔX₀ from zero: the start's
+    /// product is had in the explicit solve rather than in one exact solve
+    /// more. Not to be called with rigid particles, whose solve the
+    /// products' (particle-free) L⁻¹ does not describe (`step` then starts
+    /// from ΔX₀ by a product).
+    pub fn start_force(&mut self, world: &mut World, res: &Resources, forces: &Linearised<'_>) -> Option<&[DVec2]> {
+        let cells: Vec<&Membrane> = cells_mut(world).into_iter().map(|(_, m)| &*m).collect();
+        let nodes: usize = cells.iter().map(|m| m.len()).sum();
+        self.folded = nodes > 0
+            && !forces.jacobians.is_empty()
+            && self.last.len() == 2 * nodes
+            && self.last.iter().any(|v| *v != 0.0);
+        if !self.folded {
+            return None;
+        }
+        let mobility = &mut self.mobility;
+        mobility.fit(res.fluid.velocity.len(), res.fluid.pressure.len());
+        mobility.spread_jvp(&cells, &forces.jacobians, &res.domain.lattice(), &pairs(&self.last));
+        Some(&mobility.grid_force)
     }
 
     /// Turns the fluid system's explicit solve, in `res.fluid`, into the
     /// implicit step: solves for ΔX (GMRES from the last step's ΔX while
-    /// the node count is the same, else from the explicit displacement)
-    /// and adds L⁻¹ S K ΔX to the velocity and pressure (without bodies),
+    /// the node count is the same, else from the explicit displacement;
+    /// the correction from zero where the solve took
+    /// [`ImplicitCoupling::start_force`]) and adds L⁻¹ S K ΔX (less the
+    /// start's part the solve took) to the velocity and pressure (without bodies),
     /// or solves again with the force Fⁿ + K ΔX (with `bodies`, by
     /// `settings`). Records `<system>.coupling_iterations` and
     /// `<system>.coupling_residual`; fails, naming the step, when GMRES
@@ -66,11 +97,12 @@ impl ImplicitCoupling {
         let lattice = res.domain.lattice();
         let dt = res.clock.dt;
         let nodes: usize = cells.iter().map(|m| m.len()).sum();
+        let folded = std::mem::take(&mut self.folded);
         if nodes == 0 || forces.jacobians.is_empty() {
             self.last.clear();
             return Ok(());
         }
-        // b = Δt Sᵀ u*
+        // b = Δt Sᵀ u* (folded: Δt Sᵀ ũ)
         let mut b = vec![DVec2::ZERO; nodes];
         for (m, out) in cells.iter().zip(per_cell(&cells, &mut b)) {
             interpolate(&lattice, &res.fluid.velocity, &m.positions, out);
@@ -99,8 +131,20 @@ impl ImplicitCoupling {
                 out[2 * k + 1] = d.y - dt * w.y;
             }
         };
-        let rhs = flat(&b);
-        let mut x = if self.last.len() == rhs.len() {
+        // folded: A δ = Δt Sᵀ ũ − ΔX₀ = b − A ΔX₀ from δ = 0, judged
+        // against the size of Δt Sᵀ ũ (the displacement ΔX₀ predicts)
+        let mut rhs = flat(&b);
+        let (start, scale) = if folded {
+            let start = std::mem::take(&mut self.last);
+            let scale = rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
+            rhs.iter_mut().zip(&start).for_each(|(r, s)| *r -= s);
+            (Some(start), Some(scale))
+        } else {
+            (None, None)
+        };
+        let mut x = if folded {
+            vec![0.0; rhs.len()]
+        } else if self.last.len() == rhs.len() {
             std::mem::take(&mut self.last)
         } else {
             rhs.clone()
@@ -112,10 +156,16 @@ impl ImplicitCoupling {
             |r, z| blocks.apply(&cells, r, z),
             &rhs,
             &mut x,
-            implicit.tolerance,
-            implicit.restart,
-            implicit.max_iterations,
+            Stop {
+                tolerance: implicit.tolerance,
+                scale,
+                restart: implicit.restart,
+                max_iterations: implicit.max_iterations,
+            },
         );
+        if let Some(start) = start {
+            x.iter_mut().zip(&start).for_each(|(x, s)| *x += s);
+        }
         res.counters.record(
             &format!("{system}.coupling_iterations"),
             o.iterations as f64,

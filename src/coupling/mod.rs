@@ -16,16 +16,23 @@
 //!
 //!   (I − Δt Sᵀ L⁻¹ S K) ΔX = Δt Sᵀ u*,
 //!
-//! by GMRES ([`crate::krylov`]) from the last step's ΔX (the explicit
+//! by GMRES ([`crate::krylov`]) from the last step's ΔX₀ (the explicit
 //! displacement Δt Sᵀu* at the first step),
 //! every product one spread, one exact fluid solve and one interpolation
 //! (Ceniceros, Fisher & Roma, JCP 2009, do the same with an FFT Stokes
-//! solver). The fluid then takes the force Fⁿ + K ΔX:
+//! solver). The start costs no product: the fluid system's own solve
+//! takes the force Fⁿ + K ΔX₀ ([`ImplicitCoupling::start_force`]), which
+//! gives ũ = u* + L⁻¹ S K ΔX₀ and the start's residual Δt Sᵀũ − ΔX₀, and
+//! GMRES solves for the correction ΔX − ΔX₀ from zero, to the tolerance
+//! relative to ‖Δt Sᵀũ‖, the displacement the start predicts (about
+//! ‖ΔX‖; at a first step the explicit displacement). On tank-treading at
+//! 200 × the seed's Δt, 5.7 products a step against 5.1 + 1 with a
+//! product for the start relative to ‖Δt Sᵀu*‖, 6 % less time; with rigid
+//! particles the start is a product. The fluid then takes the force Fⁿ + K ΔX:
 //! u^{n+1} = u* + L⁻¹ S K ΔX (exact, by linearity; the products' fields
 //! combined as GMRES combines their vectors into ΔX, so no solve more),
 //! so the interpolation stage that follows moves the nodes by ΔX, to the
-//! GMRES tolerance
-//! relative to the step's displacement. For Stokes this is unconditionally
+//! GMRES tolerance relative to the step's displacement. For Stokes this is unconditionally
 //! stable in the linearised forces (Newren et al.); it stays first order in
 //! Δt, as the seed's Lie splitting is.
 //!

@@ -21,7 +21,9 @@ pub enum Coupling {
 /// The implicit coupling's GMRES settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImplicitSettings {
-    /// ‖b − A ΔX‖ ≤ tolerance ‖b‖, b = Δt Sᵀu* the explicit displacement.
+    /// ‖b − A ΔX‖ ≤ tolerance ‖Δt Sᵀũ‖, b = Δt Sᵀu* the explicit
+    /// displacement and ũ the fluid's velocity with the start's force (at
+    /// a first step ũ = u*; `crate::coupling`).
     pub tolerance: f64,
     /// The step fails beyond this many products.
     pub max_iterations: usize,
@@ -104,7 +106,7 @@ pub const COUPLING_PARAMS: [ParamDoc; 4] = [
     ParamDoc {
         name: "coupling_tolerance",
         dim: Dim::None,
-        doc: "Implicit: GMRES stops at this residual relative to the explicit displacement (default 1e-6)",
+        doc: "Implicit: GMRES stops at this residual relative to the displacement its start predicts, about the step's (default 1e-6)",
     },
     ParamDoc {
         name: "coupling_max_iterations",
