@@ -284,3 +284,28 @@ fn the_implicit_step_is_exact_where_nothing_moves() {
         .unwrap();
     assert_eq!((its.sum, its.samples), (0.0, 3));
 }
+
+/// The preconditioner's block is the cell's own part of the operator,
+/// exact where the grid is translation invariant in x: in a channel
+/// periodic in x between walls, with the blocks built every step, one
+/// GMRES product a step reaches 1e-10 (the block leaves ‖A P⁻¹ r − r‖ at
+/// round-off, about 1e-14 ‖r‖), at 30 × the explicit limit. Taking every
+/// source's Green's function at one column parity takes up to 82 products
+/// a step here.
+#[test]
+fn the_cell_block_is_exact_in_an_x_periodic_channel() {
+    let text = ring(
+        "NavierStokesStep(solver: Direct, coupling: Implicit, coupling_tolerance: 1e-10, coupling_refresh: 1)",
+        2.4e-3,
+    )
+    .replace("h: 0.3125)", "h: 0.3125, periodic: (true, false))");
+    assert!(text.contains("periodic: (true, false)"));
+    let mut sim = load(&text);
+    sim.proceed(5).unwrap();
+    let its = sim
+        .res
+        .counters
+        .get("NavierStokesStep.coupling_iterations")
+        .unwrap();
+    assert_eq!((its.max, its.samples), (1.0, 5), "{its:?}");
+}

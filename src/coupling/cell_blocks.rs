@@ -5,24 +5,34 @@
 //! waves, whose mobility is set by the fluid within a cell's reach. So each
 //! cell's block takes K_c, its own linearised force (2N × 2N, column k the
 //! Jacobian–vector product of the unit displacement k), and M̃_c, the
-//! mobility between its own nodes read off a Green's function of the grid:
-//! the exact linear solve's response to a unit point force (x and y)
-//! spread at a grid node of the forced node's row, kept in a box about the
-//! source and interpolated at the node pairs' separations x_i − x_j. That
-//! is exact for a doubly periodic grid up to the kernel's sub-grid
-//! variation; walls enter through the source's row (the capillary's 12
-//! cells at 100 × the seed's Δt: 8.0 GMRES products a step, against 12.9
-//! with every node seen from its cell's centroid row), window ends only
-//! as seen from the window's middle column. Hydrodynamic coupling between
-//! cells is left to GMRES.
+//! mobility Sᵀ L⁻¹ S between its own nodes, assembled from Green's
+//! functions of the grid: the exact linear solve's response to a unit
+//! force (x and y) at one grid node, kept in a box about the source. Node
+//! j's force is spread onto its 16 stencil nodes, each one's Green's
+//! function is read at node i's 16 stencil nodes, and the weights are
+//! those of spreading and interpolation, so M̃_c is exact wherever the
+//! grid is translation invariant in x: walls enter through the source's
+//! row, and the source's column parity counts (velocity on the fine
+//! nodes, pressure on every other one: a shift by one column is not a
+//! symmetry). Window ends enter only as seen from the window's middle.
+//! Hydrodynamic coupling between cells is left to GMRES. On the
+//! tank-treading cell at 200 × the seed's Δt, the freshly built block
+//! leaves ‖A P⁻¹ r − r‖ = 4e-14 ‖r‖, and GMRES takes one product a step
+//! with blocks rebuilt every step, 1.67 with every third (5.9 with the
+//! single-node-source interpolation and no parity used before, whose
+//! block missed by 2e-3 ‖r‖); a step costs 20 against 71 ms. The 12-cell
+//! capillary at 100 × gains nothing (8.3 products a step, the cells'
+//! coupling and the window's ends) and pays 12 % more a step for the
+//! assembly; the coarse tank-treading tier at 100 ×, whose grid is
+//! coarser than the membrane, goes from 23.6 to 2.4 products a step.
 //!
 //! The blocks are rebuilt every `refresh` steps, sooner when a cell has
 //! changed shape by [`DEFORMATION`] h or the cells' node counts change,
 //! from a snapshot of the positions that the coupling
 //! saves with its state, so a resumed run rebuilds the same factors and
 //! stays bit for bit an uninterrupted one. The Green's functions depend
-//! only on the row and the solver, so they are cached by row (2 exact
-//! solves each); a box is indexed by the offset from its source, so a
+//! only on the source's row and column parity and the solver, so they are
+//! cached by those (2 exact solves each, 4 a row); a box is indexed by the offset from its source, so a
 //! wider box gives the same entries to the bit and the cache may grow (by
 //! a quarter more than asked, so rarely) and be rebuilt after a resume
 //! without changing a result. A cell of more than
@@ -36,7 +46,7 @@ use rayon::prelude::*;
 
 use crate::components::Membrane;
 use crate::fluid_solve::FluidSolve;
-use crate::ib::{Lattice, spread, stencil_1d};
+use crate::ib::{Lattice, stencil_1d};
 use crate::linalg::{lu_factor, lu_solve};
 use crate::pipeline::MembraneJacobian;
 use crate::state::State;
@@ -65,10 +75,14 @@ pub struct CellBlocks {
     green: Green,
 }
 
-/// Green's functions by source row: the half-width of the box and the
-/// responses to a unit x and y force, stored by offset from the source
-/// (offset o at o mod the box's side).
-type Green = BTreeMap<usize, (usize, [Vec<DVec2>; 2])>;
+/// Green's functions by source row and column parity: the half-width of
+/// the box and the responses to a unit x and y force, stored by offset
+/// from the source (offset o at o mod the box's side). The parity counts:
+/// velocity lives on the fine nodes and pressure on every other one, so
+/// the discrete operator is invariant under a shift by two columns, not
+/// by one (a source shifted by one column answers 13 % differently at
+/// itself on tank_treading's grid).
+type Green = BTreeMap<(usize, usize), (usize, [Vec<DVec2>; 2])>;
 
 impl CellBlocks {
     /// Makes the blocks current for this step: a new snapshot every
@@ -133,10 +147,12 @@ impl CellBlocks {
                 ..(*m).clone()
             })
             .collect();
-        // the rows of every node: each node's force is seen from its own row
-        let rows: Vec<Vec<usize>> = shapes
+        // each node's stencil: its force is spread onto, and its velocity
+        // interpolated from, these nodes; the sources' rows need Green's
+        // functions
+        let stencils: Vec<Vec<NodeStencil>> = shapes
             .iter()
-            .map(|m| m.positions.iter().map(|p| node_row(*p, lattice)).collect())
+            .map(|m| m.positions.iter().map(|p| NodeStencil::new(*p, lattice)).collect())
             .collect();
         let half = shapes
             .iter()
@@ -146,21 +162,25 @@ impl CellBlocks {
         // a box at least this wide about each row (its entries do not
         // depend on its width, so the blocks are a function of the
         // snapshot alone); a grown box takes a quarter more than needed
-        let needed: std::collections::BTreeSet<usize> = rows.iter().flatten().copied().collect();
-        for row in needed {
-            if !self.green.get(&row).is_some_and(|(h, _)| *h >= half) {
+        let needed: std::collections::BTreeSet<usize> = stencils
+            .iter()
+            .flatten()
+            .flat_map(|s| s.y.iter().filter_map(|(row, _)| row.map(|r| r.1)))
+            .collect();
+        for key in needed.into_iter().flat_map(|row| [(row, 0), (row, 1)]) {
+            if !self.green.get(&key).is_some_and(|(h, _)| *h >= half) {
                 let wider = half + half / 4;
-                let g = green_box(row, wider, lattice, solve);
-                self.green.insert(row, (wider, g));
+                let g = green_box(key, wider, lattice, solve);
+                self.green.insert(key, (wider, g));
             }
         }
         let green = &self.green;
         self.blocks = shapes
             .par_iter()
-            .zip(&rows)
-            .map(|(m, rows)| {
+            .zip(&stencils)
+            .map(|(m, st)| {
                 (m.len() <= MAX_NODES)
-                    .then(|| block(m, rows, jacobians, green, lattice.h, dt))
+                    .then(|| block(m, st, jacobians, green, dt))
                     .flatten()
             })
             .collect();
@@ -249,11 +269,27 @@ mod tests {
     }
 }
 
-/// The grid row nearest `p` (clamped to the grid).
-fn node_row(p: DVec2, lattice: &Lattice) -> usize {
-    let y = ((p.y - lattice.origin.y) / lattice.h).round();
-    let rows = lattice.nodes()[1];
-    (y.max(0.0) as usize).min(rows - 1)
+/// A node's 4 × 4 stencil by direction: per direction the unwrapped
+/// grid index of the first of its four nodes, and each node's weight with
+/// (unwrapped, stored) index (None beyond a wall).
+#[derive(Clone, Copy, Debug)]
+struct NodeStencil {
+    base: [i64; 2],
+    x: [f64; 4],
+    y: [(Option<(i64, usize)>, f64); 4],
+}
+
+impl NodeStencil {
+    fn new(p: DVec2, lattice: &Lattice) -> Self {
+        let q = (p - lattice.origin) / lattice.h;
+        let sx = stencil_1d(q.x, lattice.cells[0], lattice.periodic[0]);
+        let sy = stencil_1d(q.y, lattice.cells[1], lattice.periodic[1]);
+        let base = [q.x.floor() as i64 - 1, q.y.floor() as i64 - 1];
+        // a column beyond a wall (x not periodic) has no node: weight 0
+        let x = std::array::from_fn(|k| if sx[k].0.is_some() { sx[k].1 } else { 0.0 });
+        let y = std::array::from_fn(|k| (sy[k].0.map(|r| (base[1] + k as i64, r)), sy[k].1));
+        NodeStencil { base, x, y }
+    }
 }
 
 /// The box half-width, in nodes, that holds every separation of the
@@ -268,24 +304,24 @@ fn reach(m: &Membrane, h: f64) -> usize {
     (span / h).ceil() as usize + 3
 }
 
-/// The responses to a unit x and a unit y force at node (middle column,
-/// `row`), on the box of `half` nodes each way about it (zero beyond a
-/// wall; wrapped where the grid is periodic), offset o stored at
+/// The responses to a unit x and a unit y force at the one grid node
+/// (`row`, a middle column of the given parity) (a force density 1/h²
+/// there, not spread), on the box of `half` nodes each way about it (zero
+/// beyond a wall; wrapped where the grid is periodic), offset o stored at
 /// o mod (2 half + 1) in each direction.
 fn green_box(
-    row: usize,
+    (row, parity): (usize, usize),
     half: usize,
     lattice: &Lattice,
     solve: &mut FluidSolve,
 ) -> [Vec<DVec2>; 2] {
     let [nx, ny] = lattice.nodes();
-    let (i0, len) = (nx / 2, nx * ny);
-    let source = lattice.origin + DVec2::new(i0 as f64, row as f64) * lattice.h;
+    let (i0, len) = (2 * (nx / 4) + parity, nx * ny);
     let side = 2 * half + 1;
     let mut p = vec![0.0; solve.pressure_len()];
     [DVec2::X, DVec2::Y].map(|unit| {
         let mut f = vec![DVec2::ZERO; len];
-        spread(lattice, &[source], &[unit], &mut f);
+        f[lattice.idx(i0, row)] = unit / (lattice.h * lattice.h);
         let mut u = vec![DVec2::ZERO; len];
         solve.solve_linear(&f, &mut u, &mut p);
         let mut out = vec![DVec2::ZERO; side * side];
@@ -312,46 +348,39 @@ fn green_box(
     })
 }
 
-/// The LU factors of I − Δt M̃ K for one cell (None: singular). K is
-/// symmetric (the [`MembraneJacobian`] contract), so row r of M̃ K is K
-/// applied to row r of M̃: 2N Jacobian–vector products instead of a dense
-/// product.
+/// The LU factors of I − Δt M̃ K for one cell (None: singular). M̃ is
+/// the mobility between the cell's own nodes, Sᵀ L⁻¹ S restricted to
+/// them: node j's force spread onto its 16 stencil nodes b, each one's
+/// response g_b (the Green's function of b's row and column parity,
+/// translated in x) read at node i's 16 stencil nodes a,
+/// M̃_ij = Σ_a Σ_b w_a(x_i) w_b(x_j) g_b(a) ([`mobility`]), exact where
+/// the grid is translation invariant in x. K is symmetric
+/// (the [`MembraneJacobian`] contract), so row r of M̃ K is K applied to
+/// row r of M̃: 2N Jacobian–vector products instead of a dense product.
 fn block(
     m: &Membrane,
-    rows: &[usize],
+    stencils: &[NodeStencil],
     jacobians: &[&dyn MembraneJacobian],
     green: &Green,
-    h: f64,
     dt: f64,
 ) -> Option<(Vec<f64>, Vec<usize>)> {
     let n = m.len();
     let dim = 2 * n;
-    // M̃: the box's response at the separations, row-major; the stencil of
-    // a separation d is taken about the source (offset 0 at d = 0), so it
-    // is the same whatever the box's width
+    // M̃ is symmetric (Sᵀ L⁻¹ S with L symmetric): the pairs j ≤ i, and
+    // the 2 × 2 block of (j, i) the transpose of (i, j)'s
     let mut p = vec![0.0; dim * dim];
-    for (i, xi) in m.positions.iter().enumerate() {
-        for (j, xj) in m.positions.iter().enumerate() {
-            let (side, fields) = {
-                let (half, f) = &green[&rows[j]];
-                (2 * half + 1, f)
-            };
-            let d = (*xi - *xj) / h;
-            let sx = stencil_1d(d.x, side, true);
-            let sy = stencil_1d(d.y, side, true);
-            let (mut gx, mut gy) = (DVec2::ZERO, DVec2::ZERO);
-            for (b, wy) in sy {
-                for (a, wx) in sx {
-                    let (Some(a), Some(b)) = (a, b) else { continue };
-                    let node = b * side + a;
-                    gx += fields[0][node] * (wx * wy);
-                    gy += fields[1][node] * (wx * wy);
-                }
+    for (i, si) in stencils.iter().enumerate() {
+        for (j, sj) in stencils.iter().enumerate().take(i + 1) {
+            let (gx, gy) = mobility(si, sj, green);
+            for (r, c, v) in [
+                (2 * i, 2 * j, gx.x),
+                (2 * i + 1, 2 * j, gx.y),
+                (2 * i, 2 * j + 1, gy.x),
+                (2 * i + 1, 2 * j + 1, gy.y),
+            ] {
+                p[r * dim + c] = v;
+                p[c * dim + r] = v;
             }
-            p[(2 * i) * dim + 2 * j] = gx.x;
-            p[(2 * i + 1) * dim + 2 * j] = gx.y;
-            p[(2 * i) * dim + 2 * j + 1] = gy.x;
-            p[(2 * i + 1) * dim + 2 * j + 1] = gy.y;
         }
     }
     // P = I − Δt M̃ K, row by row
@@ -373,4 +402,40 @@ fn block(
     }
     let piv = lu_factor(&mut p, dim).ok()?;
     Some((p, piv))
+}
+
+/// The velocity at node i (stencil `si`) of a unit x and of a unit y force
+/// at node j (`sj`): Σ_a Σ_b w_a w_b g_b(a), the source b's Green's
+/// function by its row and column parity. For each parity the x-weights
+/// fold into a 7-point convolution over the column offsets a_x − b_x.
+fn mobility(si: &NodeStencil, sj: &NodeStencil, green: &Green) -> (DVec2, DVec2) {
+    // c[parity of b_x][d]: Σ over a_x − b_x = dx + d of w_a w_b
+    let mut c = [[0.0; 7]; 2];
+    for (kb, wb) in sj.x.iter().enumerate() {
+        let parity = (sj.base[0] + kb as i64).rem_euclid(2) as usize;
+        for (ka, wa) in si.x.iter().enumerate() {
+            c[parity][ka + 3 - kb] += wa * wb;
+        }
+    }
+    let dx = si.base[0] - sj.base[0] - 3;
+    let (mut gx, mut gy) = (DVec2::ZERO, DVec2::ZERO);
+    for (b, wb) in &sj.y {
+        let Some((by, row)) = b else { continue };
+        for (parity, cp) in c.iter().enumerate() {
+            let (half, fields) = &green[&(*row, parity)];
+            let side = 2 * *half as i64 + 1;
+            let wrap = |o: i64| o.rem_euclid(side) as usize;
+            for (a, wa) in &si.y {
+                let Some((ay, _)) = a else { continue };
+                let w = wa * wb;
+                let line = wrap(ay - by) * side as usize;
+                for (d, cd) in cp.iter().enumerate() {
+                    let node = line + wrap(dx + d as i64);
+                    gx += fields[0][node] * (w * cd);
+                    gy += fields[1][node] * (w * cd);
+                }
+            }
+        }
+    }
+    (gx, gy)
 }
