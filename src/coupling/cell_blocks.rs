@@ -424,7 +424,8 @@ fn mobility(si: &NodeStencil, sj: &NodeStencil, green: &Green) -> (DVec2, DVec2)
         for (parity, cp) in c.iter().enumerate() {
             let (half, fields) = &green[&(*row, parity)];
             let side = 2 * *half as i64 + 1;
-            let wrap = |o: i64| o.rem_euclid(side) as usize;
+            // |o| ≤ half for every offset of the cell's pairs (`reach`)
+            let wrap = |o: i64| (if o < 0 { o + side } else { o }) as usize;
             for (a, wa) in &si.y {
                 let Some((ay, _)) = a else { continue };
                 let w = wa * wb;
