@@ -151,17 +151,6 @@ impl ImplicitCoupling {
         };
         let implicit = &self.settings;
         let blocks = &self.blocks;
-        let mut apply = apply;
-        if std::env::var("CF_DEBUG_PRE").is_ok() {
-            let mut z = vec![0.0; rhs.len()];
-            blocks.apply(&cells, &rhs, &mut z);
-            let mut az = vec![0.0; rhs.len()];
-            apply(&z, &mut az, Product::Basis(0));
-            let e: f64 = az.iter().zip(&rhs).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
-            let r: f64 = rhs.iter().map(|a| a * a).sum::<f64>().sqrt();
-            let zn: f64 = z.iter().map(|a| a * a).sum::<f64>().sqrt();
-            eprintln!("step {}: |A P^-1 r - r|/|r| = {:e}, |r| {:e} |z| {:e} nodes {}", res.clock.step, e / r, r, zn, nodes);
-        }
         let o = gmres(
             apply,
             |r, z| blocks.apply(&cells, r, z),
