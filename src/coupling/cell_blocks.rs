@@ -22,8 +22,8 @@
 //! single-node-source interpolation and no parity used before, whose
 //! block missed by 2e-3 ‖r‖); a step costs 20 against 71 ms. The 12-cell
 //! capillary at 100 × gains nothing (8.3 products a step, the cells'
-//! coupling and the window's ends) and pays 12 % more a step for the
-//! assembly; the coarse tank-treading tier at 100 ×, whose grid is
+//! coupling and the window's ends) and pays about 10 % more a step for
+//! the assembly; the coarse tank-treading tier at 100 ×, whose grid is
 //! coarser than the membrane, goes from 23.6 to 2.4 products a step.
 //!
 //! The blocks are rebuilt every `refresh` steps, sooner when a cell has
@@ -32,8 +32,9 @@
 //! saves with its state, so a resumed run rebuilds the same factors and
 //! stays bit for bit an uninterrupted one. The Green's functions depend
 //! only on the source's row and column parity and the solver, so they are
-//! cached by those (2 exact solves each, 4 a row); a box is indexed by the offset from its source, so a
-//! wider box gives the same entries to the bit and the cache may grow (by
+//! cached by those (2 exact solves each, 4 a row); a box is indexed by
+//! the offset from its source, so a wider box gives the same entries to
+//! the bit and the cache may grow (by
 //! a quarter more than asked, so rarely) and be rebuilt after a resume
 //! without changing a result. A cell of more than
 //! [`MAX_NODES`] nodes gets no block (the identity): its dense block would
@@ -152,7 +153,12 @@ impl CellBlocks {
         // functions
         let stencils: Vec<Vec<NodeStencil>> = shapes
             .iter()
-            .map(|m| m.positions.iter().map(|p| NodeStencil::new(*p, lattice)).collect())
+            .map(|m| {
+                m.positions
+                    .iter()
+                    .map(|p| NodeStencil::new(*p, lattice))
+                    .collect()
+            })
             .collect();
         let half = shapes
             .iter()

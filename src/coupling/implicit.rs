@@ -56,7 +56,12 @@ impl ImplicitCoupling {
     /// more. Not to be called with rigid particles, whose solve the
     /// products' (particle-free) L⁻¹ does not describe (`step` then starts
     /// from ΔX₀ by a product).
-    pub fn start_force(&mut self, world: &mut World, res: &Resources, forces: &Linearised<'_>) -> Option<&[DVec2]> {
+    pub fn start_force(
+        &mut self,
+        world: &mut World,
+        res: &Resources,
+        forces: &Linearised<'_>,
+    ) -> Option<&[DVec2]> {
         let cells: Vec<&Membrane> = cells_mut(world).into_iter().map(|(_, m)| &*m).collect();
         let nodes: usize = cells.iter().map(|m| m.len()).sum();
         self.folded = nodes > 0
@@ -68,7 +73,12 @@ impl ImplicitCoupling {
         }
         let mobility = &mut self.mobility;
         mobility.fit(res.fluid.velocity.len(), res.fluid.pressure.len());
-        mobility.spread_jvp(&cells, &forces.jacobians, &res.domain.lattice(), &pairs(&self.last));
+        mobility.spread_jvp(
+            &cells,
+            &forces.jacobians,
+            &res.domain.lattice(),
+            &pairs(&self.last),
+        );
         Some(&mobility.grid_force)
     }
 
