@@ -55,7 +55,7 @@ pub struct NavierStokesStep {
     pub max_advection_substeps: usize,
     /// Explicit (the seed's) or Implicit (`cellflow::coupling`).
     pub coupling: Coupling,
-    /// Implicit: GMRES stops at this residual relative to the explicit displacement.
+    /// Implicit: GMRES stops at this residual relative to the displacement its start predicts.
     pub coupling_tolerance: f64,
     /// Implicit: the step fails beyond this many GMRES products.
     pub coupling_max_iterations: usize,

@@ -47,7 +47,7 @@ pub struct StokesStep {
     pub multiplier_preconditioner: MultiplierPreconditioner,
     /// Explicit (the seed's) or Implicit (`cellflow::coupling`).
     pub coupling: Coupling,
-    /// Implicit: GMRES stops at this residual relative to the explicit displacement.
+    /// Implicit: GMRES stops at this residual relative to the displacement its start predicts.
     pub coupling_tolerance: f64,
     /// Implicit: the step fails beyond this many GMRES products.
     pub coupling_max_iterations: usize,
