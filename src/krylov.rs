@@ -263,6 +263,56 @@ mod tests {
         }
     }
 
+    /// A correction solved against the whole's size: with `scale` s, GMRES
+    /// stops once ‖b − A x‖ ≤ tol · s (checked on the true residual, to
+    /// rounding), and returns at once, with no product, where b is already
+    /// that small. With the scale ignored (‖b‖ instead) the first solve
+    /// would go on to tol ‖b‖, 1e-3 of that, with more products, and the
+    /// second would not return at once.
+    #[test]
+    fn the_scale_sets_the_residual_gmres_stops_at() {
+        let n = 50;
+        let b: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64 * 0.37).sin()).collect();
+        let bnorm = dot(&b, &b).sqrt();
+        let identity = |r: &[f64], out: &mut [f64]| out.copy_from_slice(r);
+        let apply = |v: &[f64], out: &mut [f64], _: Product| tridiagonal(v, out);
+        let solve = |scale: Option<f64>, tol: f64| {
+            let mut x = vec![0.0; n];
+            let o = gmres(
+                apply,
+                identity,
+                &b,
+                &mut x,
+                Stop {
+                    scale,
+                    ..stop(tol, 100)
+                },
+            );
+            let mut ax = vec![0.0; n];
+            tridiagonal(&x, &mut ax);
+            let true_res = ax
+                .iter()
+                .zip(&b)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            (o, true_res)
+        };
+        let scale = 1e3 * bnorm;
+        let (plain, _) = solve(None, 1e-9);
+        let (scaled, res) = solve(Some(scale), 1e-9);
+        assert!(
+            scaled.converged && res <= 1.01e-9 * scale,
+            "{scaled:?}, {res:e}"
+        );
+        assert!(
+            scaled.iterations < plain.iterations,
+            "{scaled:?} against {plain:?}"
+        );
+        let (done, _) = solve(Some(scale), 2e-3);
+        assert_eq!((done.iterations, done.converged), (0, true), "{done:?}");
+    }
+
     /// A non-symmetric, diagonally dominant tridiagonal system: GMRES
     /// reaches 1e-12 and its x satisfies A x = b to that; with restarts
     /// too, and a Jacobi preconditioner takes fewer iterations.
