@@ -373,7 +373,8 @@ fn block(
     let n = m.len();
     let dim = 2 * n;
     // M̃ is symmetric (Sᵀ L⁻¹ S with L symmetric): the pairs j ≤ i, and
-    // the 2 × 2 block of (j, i) the transpose of (i, j)'s
+    // the 2 × 2 block of (j, i) the transpose of (i, j)'s (a node's own
+    // block as assembled)
     let mut p = vec![0.0; dim * dim];
     for (i, si) in stencils.iter().enumerate() {
         for (j, sj) in stencils.iter().enumerate().take(i + 1) {
@@ -385,7 +386,9 @@ fn block(
                 (2 * i + 1, 2 * j + 1, gy.y),
             ] {
                 p[r * dim + c] = v;
-                p[c * dim + r] = v;
+                if j < i {
+                    p[c * dim + r] = v;
+                }
             }
         }
     }
