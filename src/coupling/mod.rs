@@ -16,8 +16,9 @@
 //!
 //!   (I − Δt Sᵀ L⁻¹ S K) ΔX = Δt Sᵀ u*,
 //!
-//! by GMRES ([`crate::krylov`]) from the last step's ΔX₀ (the explicit
-//! displacement Δt Sᵀu* at the first step),
+//! by GMRES ([`crate::krylov`]) from ΔX₀, the two last steps' ΔX
+//! extrapolated linearly (the last alone at the second step, the explicit
+//! displacement Δt Sᵀu* at the first),
 //! every product one spread, one exact fluid solve and one interpolation
 //! (Ceniceros, Fisher & Roma, JCP 2009, do the same with an FFT Stokes
 //! solver). The start costs no product: the fluid system's own solve
