@@ -77,13 +77,16 @@ pub struct CellBlocks {
 }
 
 /// Green's functions by source row and column parity: the half-width of
-/// the box and the responses to a unit x and y force, stored by offset
-/// from the source (offset o at o mod the box's side). The parity counts:
+/// the box and, at each of its nodes, the responses to a unit x and to a
+/// unit y force, the box row-major from its lower left corner (offset
+/// (ox, oy) from the source at (oy + half) (2 half + 1) + ox + half, so
+/// that a row's columns lie side by side for the assembly's 7-point
+/// sums). The parity counts:
 /// velocity lives on the fine nodes and pressure on every other one, so
 /// the discrete operator is invariant under a shift by two columns, not
 /// by one (a source shifted by one column answers 13 % differently at
 /// itself on tank_treading's grid).
-type Green = BTreeMap<(usize, usize), (usize, [Vec<DVec2>; 2])>;
+type Green = BTreeMap<(usize, usize), (usize, Vec<[DVec2; 2]>)>;
 
 impl CellBlocks {
     /// Makes the blocks current for this step: a new snapshot every
@@ -313,24 +316,24 @@ fn reach(m: &Membrane, h: f64) -> usize {
 /// The responses to a unit x and a unit y force at the one grid node
 /// (`row`, a middle column of the given parity) (a force density 1/h²
 /// there, not spread), on the box of `half` nodes each way about it (zero
-/// beyond a wall; wrapped where the grid is periodic), offset o stored at
-/// o mod (2 half + 1) in each direction.
+/// beyond a wall; wrapped where the grid is periodic), laid out as
+/// [`Green`] says.
 fn green_box(
     (row, parity): (usize, usize),
     half: usize,
     lattice: &Lattice,
     solve: &mut FluidSolve,
-) -> [Vec<DVec2>; 2] {
+) -> Vec<[DVec2; 2]> {
     let [nx, ny] = lattice.nodes();
     let (i0, len) = (2 * (nx / 4) + parity, nx * ny);
     let side = 2 * half + 1;
     let mut p = vec![0.0; solve.pressure_len()];
-    [DVec2::X, DVec2::Y].map(|unit| {
+    let mut out = vec![[DVec2::ZERO; 2]; side * side];
+    for (c, unit) in [DVec2::X, DVec2::Y].into_iter().enumerate() {
         let mut f = vec![DVec2::ZERO; len];
         f[lattice.idx(i0, row)] = unit / (lattice.h * lattice.h);
         let mut u = vec![DVec2::ZERO; len];
         solve.solve_linear(&f, &mut u, &mut p);
-        let mut out = vec![DVec2::ZERO; side * side];
         for b in 0..side {
             for a in 0..side {
                 let at = |k: usize, off: usize, n: usize, periodic: bool| {
@@ -345,13 +348,12 @@ fn green_box(
                     at(i0, a, nx, lattice.periodic[0]),
                     at(row, b, ny, lattice.periodic[1]),
                 ) {
-                    let wrap = |k: usize| (k + side - half) % side;
-                    out[wrap(b) * side + wrap(a)] = u[lattice.idx(i, j)];
+                    out[b * side + a][c] = u[lattice.idx(i, j)];
                 }
             }
         }
-        out
-    })
+    }
+    out
 }
 
 /// The LU factors of I − Δt M̃ K for one cell (None: singular). M̃ is
@@ -431,18 +433,17 @@ fn mobility(si: &NodeStencil, sj: &NodeStencil, green: &Green) -> (DVec2, DVec2)
     for (b, wb) in &sj.y {
         let Some((by, row)) = b else { continue };
         for (parity, cp) in c.iter().enumerate() {
-            let (half, fields) = &green[&(*row, parity)];
-            let side = 2 * *half as i64 + 1;
-            // |o| ≤ half for every offset of the cell's pairs (`reach`)
-            let wrap = |o: i64| (if o < 0 { o + side } else { o }) as usize;
+            let (half, g) = &green[&(*row, parity)];
+            let (half, side) = (*half as i64, 2 * *half as i64 + 1);
             for (a, wa) in &si.y {
                 let Some((ay, _)) = a else { continue };
                 let w = wa * wb;
-                let line = wrap(ay - by) * side as usize;
-                for (d, cd) in cp.iter().enumerate() {
-                    let node = line + wrap(dx + d as i64);
-                    gx += fields[0][node] * (w * cd);
-                    gy += fields[1][node] * (w * cd);
+                // the offsets (dx + d, ay − by), d = 0..7, lie within the
+                // box (`reach`), side by side in its row
+                let at = ((ay - by + half) * side + dx + half) as usize;
+                for (e, cd) in g[at..at + 7].iter().zip(cp) {
+                    gx += e[0] * (w * cd);
+                    gy += e[1] * (w * cd);
                 }
             }
         }
