@@ -22,7 +22,8 @@
 //!   Implicit)`, docs/method.md B.2) at 10 and 100 times the seed's Δt,
 //!   compared with `n12_h64`;
 //! - `n68`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
-//!   to 10 ms (Fig. 3.6).
+//!   to 10 ms (Fig. 3.6); `n68_implicit_100x`: the same with the
+//!   semi-implicit coupling at 100 times the seed's Δt, compared with it.
 //!
 //! The table (`capillary.md`/`.csv`) gives per run the final hematocrit in
 //! the 4, 6 and 8 µm strips, ν_eff/ν and K/K₀ (the advancing velocity's
@@ -53,7 +54,7 @@ use crate::prelude::*;
 /// and shows at full resolution that this changes the cells' positions by
 /// far less than the grid does (3 times fewer Uzawa iterations); the runs
 /// that change kr or the grid use it and are compared with it.
-const RUNS: [(&str, Option<&str>); 10] = [
+const RUNS: [(&str, Option<&str>); 11] = [
     ("n12_h64", None),
     ("n12_tol1e-6", Some("n12_h64")),
     ("n12_implicit_10x", Some("n12_h64")),
@@ -61,6 +62,7 @@ const RUNS: [(&str, Option<&str>); 10] = [
     ("n12_kr2", Some("n12_tol1e-6")),
     ("n12_h80", Some("n12_tol1e-6")),
     ("n68", None),
+    ("n68_implicit_100x", Some("n68")),
     ("n12_h32", None),
     ("n12_h32_kr2", Some("n12_h32")),
     ("n12_h40", Some("n12_h32")),
