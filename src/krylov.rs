@@ -191,6 +191,15 @@ mod tests {
         }
     }
 
+    /// ‖a − b‖.
+    fn distance(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// The test operator: non-symmetric, diagonally dominant, tridiagonal.
     fn tridiagonal(v: &[f64], out: &mut [f64]) {
         let n = v.len();
@@ -249,12 +258,7 @@ mod tests {
             }
             let mut ax = vec![0.0; n];
             tridiagonal(&x, &mut ax);
-            let err = ax
-                .iter()
-                .zip(&rebuilt)
-                .map(|(a, r)| (a - r).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let err = distance(&ax, &rebuilt);
             let size = dot(&ax, &ax).sqrt();
             assert!(
                 err <= 1e-13 * size,
@@ -290,12 +294,7 @@ mod tests {
             );
             let mut ax = vec![0.0; n];
             tridiagonal(&x, &mut ax);
-            let true_res = ax
-                .iter()
-                .zip(&b)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let true_res = distance(&ax, &b);
             (o, true_res)
         };
         let scale = 1e3 * bnorm;
@@ -338,13 +337,7 @@ mod tests {
             };
             let mut ax = vec![0.0; n];
             apply_plain(&x, &mut ax);
-            let res = ax
-                .iter()
-                .zip(&b)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>()
-                .sqrt()
-                / b.iter().map(|b| b * b).sum::<f64>().sqrt();
+            let res = distance(&ax, &b) / dot(&b, &b).sqrt();
             assert!(
                 o.converged && res < 1e-11,
                 "restart {restart}, pre {pre}: {o:?}, true {res:e}"
