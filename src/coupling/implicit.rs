@@ -147,20 +147,14 @@ impl ImplicitCoupling {
         // folded: A δ = Δt Sᵀ ũ − ΔX₀ = b − A ΔX₀ from δ = 0, judged
         // against the size of Δt Sᵀ ũ (the displacement ΔX₀ predicts)
         let mut rhs = flat(&b);
-        let (start, scale) = if folded {
-            let start = guess.clone();
+        let (start, scale, mut x) = if folded {
             let scale = rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
-            rhs.iter_mut().zip(&start).for_each(|(r, s)| *r -= s);
-            (Some(start), Some(scale))
-        } else {
-            (None, None)
-        };
-        let mut x = if folded {
-            vec![0.0; rhs.len()]
+            rhs.iter_mut().zip(&guess).for_each(|(r, s)| *r -= s);
+            (Some(guess), Some(scale), vec![0.0; rhs.len()])
         } else if self.last.len() == rhs.len() {
-            guess
+            (None, None, guess)
         } else {
-            rhs.clone()
+            (None, None, rhs.clone())
         };
         let implicit = &self.settings;
         let blocks = &self.blocks;
