@@ -85,6 +85,10 @@ pub const SWEEPS: &[(&str, &str)] = &[
         include_str!("../../scenarios/sweeps/tank_treading_implicit.ron"),
     ),
     (
+        "tank_treading_implicit_fig34",
+        include_str!("../../scenarios/sweeps/tank_treading_implicit_fig34.ron"),
+    ),
+    (
         "tank_treading_quick",
         include_str!("../../scenarios/sweeps/tank_treading_quick.ron"),
     ),

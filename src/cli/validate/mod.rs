@@ -45,7 +45,8 @@
 //!   also at the seed's: the check); the run lists are the sweeps
 //!   scenarios/sweeps/tank_treading.ron, tank_treading_checks.ron and
 //!   tank_treading_implicit.ron (the semi-implicit coupling at 10–200 × the
-//!   seed's Δt).
+//!   seed's Δt on case II, s* = 0.7) and tank_treading_implicit_fig34.ron
+//!   (Fig. 3.4's runs with it at 200 ×).
 //!   `--quick`: case II at s* = 0.6–0.9 on a grid twice as coarse in a 20 µm
 //!   window (tank_treading_quick.ron).
 //! - `capillary`: red blood cells behind an interface advancing in a

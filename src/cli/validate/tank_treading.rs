@@ -25,7 +25,10 @@
 //! semi-implicit coupling at 10, 50 and 200 × the seed's Δt (folders
 //! `implicit_dt=1e-4` …), each held, settled, to the explicit run at 2e-5 ms
 //! (ψ within 0.1°, v_tt within 0.5 %; the line under the table) and drawn
-//! as triangles.
+//! as cyan triangles. `tank_treading_implicit_fig34.ron` runs Fig. 3.4's
+//! twelve runs with that coupling at 200 × the seed's Δt ([`IMPLICIT_DT`];
+//! folders `implicit=2e-3_case=II_s=0.7` …), minutes each where an
+//! explicit run takes hours, drawn as triangles in their case's colour.
 //! `--quick` is `tank_treading_quick.ron`, the coarse tier of
 //! `tests/tank_treading.rs` (h = 0.25 µm, a 20 µm window, Δt = 4e-5 ms,
 //! 4 strain units, case II) over s* = 0.6, 0.7, 0.8, 0.9.
@@ -76,6 +79,14 @@ const FULL_DT: f64 = 2e-5;
 /// The seed's Δt [ms] (the scenario file's).
 const SEED_DT: f64 = 1e-5;
 
+/// The Δt [ms] of Fig. 3.4's runs with the semi-implicit coupling
+/// (scenarios/sweeps/tank_treading_implicit_fig34.ron): 200 × the seed's,
+/// the largest of the Δt ladder on case II at s* = 0.7
+/// (tank_treading_implicit.ron), within 0.013° and 0.16 % of the explicit
+/// run there, against 0.1° and 0.5 % asked; about ten minutes a run
+/// against hours.
+const IMPLICIT_DT: f64 = 2e-3;
+
 /// One run of the case: its boundary case, s*, Δt [ms], folder and
 /// overrides.
 struct Run {
@@ -89,7 +100,8 @@ struct Run {
 }
 
 /// Every run, in the order they are run: the points of the shipped sweeps
-/// `tank_treading` (Fig. 3.4) and `tank_treading_checks`, or with `--quick`
+/// `tank_treading` (Fig. 3.4), `tank_treading_checks`,
+/// `tank_treading_implicit` and `tank_treading_implicit_fig34`, or with `--quick`
 /// `tank_treading_quick` (the coarse tier over s*).
 fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
     let names: &[&str] = if quick {
@@ -99,6 +111,7 @@ fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
             "tank_treading",
             "tank_treading_checks",
             "tank_treading_implicit",
+            "tank_treading_implicit_fig34",
         ]
     };
     super::planned(names, registry)?
@@ -319,7 +332,7 @@ fn implicit_check(rows: &[Row]) -> Vec<String> {
         return Vec::new();
     };
     rows.iter()
-        .filter(|r| r.implicit)
+        .filter(|r| r.implicit && r.case == base.case && r.s == base.s)
         .map(|r| {
             let (dpsi, dv) = (
                 r.settled.psi - base.settled.psi,
@@ -496,39 +509,67 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                 .label("rigid cylinder")
                 .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
         }
-        for (case, c, size) in cases {
-            let mine: Vec<&Row> = rows
-                .iter()
-                .filter(|r| r.case == case && r.dt == rows[0].dt && !r.implicit)
-                .collect();
-            if mine.is_empty() {
-                continue;
-            }
-            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
-            if k == 1 {
-                chart
-                    .draw_series(mine.iter().map(|r| {
-                        PathElement::new(
-                            vec![(r.s, r.settled.psi_lo), (r.s, r.settled.psi_hi)],
-                            c.stroke_width(2),
-                        )
-                    }))
-                    .map_err(e)?;
-            }
-            chart
-                .draw_series(
-                    mine.iter()
-                        .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
-                )
-                .map_err(e)?
-                .label(format!(
-                    "cellflow case {case}, spring cell, Ca = {:.2}",
+        // Fig. 3.4's runs, each case in its colour: explicit as dots (with
+        // ψ's range over the last strain unit), implicit as triangles
+        let fig34 = [
+            (false, FULL_DT, "", 0),
+            (true, IMPLICIT_DT, ", implicit, 200 × the seed's Δt", 3),
+        ];
+        for (implicit, dt, what, bigger) in fig34 {
+            for (case, c, size) in cases {
+                let mine: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| r.case == case && r.dt == dt && r.implicit == implicit)
+                    .collect();
+                if mine.is_empty() {
+                    continue;
+                }
+                let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
+                if k == 1 && !implicit {
+                    chart
+                        .draw_series(mine.iter().map(|r| {
+                            PathElement::new(
+                                vec![(r.s, r.settled.psi_lo), (r.s, r.settled.psi_hi)],
+                                c.stroke_width(2),
+                            )
+                        }))
+                        .map_err(e)?;
+                }
+                let size = size + bigger;
+                let label = format!(
+                    "cellflow case {case}, spring cell, Ca = {:.2}{what}",
                     mine[0].ca
-                ))
-                .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
+                );
+                if implicit {
+                    chart
+                        .draw_series(
+                            mine.iter().map(|r| {
+                                TriangleMarker::new((r.s, value(r)), size, c.stroke_width(2))
+                            }),
+                        )
+                        .map_err(e)?
+                        .label(label)
+                        .legend(move |(x, y)| {
+                            TriangleMarker::new((x + 10, y), size, c.stroke_width(2))
+                        });
+                } else {
+                    chart
+                        .draw_series(
+                            mine.iter()
+                                .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
+                        )
+                        .map_err(e)?
+                        .label(label)
+                        .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
+                }
+            }
         }
-        // the implicit coupling's runs: triangles
-        let implicit: Vec<&Row> = rows.iter().filter(|r| r.implicit).collect();
+        // the implicit coupling's Δt ladder (case II, s* = 0.7): cyan
+        // triangles
+        let implicit: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.implicit && r.dt != IMPLICIT_DT)
+            .collect();
         if !implicit.is_empty() {
             let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
             chart
@@ -538,13 +579,13 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                         .map(|r| TriangleMarker::new((r.s, value(r)), 7, CYAN.stroke_width(2))),
                 )
                 .map_err(e)?
-                .label("implicit coupling, Δt 10–200 × the seed's")
+                .label("implicit coupling, Δt 10 and 50 × the seed's")
                 .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, CYAN.stroke_width(2)));
         }
         // the runs at another Δt (the seed's): crosses
         let other: Vec<&Row> = rows
             .iter()
-            .filter(|r| r.dt != rows[0].dt && !r.implicit)
+            .filter(|r| r.dt != FULL_DT && !r.implicit)
             .collect();
         if !other.is_empty() {
             let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
@@ -712,8 +753,10 @@ mod tests {
         assert!((f.vtt - 2e-4).abs() < 1e-12, "{}", f.vtt);
     }
 
-    /// The implicit runs are judged against the explicit run at the full
-    /// runs' Δt: within 0.1° and 0.5 % passes, beyond either fails.
+    /// The implicit runs of case II at s* = 0.7 are judged against the
+    /// explicit run there at the full runs' Δt: within 0.1° and 0.5 %
+    /// passes, beyond either fails; Fig. 3.4's implicit runs at another
+    /// case or s* get no line.
     #[test]
     fn implicit_check_holds_the_implicit_runs_to_the_explicit_one() {
         let dir = std::env::temp_dir();
@@ -723,10 +766,22 @@ mod tests {
             implicit: true,
             ..row("II", &dir, psi, vtt, 3)
         };
+        // Fig. 3.4's implicit runs at another case or s* are not its to judge
+        let other_case = Row {
+            dt: 2e-3,
+            implicit: true,
+            ..row("III", &dir, 18.864, 0.4940, 3)
+        };
+        let other_s = Row {
+            s: 0.8,
+            ..implicit(2e-3, 22.0, 0.568)
+        };
         let rows = [
             base,
             implicit(2e-3, 18.864, 0.4940),
+            other_case,
             implicit(5e-4, 18.75, 0.495),
+            other_s,
             implicit(1e-4, 18.88, 0.4970),
         ];
         let lines = implicit_check(&rows);
