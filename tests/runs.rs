@@ -271,14 +271,12 @@ fn validate_only_names_a_run_folder_of_the_case() {
     // the full case's folders are the points of its shipped sweeps
     refused(
         &["validate", "tank_treading"],
-        "its folders: case=II_s=0.6, case=II_s=0.7, case=II_s=0.8, case=II_s=0.9, case=I_s=0.6, \
-         case=I_s=0.7, case=I_s=0.8, case=I_s=0.9, case=III_s=0.6, case=III_s=0.7, case=III_s=0.8, \
-         case=III_s=0.9, s=0.7_dt=1e-5, s=0.99_dt=2e-5, implicit_dt=1e-4, implicit_dt=5e-4, \
-         implicit_dt=2e-3, implicit=2e-3_case=II_s=0.6, implicit=2e-3_case=II_s=0.7, \
+        "its folders: implicit=2e-3_case=II_s=0.6, implicit=2e-3_case=II_s=0.7, \
          implicit=2e-3_case=II_s=0.8, implicit=2e-3_case=II_s=0.9, implicit=2e-3_case=I_s=0.6, \
          implicit=2e-3_case=I_s=0.7, implicit=2e-3_case=I_s=0.8, implicit=2e-3_case=I_s=0.9, \
          implicit=2e-3_case=III_s=0.6, implicit=2e-3_case=III_s=0.7, implicit=2e-3_case=III_s=0.8, \
-         implicit=2e-3_case=III_s=0.9",
+         implicit=2e-3_case=III_s=0.9, implicit_dt=1e-4, implicit_dt=5e-4, implicit_dt=2e-3, \
+         s=0.7_dt=2e-5, s=0.7_dt=1e-5, s=0.9_dt=2e-5, s=0.99_dt=2e-5",
     );
     refused(
         &["validate", "jeffery_circle"],

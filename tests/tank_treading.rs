@@ -68,8 +68,8 @@ fn coarse_run() -> (f64, f64, f64) {
 /// inclination (ψ rises ~0.5° per strain unit then, relaxing over ~1.2
 /// strain units), so the coarse run is compared with the full-resolution
 /// run at the same time: h = 0.125 µm, the seed's 80 µm window, Δt = 2e-5
-/// ms (`validate tank_treading`, then folder II_s0.70_dt2e-5, now
-/// case=II_s=0.7) gives ψ = 17.173° and v_tt/(γ̇R0/2) = 0.5106 at 3 strain
+/// ms (`validate tank_treading`, then folder II_s0.70_dt2e-5, later
+/// case=II_s=0.7, now s=0.7_dt=2e-5) gives ψ = 17.173° and v_tt/(γ̇R0/2) = 0.5106 at 3 strain
 /// units (interpolated between its samples at 2.9975 and 3.0030). This
 /// coarse run measures ψ = 17.283° (+0.11°) and v_tt = 0.4842 (−5.2 %: the
 /// wider kernel of the coarse grid smears the membrane's tangential

@@ -200,7 +200,7 @@ pub struct ValidateArgs {
     /// The coarse version (minutes instead of hours).
     #[arg(long)]
     pub quick: bool,
-    /// Run only this run folder of the case (e.g. case=II_s=0.7); the others
+    /// Run only this run folder of the case (e.g. s=0.7_dt=2e-5); the others
     /// that have ended are still tabulated, before the run starts. Lets
     /// several processes share a case's runs. A name that is not one of
     /// the case's folders is an error that lists them.

@@ -39,14 +39,14 @@
 //!   and with Navier–Stokes.
 //! - `tank_treading`: a red blood cell tank-treading in shear between walls,
 //!   2R0/H = 0.8, the steady inclination and tank-treading velocity against
-//!   s* = 0.6–0.9 (and 0.99 against the rigid cylinder) for the seed's
-//!   boundary cases I–III (seed Fig. 3.4; validation.md §4), each run
-//!   stopped by `SteadyState`, at twice the seed's Δt (case II, s* = 0.7
-//!   also at the seed's: the check); the run lists are the sweeps
-//!   scenarios/sweeps/tank_treading.ron, tank_treading_checks.ron and
-//!   tank_treading_implicit.ron (the semi-implicit coupling at 10–200 × the
-//!   seed's Δt on case II, s* = 0.7) and tank_treading_implicit_fig34.ron
-//!   (Fig. 3.4's runs with it at 200 ×).
+//!   s* = 0.6–0.9 for the seed's boundary cases I–III (seed Fig. 3.4;
+//!   validation.md §4), each run stopped by `SteadyState`, with the
+//!   semi-implicit coupling at 200 × the seed's Δt
+//!   (scenarios/sweeps/tank_treading_implicit_fig34.ron), held to the
+//!   seed's explicit coupling on case II at s* = 0.7 and 0.9
+//!   (tank_treading_checks.ron, at twice the seed's Δt; s* = 0.7 also at
+//!   the seed's, and 0.99 against the rigid cylinder), and case II at
+//!   s* = 0.7 at 10–200 × (tank_treading_implicit.ron).
 //!   `--quick`: case II at s* = 0.6–0.9 on a grid twice as coarse in a 20 µm
 //!   window (tank_treading_quick.ron).
 //! - `capillary`: red blood cells behind an interface advancing in a

@@ -11,24 +11,34 @@
 //! scenario ends each run once ψ and v_tt have settled; the reported values
 //! are the mean over the last strain unit, with the range of ψ there.
 //!
-//! `tank_treading.ron` is Fig. 3.4: cases II, I, III, each at s* = 0.6,
-//! 0.7, 0.8, 0.9, at Δt = 2e-5 ms, twice the seed's ([`FULL_DT`]; folders
-//! `case=II_s=0.7`). `tank_treading_checks.ron` then runs case II at
-//! s* = 0.7 at the seed's Δt = 1e-5 ms (the check that the larger step
-//! changes nothing; folder `s=0.7_dt=1e-5`) and the nearly circular
-//! s* = 0.99 (which should turn like the rigid cylinder,
-//! v_tt/(γ̇R0/2) = 0.511). The plot shows the runs at Δt = 2e-5 ms, the
-//! seed-Δt run as a cross. Under the table: the Δt check and, for each s*
-//! that case II and another case have both finished, how closely the other
-//! case follows case II ([`case_agreement`]).
-//! `tank_treading_implicit.ron` runs case II at s* = 0.7 with the
-//! semi-implicit coupling at 10, 50 and 200 × the seed's Δt (folders
-//! `implicit_dt=1e-4` …), each held, settled, to the explicit run at 2e-5 ms
-//! (ψ within 0.1°, v_tt within 0.5 %; the line under the table) and drawn
-//! as cyan triangles. `tank_treading_implicit_fig34.ron` runs Fig. 3.4's
-//! twelve runs with that coupling at 200 × the seed's Δt ([`IMPLICIT_DT`];
-//! folders `implicit=2e-3_case=II_s=0.7` …), minutes each where an
-//! explicit run takes hours, drawn as triangles in their case's colour.
+//! The run list, in this order:
+//! - `tank_treading_implicit_fig34.ron` is Fig. 3.4: cases II, I, III,
+//!   each at s* = 0.6, 0.7, 0.8, 0.9, with the semi-implicit coupling at
+//!   200 × the seed's Δt ([`IMPLICIT_DT`]; folders
+//!   `implicit=2e-3_case=II_s=0.7` …), about ten minutes a run where an
+//!   explicit one takes hours;
+//! - `tank_treading_implicit.ron` runs case II at s* = 0.7 with that
+//!   coupling at 10, 50 and 200 × the seed's Δt (folders
+//!   `implicit_dt=1e-4` …);
+//! - `tank_treading_checks.ron` runs the seed's explicit coupling on case
+//!   II: s* = 0.7 at Δt = 2e-5 ms, twice the seed's ([`FULL_DT`], folder
+//!   `s=0.7_dt=2e-5`), and at the seed's 1e-5 ms (the check that the
+//!   larger step changes nothing), s* = 0.9 at 2e-5 ms, and the nearly
+//!   circular s* = 0.99 (which should turn like the rigid cylinder,
+//!   v_tt/(γ̇R0/2) = 0.511).
+//!
+//! Each implicit run is held, settled, to the explicit run of its case and
+//! s* at 2e-5 ms where there is one (ψ within 0.1°, v_tt within 0.5 %; the
+//! lines under the table): the Δt ladder and Fig. 3.4's runs at s* = 0.7
+//! and 0.9. The explicit Fig. 3.4 of the seed, every case and s* at
+//! 2e-5 ms (about 40 hours of a core), is the shipped sweep
+//! `tank_treading.ron`, for `cellflow sweep` on a cluster; its folders
+//! are not this validation's. The plot draws the implicit runs as
+//! triangles in their case's colour, the explicit ones at 2e-5 ms as dots,
+//! the seed-Δt run as a cross and the Δt ladder's other runs as cyan
+//! triangles. Under the table: the Δt check and, for each s* that case II
+//! and another case have both finished, how closely the other case follows
+//! case II ([`case_agreement`]).
 //! `--quick` is `tank_treading_quick.ron`, the coarse tier of
 //! `tests/tank_treading.rs` (h = 0.25 µm, a 20 µm window, Δt = 4e-5 ms,
 //! 4 strain units, case II) over s* = 0.6, 0.7, 0.8, 0.9.
@@ -61,10 +71,10 @@ fn reference(s: f64) -> (f64, f64) {
         .map_or((f64::NAN, f64::NAN), |r| (r.1, r.2))
 }
 
-/// The Δt [ms] of the full runs (scenarios/sweeps/tank_treading.ron):
-/// twice the seed's 1e-5 ms, which halves their cost (a run is 1–2 million
-/// steps). Case II at s* = 0.7 is also run at the seed's Δt
-/// (tank_treading_checks.ron), the check that the larger step changes
+/// The Δt [ms] of the explicit runs (tank_treading_checks.ron, and the
+/// seed's Fig. 3.4 in tank_treading.ron): twice the seed's 1e-5 ms, which
+/// halves their cost (a run is 1–2 million steps). Case II at s* = 0.7
+/// is also run at the seed's Δt, the check that the larger step changes
 /// nothing beyond the stated tolerances. Δt = 3e-5 ms is at the stability
 /// edge and 4e-5 ms blows up at h = 0.125 µm (explicit membrane forces).
 /// The springs set that limit: at 4e-5 ms the seed's membrane blows up at
@@ -100,18 +110,17 @@ struct Run {
 }
 
 /// Every run, in the order they are run: the points of the shipped sweeps
-/// `tank_treading` (Fig. 3.4), `tank_treading_checks`,
-/// `tank_treading_implicit` and `tank_treading_implicit_fig34`, or with `--quick`
-/// `tank_treading_quick` (the coarse tier over s*).
+/// `tank_treading_implicit_fig34` (Fig. 3.4), `tank_treading_implicit` and
+/// `tank_treading_checks`, or with `--quick` `tank_treading_quick` (the
+/// coarse tier over s*).
 fn runs(quick: bool, registry: &Registry) -> Result<Vec<Run>, String> {
     let names: &[&str] = if quick {
         &["tank_treading_quick"]
     } else {
         &[
-            "tank_treading",
-            "tank_treading_checks",
-            "tank_treading_implicit",
             "tank_treading_implicit_fig34",
+            "tank_treading_implicit",
+            "tank_treading_checks",
         ]
     };
     super::planned(names, registry)?
@@ -321,25 +330,23 @@ fn checks(rows: &[Row]) -> Result<Vec<String>, String> {
     Ok(lines)
 }
 
-/// The implicit coupling's runs (case II, s* = 0.7) against the explicit
-/// run at the full runs' Δt, settled: ψ within 0.1° and v_tt within
+/// Each implicit coupling's run against the explicit run of its case and
+/// s* at the full runs' Δt, where there is one (case II at s* = 0.7 and
+/// 0.9, tank_treading_checks.ron), settled: ψ within 0.1° and v_tt within
 /// 0.5 % (the issue "Time steps past the explicit limit").
 fn implicit_check(rows: &[Row]) -> Vec<String> {
-    let Some(base) = rows
-        .iter()
-        .find(|r| !r.implicit && r.case == "II" && (r.s - 0.7).abs() < 1e-9 && r.dt == FULL_DT)
-    else {
-        return Vec::new();
-    };
     rows.iter()
-        .filter(|r| r.implicit && r.case == base.case && r.s == base.s)
-        .map(|r| {
+        .filter(|r| r.implicit)
+        .filter_map(|r| {
+            let base = rows
+                .iter()
+                .find(|b| !b.implicit && b.case == r.case && b.s == r.s && b.dt == FULL_DT)?;
             let (dpsi, dv) = (
                 r.settled.psi - base.settled.psi,
                 r.settled.vtt / base.settled.vtt - 1.0,
             );
             let pass = dpsi.abs() <= 0.1 && dv.abs() <= 0.005 && r.settled.steady;
-            format!(
+            Some(format!(
                 "Implicit coupling, case {}, s* = {}, Δt = {:e} ms ({} × the seed's), against the explicit run at {:e} ms: \
                  settled ψ differs by {dpsi:+.3}°, v_tt by {:+.2} % (tolerances ±0.1°, ±0.5 %): {}.",
                 r.case,
@@ -349,7 +356,7 @@ fn implicit_check(rows: &[Row]) -> Vec<String> {
                 base.dt,
                 100.0 * dv,
                 if pass { "pass" } else { "**FAIL**" }
-            )
+            ))
         })
         .collect()
 }
@@ -753,10 +760,10 @@ mod tests {
         assert!((f.vtt - 2e-4).abs() < 1e-12, "{}", f.vtt);
     }
 
-    /// The implicit runs of case II at s* = 0.7 are judged against the
-    /// explicit run there at the full runs' Δt: within 0.1° and 0.5 %
-    /// passes, beyond either fails; Fig. 3.4's implicit runs at another
-    /// case or s* get no line.
+    /// The implicit runs are judged against the explicit run of their case
+    /// and s* at the full runs' Δt: within 0.1° and 0.5 % passes, beyond
+    /// either fails; an implicit run at a case or s* with no explicit run
+    /// gets no line.
     #[test]
     fn implicit_check_holds_the_implicit_runs_to_the_explicit_one() {
         let dir = std::env::temp_dir();
@@ -766,7 +773,7 @@ mod tests {
             implicit: true,
             ..row("II", &dir, psi, vtt, 3)
         };
-        // Fig. 3.4's implicit runs at another case or s* are not its to judge
+        // Fig. 3.4's implicit runs at another case or s*: no explicit run
         let other_case = Row {
             dt: 2e-3,
             implicit: true,
