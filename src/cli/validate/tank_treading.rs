@@ -519,7 +519,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         // Fig. 3.4's runs, each case in its colour: explicit as dots (with
         // ψ's range over the last strain unit), implicit as triangles
         let fig34 = [
-            (false, FULL_DT, "", 0),
+            (false, FULL_DT, ", explicit, 2 × the seed's Δt", 0),
             (true, IMPLICIT_DT, ", implicit, 200 × the seed's Δt", 3),
         ];
         for (implicit, dt, what, bigger) in fig34 {
