@@ -20,14 +20,15 @@
 //! - `n12_implicit_10x`, `n12_implicit_100x`: as shipped with the
 //!   semi-implicit coupling (`NavierStokesStep(solver: Direct, coupling:
 //!   Implicit)`, docs/method.md B.2) at 10 and 100 times the seed's Δt,
-//!   compared with `n12_h64`; `n12_implicit_100x_gmres1e-4`: the 100 ×
-//!   run with GMRES stopped at 1e-4 instead of 1e-6, compared with it
-//!   (what the coupling's tolerance costs in accuracy against its Δt);
+//!   compared with `n12_h64`; `n12_implicit_100x_gmres1e-4` and `…1e-3`:
+//!   the 100 × run with GMRES stopped at 1e-4 and 1e-3 instead of 1e-6,
+//!   compared with it (what the coupling's tolerance costs in accuracy
+//!   against its Δt);
 //! - `n68`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
 //!   to 10 ms (Fig. 3.6); `n68_implicit_100x`: the same with the
 //!   semi-implicit coupling at 100 times the seed's Δt, compared with it;
-//!   `n68_implicit_100x_gmres1e-4`: that with GMRES stopped at 1e-4,
-//!   compared with it.
+//!   `n68_implicit_100x_gmres1e-4` and `…1e-3`: that with GMRES stopped
+//!   at 1e-4 and 1e-3, compared with it.
 //!
 //! The table (`capillary.md`/`.csv`) gives per run the final hematocrit in
 //! the 4, 6 and 8 µm strips, ν_eff/ν and K/K₀ (the advancing velocity's
@@ -58,17 +59,19 @@ use crate::prelude::*;
 /// and shows at full resolution that this changes the cells' positions by
 /// far less than the grid does (3 times fewer Uzawa iterations); the runs
 /// that change kr or the grid use it and are compared with it.
-const RUNS: [(&str, Option<&str>); 13] = [
+const RUNS: [(&str, Option<&str>); 15] = [
     ("n12_h64", None),
     ("n12_tol1e-6", Some("n12_h64")),
     ("n12_implicit_10x", Some("n12_h64")),
     ("n12_implicit_100x", Some("n12_h64")),
     ("n12_implicit_100x_gmres1e-4", Some("n12_implicit_100x")),
+    ("n12_implicit_100x_gmres1e-3", Some("n12_implicit_100x")),
     ("n12_kr2", Some("n12_tol1e-6")),
     ("n12_h80", Some("n12_tol1e-6")),
     ("n68", None),
     ("n68_implicit_100x", Some("n68")),
     ("n68_implicit_100x_gmres1e-4", Some("n68_implicit_100x")),
+    ("n68_implicit_100x_gmres1e-3", Some("n68_implicit_100x")),
     ("n12_h32", None),
     ("n12_h32_kr2", Some("n12_h32")),
     ("n12_h40", Some("n12_h32")),
@@ -490,9 +493,9 @@ fn write_differences(dir: &Path, rows: &[Row]) -> Result<(), String> {
     let mut d = Table::new(
         "# capillary: centroid differences between runs that differ by one thing\n\n\
          Over the sample times (every 0.01 ms) both runs have, cells matched by id: the fluid tolerance (1e-6 against\n\
-         1e-8), the implicit coupling at 10 and 100 times the seed's Δt, its GMRES tolerance (1e-4 against 1e-6),\n\
-         kr doubled (the seed's Fig. 3.9), 80 against 64 points per 10 µm (the seed compares them over the first\n\
-         4 ms).\n\n",
+         1e-8), the implicit coupling at 10 and 100 times the seed's Δt, its GMRES tolerance (1e-4 and 1e-3\n\
+         against 1e-6), kr doubled (the seed's Fig. 3.9), 80 against 64 points per 10 µm (the seed compares them\n\
+         over the first 4 ms).\n\n",
         &[
             ("run", "run"),
             ("against", "against"),
