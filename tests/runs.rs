@@ -290,8 +290,7 @@ fn validate_only_names_a_run_folder_of_the_case() {
             "",
             "run=n12_h64, run=n12_tol1e-6, run=n12_implicit_10x, run=n12_implicit_100x, \
              run=n12_implicit_100x_gmres1e-4, run=n12_implicit_100x_gmres1e-3, run=n12_kr2, \
-             run=n12_h80, run=n68, run=n68_implicit_100x, run=n68_implicit_100x_gmres1e-4, \
-             run=n68_implicit_100x_gmres1e-3",
+             run=n12_h80, run=n68, run=n68_implicit_100x, run=n68_implicit_100x_gmres1e-4",
         ),
         (
             "compound_vesicle_shear",

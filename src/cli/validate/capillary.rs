@@ -27,8 +27,8 @@
 //! - `n68`: `scenarios/capillary_68.ron`, 68 cells in a 20 µm capillary,
 //!   to 10 ms (Fig. 3.6); `n68_implicit_100x`: the same with the
 //!   semi-implicit coupling at 100 times the seed's Δt, compared with it;
-//!   `n68_implicit_100x_gmres1e-4` and `…1e-3`: that with GMRES stopped
-//!   at 1e-4 and 1e-3, compared with it.
+//!   `n68_implicit_100x_gmres1e-4`: that with GMRES stopped at 1e-4,
+//!   compared with it.
 //!
 //! The table (`capillary.md`/`.csv`) gives per run the final hematocrit in
 //! the 4, 6 and 8 µm strips, ν_eff/ν and K/K₀ (the advancing velocity's
@@ -59,7 +59,7 @@ use crate::prelude::*;
 /// and shows at full resolution that this changes the cells' positions by
 /// far less than the grid does (3 times fewer Uzawa iterations); the runs
 /// that change kr or the grid use it and are compared with it.
-const RUNS: [(&str, Option<&str>); 15] = [
+const RUNS: [(&str, Option<&str>); 14] = [
     ("n12_h64", None),
     ("n12_tol1e-6", Some("n12_h64")),
     ("n12_implicit_10x", Some("n12_h64")),
@@ -71,7 +71,6 @@ const RUNS: [(&str, Option<&str>); 15] = [
     ("n68", None),
     ("n68_implicit_100x", Some("n68")),
     ("n68_implicit_100x_gmres1e-4", Some("n68_implicit_100x")),
-    ("n68_implicit_100x_gmres1e-3", Some("n68_implicit_100x")),
     ("n12_h32", None),
     ("n12_h32_kr2", Some("n12_h32")),
     ("n12_h40", Some("n12_h32")),
