@@ -475,9 +475,6 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     let (top, bottom) = root.split_vertically(450);
     let (left, right) = top.split_horizontally(700);
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-    // the cases agree to far below a dot's size: drawn in turn, each smaller
-    // than the last, so that coinciding dots show as rings
-    let cases = [("I", RED, 7), ("II", BLUE, 5), ("III", GREEN, 3)];
     let panels: [(&_, &str, std::ops::Range<f64>, &str, usize); 2] = [
         (
             &left,
@@ -516,61 +513,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
                 .label("rigid cylinder")
                 .legend(|(x, y)| Cross::new((x + 10, y), 5, BLACK));
         }
-        // Fig. 3.4's runs, each case in its colour: explicit as dots (with
-        // ψ's range over the last strain unit), implicit as triangles
-        let fig34 = [
-            (false, FULL_DT, ", explicit, 2 × the seed's Δt", 0),
-            (true, IMPLICIT_DT, ", implicit, 200 × the seed's Δt", 3),
-        ];
-        for (implicit, dt, what, bigger) in fig34 {
-            for (case, c, size) in cases {
-                let mine: Vec<&Row> = rows
-                    .iter()
-                    .filter(|r| r.case == case && r.dt == dt && r.implicit == implicit)
-                    .collect();
-                if mine.is_empty() {
-                    continue;
-                }
-                let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
-                if k == 1 && !implicit {
-                    chart
-                        .draw_series(mine.iter().map(|r| {
-                            PathElement::new(
-                                vec![(r.s, r.settled.psi_lo), (r.s, r.settled.psi_hi)],
-                                c.stroke_width(2),
-                            )
-                        }))
-                        .map_err(e)?;
-                }
-                let size = size + bigger;
-                let label = format!(
-                    "cellflow case {case}, spring cell, Ca = {:.2}{what}",
-                    mine[0].ca
-                );
-                if implicit {
-                    chart
-                        .draw_series(
-                            mine.iter().map(|r| {
-                                TriangleMarker::new((r.s, value(r)), size, c.stroke_width(2))
-                            }),
-                        )
-                        .map_err(e)?
-                        .label(label)
-                        .legend(move |(x, y)| {
-                            TriangleMarker::new((x + 10, y), size, c.stroke_width(2))
-                        });
-                } else {
-                    chart
-                        .draw_series(
-                            mine.iter()
-                                .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
-                        )
-                        .map_err(e)?
-                        .label(label)
-                        .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
-                }
-            }
-        }
+        fig34(&mut chart, rows, k)?;
         // the implicit coupling's Δt ladder (case II, s* = 0.7): cyan
         // triangles
         let implicit: Vec<&Row> = rows
@@ -629,6 +572,74 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         &series,
     )?;
     root.present().map_err(|e| e.to_string())
+}
+
+/// Fig. 3.4's runs on panel `k` (1: ψ, 2: v_tt), each case in its colour:
+/// the explicit ones at [`FULL_DT`] as dots (with ψ's range over the last
+/// strain unit), the implicit ones at [`IMPLICIT_DT`] as triangles.
+fn fig34<DB: plotters::prelude::DrawingBackend>(
+    chart: &mut super::super::report::Chart<'_, DB>,
+    rows: &[Row],
+    k: usize,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    // the cases agree to far below a dot's size: drawn in turn, each smaller
+    // than the last, so that coinciding dots show as rings
+    let cases = [("I", RED, 7), ("II", BLUE, 5), ("III", GREEN, 3)];
+    let fig34 = [
+        (false, FULL_DT, ", explicit, 2 × the seed's Δt", 0),
+        (true, IMPLICIT_DT, ", implicit, 200 × the seed's Δt", 3),
+    ];
+    for (implicit, dt, what, bigger) in fig34 {
+        for (case, c, size) in cases {
+            let mine: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.case == case && r.dt == dt && r.implicit == implicit)
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
+            if k == 1 && !implicit {
+                chart
+                    .draw_series(mine.iter().map(|r| {
+                        PathElement::new(
+                            vec![(r.s, r.settled.psi_lo), (r.s, r.settled.psi_hi)],
+                            c.stroke_width(2),
+                        )
+                    }))
+                    .map_err(e)?;
+            }
+            let size = size + bigger;
+            let label = format!(
+                "cellflow case {case}, spring cell, Ca = {:.2}{what}",
+                mine[0].ca
+            );
+            if implicit {
+                chart
+                    .draw_series(
+                        mine.iter()
+                            .map(|r| TriangleMarker::new((r.s, value(r)), size, c.stroke_width(2))),
+                    )
+                    .map_err(e)?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        TriangleMarker::new((x + 10, y), size, c.stroke_width(2))
+                    });
+            } else {
+                chart
+                    .draw_series(
+                        mine.iter()
+                            .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
+                    )
+                    .map_err(e)?
+                    .label(label)
+                    .legend(move |(x, y)| Circle::new((x + 10, y), size, c.filled()));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
