@@ -18,7 +18,7 @@
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::parallel::{PAR_ELEMS, rows_per_task};
+use super::parallel::{max_speed, rows_per_task};
 
 use super::boundary::XBoundary;
 use super::mesh::Mesh;
@@ -26,9 +26,6 @@ use super::mesh::Mesh;
 /// Buffers of the advection sub-steps.
 #[derive(Default)]
 pub struct Advection {
-    /// Per triangle: V at its centroid and V·∇u on it.
-    tri: Vec<[DVec2; 2]>,
-    acc: Vec<DVec2>,
     prev: Vec<DVec2>,
     cur: Vec<DVec2>,
     next: Vec<DVec2>,
@@ -45,7 +42,7 @@ impl Advection {
     /// the smallest count with τ |V|max √2 / h ≤ `cfl` (0 when V vanishes;
     /// `usize::MAX` when |V|max is not finite or Q would overflow).
     pub fn substeps(mesh: &Mesh, v: &[DVec2], dt: f64, cfl: f64) -> (usize, f64) {
-        let vmax = v.iter().fold(0.0_f64, |m, x| m.max(x.length()));
+        let vmax = max_speed(v);
         if vmax == 0.0 {
             return (0, vmax);
         }
@@ -63,16 +60,19 @@ impl Advection {
     /// count [`substeps`](Self::substeps) gives for the CFL number wanted
     /// (the caller computes it once, to check it and to record it; nothing
     /// is done when `q` is 0, V vanishing).
+    ///
+    /// Each sub-step is one pass over the grid ([`Mesh::gather_triangles`]):
+    /// the triangles' V and V·∇u, their sum at each node and the update.
     pub fn advect(&mut self, mesh: &Mesh, u: &mut [DVec2], v: &[DVec2], dt: f64, q: usize) {
         if q == 0 {
             return;
         }
         let tau = dt / q as f64;
         self.held_nodes(mesh, v);
-        self.acc.resize(u.len(), DVec2::ZERO);
         let area = 0.5 * mesh.h * mesh.h;
         let inv_h = 1.0 / mesh.h;
-        // acc = −τ² K u^q (and, on the first sub-step, half of it plus −τ C u⁰)
+        // the update adds M⁻¹ acc, acc = −τ² K u^q (and, on the first
+        // sub-step, half of it plus −τ C u⁰)
         let coefficients = |step: usize| {
             if step == 0 {
                 (-0.5 * tau * tau * area * inv_h, -tau * area / 3.0)
@@ -80,48 +80,34 @@ impl Advection {
                 (-tau * tau * area * inv_h, 0.0)
             }
         };
-        if q == 1 {
-            // the first sub-step alone, u¹ = u⁰ + M⁻¹ acc, in place: the
-            // arithmetic of the general loop without its copies
-            let (ck, cc) = coefficients(0);
-            Self::slopes(&mut self.tri, mesh, v, u);
-            mesh.gather(&self.tri, &mut self.acc, |acc: &mut DVec2, [vt, st], g| {
-                *acc += *st * (ck * vt.dot(g) + cc);
-            });
-            u.par_iter_mut()
-                .with_min_len(PAR_ELEMS)
-                .zip(&self.acc)
-                .zip(&self.inv_mass)
-                .for_each(|((c, a), m)| *c += *a * *m);
-            return;
-        }
         // u^{q−1} is first read at sub-step 1, after the swap below: `prev`
-        // needs no start value
+        // needs no start value; with one sub-step u itself is u⁰
         self.prev.resize(u.len(), DVec2::ZERO);
-        self.cur.clear();
-        self.cur.extend_from_slice(u);
         self.next.resize(u.len(), DVec2::ZERO);
+        if q > 1 {
+            self.cur.clear();
+            self.cur.extend_from_slice(u);
+        }
         for step in 0..q {
-            Self::slopes(&mut self.tri, mesh, v, &self.cur);
             let (ck, cc) = coefficients(step);
-            mesh.gather(&self.tri, &mut self.acc, |acc: &mut DVec2, [vt, st], g| {
-                *acc += *st * (ck * vt.dot(g) + cc);
-            });
-            let first = step == 0;
-            self.next
-                .par_iter_mut()
-                .with_min_len(PAR_ELEMS)
-                .zip(&self.cur)
-                .zip(&self.prev)
-                .zip(&self.acc)
-                .zip(&self.inv_mass)
-                .for_each(|((((n, c), p), a), m)| {
-                    *n = if first {
-                        *c + *a * *m
+            let cur: &[DVec2] = if q == 1 { u } else { &self.cur };
+            let (prev, inv_mass) = (&self.prev, &self.inv_mass);
+            mesh.gather_triangles(
+                &mut self.next,
+                |corners| Self::slopes(v, cur, corners, inv_h),
+                |acc: &mut DVec2, [vt, st], g| *acc += *st * (ck * vt.dot(g) + cc),
+                |k, acc| {
+                    if step == 0 {
+                        cur[k] + acc * inv_mass[k]
                     } else {
-                        *c * 2.0 - *p + *a * *m
-                    };
-                });
+                        cur[k] * 2.0 - prev[k] + acc * inv_mass[k]
+                    }
+                },
+            );
+            if q == 1 {
+                u.copy_from_slice(&self.next);
+                return;
+            }
             std::mem::swap(&mut self.prev, &mut self.cur);
             std::mem::swap(&mut self.cur, &mut self.next);
         }
@@ -165,18 +151,17 @@ impl Advection {
         }
     }
 
-    /// Per triangle: V at the centroid and V·∇u.
-    fn slopes(tri: &mut Vec<[DVec2; 2]>, mesh: &Mesh, v: &[DVec2], u: &[DVec2]) {
-        let inv_h = 1.0 / mesh.h;
+    /// The lower and upper triangles of the square of `corners` [A, B, C,
+    /// D]: V at the centroid and V·∇u.
+    #[inline]
+    fn slopes(v: &[DVec2], u: &[DVec2], [a, b, c, d]: [usize; 4], inv_h: f64) -> [[DVec2; 2]; 2] {
         let third = 1.0 / 3.0;
-        mesh.per_triangle(tri, |[a, b, c, d]| {
-            let vl = (v[a] + v[b] + v[c]) * third;
-            let vu = (v[a] + v[c] + v[d]) * third;
-            [
-                [vl, ((u[b] - u[a]) * vl.x + (u[c] - u[b]) * vl.y) * inv_h],
-                [vu, ((u[c] - u[d]) * vu.x + (u[d] - u[a]) * vu.y) * inv_h],
-            ]
-        });
+        let vl = (v[a] + v[b] + v[c]) * third;
+        let vu = (v[a] + v[c] + v[d]) * third;
+        [
+            [vl, ((u[b] - u[a]) * vl.x + (u[c] - u[b]) * vl.y) * inv_h],
+            [vu, ((u[c] - u[d]) * vu.x + (u[d] - u[a]) * vu.y) * inv_h],
+        ]
     }
 }
 

@@ -197,28 +197,6 @@ impl Mesh {
         ([x0, 0], [nx, ny], [ex, ey])
     }
 
-    /// A value per fine triangle, computed in parallel by rows of squares:
-    /// `f(corners)` gets the node indices [A(i,j), B(i+1,j), C(i+1,j+1),
-    /// D(i,j+1)] of a square and returns [lower, upper].
-    pub fn per_triangle<T: Send + Copy + Default>(
-        &self,
-        out: &mut Vec<T>,
-        f: impl Fn([usize; 4]) -> [T; 2] + Sync,
-    ) {
-        let [cx, cy] = self.cells;
-        out.resize(2 * cx * cy, T::default());
-        out.par_chunks_mut(2 * cx)
-            .with_min_len(rows_per_task(2 * cx))
-            .enumerate()
-            .for_each(|(sj, row)| {
-                self.squares_of_row(sj, |si, corners| {
-                    let [l, u] = f(corners);
-                    row[2 * si] = l;
-                    row[2 * si + 1] = u;
-                })
-            });
-    }
-
     /// Calls `f(si, corners)` for each square of row `sj`, in order, with
     /// the node indices [A(i,j), B(i+1,j), C(i+1,j+1), D(i,j+1)].
     #[inline]
@@ -233,35 +211,62 @@ impl Mesh {
         }
     }
 
-    /// Gathers per-triangle values onto the fine nodes, in parallel by rows:
-    /// `f(acc, value, grad)` is called for each of the node's triangles (in a
-    /// fixed order) with the node's ∇φ on it in units of 1/h.
-    pub fn gather<T: Sync, R: Send + Copy + Default>(
+    /// A value per fine triangle gathered onto the fine nodes, in one pass:
+    /// `tri(corners)` gets the node indices [A(i,j), B(i+1,j), C(i+1,j+1),
+    /// D(i,j+1)] of a square and returns the values of its [lower, upper]
+    /// triangles; `add(acc, value, grad)` is called for each of a node's
+    /// triangles (in the fixed order of `ROLES`) with the node's ∇φ on it
+    /// in units of 1/h, and `out[k] = finish(k, acc)`.
+    ///
+    /// The triangle values are never stored for the whole grid (at 512²
+    /// that array is 17 MB, past the caches, written once and read six
+    /// times): each task of node rows computes the two rows of squares
+    /// around its current node row into buffers it keeps, one row ahead.
+    /// A node's value is the same arithmetic whatever the rows of its task,
+    /// so the result does not depend on the thread count.
+    pub fn gather_triangles<T, A, R>(
         &self,
-        tri: &[T],
         out: &mut [R],
-        f: impl Fn(&mut R, &T, DVec2) + Sync,
-    ) {
+        tri: impl Fn([usize; 4]) -> [T; 2] + Sync,
+        add: impl Fn(&mut A, &T, DVec2) + Sync,
+        finish: impl Fn(usize, A) -> R + Sync,
+    ) where
+        T: Copy + Default + Send,
+        A: Default,
+        R: Send,
+    {
         let nx = self.nodes[0];
         let [cx, cy] = self.cells;
         let py = self.periodic()[1];
-        out.par_chunks_mut(nx)
-            .with_min_len(rows_per_task(nx))
-            .enumerate()
-            .for_each(|(j, row)| {
-                // the squares' rows above (sj) and below (sjm) the node's row
-                let squares = match ((j < cy).then_some(j), step_down(j, cy, py)) {
-                    (Some(sj), Some(sjm)) => Some((
-                        &tri[2 * sj * cx..2 * (sj + 1) * cx],
-                        &tri[2 * sjm * cx..2 * (sjm + 1) * cx],
-                    )),
-                    _ => None,
-                };
-                for (i, o) in row.iter_mut().enumerate() {
-                    let mut acc = R::default();
-                    match squares {
-                        // all six triangles, in the order of ROLES
-                        Some((up, down)) if i >= 1 && i < cx => {
+        let rows = rows_per_task(nx);
+        let fill = |buf: &mut Vec<T>, sj: usize| {
+            buf.resize(2 * cx, T::default());
+            self.squares_of_row(sj, |si, corners| {
+                let [l, u] = tri(corners);
+                buf[2 * si] = l;
+                buf[2 * si + 1] = u;
+            });
+        };
+        out.par_chunks_mut(nx * rows).enumerate().for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(up, down), (c, chunk)| {
+                let j0 = c * rows;
+                // `down` holds the squares' row below the node row (sjm),
+                // `up` the row above it (sj)
+                if let Some(sjm) = step_down(j0, cy, py) {
+                    fill(down, sjm);
+                }
+                for (dj, row) in chunk.chunks_mut(nx).enumerate() {
+                    let j = j0 + dj;
+                    let sj = (j < cy).then_some(j);
+                    if let Some(sj) = sj {
+                        fill(up, sj);
+                    }
+                    let sjm = step_down(j, cy, py);
+                    for (i, o) in row.iter_mut().enumerate() {
+                        let mut acc = A::default();
+                        if sj.is_some() && sjm.is_some() && i >= 1 && i < cx {
+                            // all six triangles, in the order of ROLES
                             let own = [
                                 &up[2 * i],
                                 &up[2 * i + 1],
@@ -271,16 +276,20 @@ impl Mesh {
                                 &down[2 * i + 1],
                             ];
                             for (v, (_, _, _, g)) in own.into_iter().zip(ROLES) {
-                                f(&mut acc, v, g);
+                                add(&mut acc, v, g);
                             }
+                        } else {
+                            self.each_triangle_of(i, j, |[si, s], _, t, g| {
+                                let buf = if Some(s) == sj { &*up } else { &*down };
+                                add(&mut acc, &buf[2 * si + t], g)
+                            });
                         }
-                        _ => self.each_triangle_of(i, j, |[si, sj], _, t, g| {
-                            f(&mut acc, &tri[2 * (sj * cx + si) + t], g)
-                        }),
+                        *o = finish(j * nx + i, acc);
                     }
-                    *o = acc;
+                    std::mem::swap(up, down);
                 }
-            });
+            },
+        );
     }
 
     /// B u: the divergence form ∫ q ∇·u against each coarse basis function [m²/s].
@@ -583,5 +592,62 @@ impl Mesh {
             });
         }
         sum
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fused pass against the plain definition: at every node, each of
+    /// its triangles' values computed afresh from the triangle's corners
+    /// and summed in the order of `ROLES` (`each_triangle_of`). Bit for bit,
+    /// on each kind of x end, periodic in y or not, on a grid wide enough
+    /// (rows_per_task(2049) = 7 rows) that the pass is cut into several
+    /// tasks, each starting its row buffers afresh: a buffer kept from the
+    /// wrong row, a seam square not wrapped or the last node row of a
+    /// walled grid mishandled changes some node's sum.
+    #[test]
+    fn the_fused_triangle_pass_sums_every_nodes_own_triangles() {
+        let tri = |[a, b, c, d]: [usize; 4]| {
+            let s = (a * 3 + b * 5 + c * 7 + d * 11) as f64;
+            [
+                DVec2::new(s.sin(), (0.5 * s).cos()),
+                DVec2::new(s.cos(), (0.3 * s).sin()),
+            ]
+        };
+        let add = |acc: &mut DVec2, t: &DVec2, g: DVec2| *acc += *t * g.x + t.perp() * g.y;
+        for x in [
+            XBoundary::Periodic,
+            XBoundary::Dirichlet,
+            XBoundary::DoNothingLeft,
+        ] {
+            for periodic_y in [true, false] {
+                let boundary = Boundary {
+                    x,
+                    periodic_y,
+                    ..Boundary::at_rest([false, false])
+                };
+                let mesh = Mesh::new(1.0, [2048, 40], boundary);
+                let mut fused = vec![DVec2::ZERO; mesh.len()];
+                mesh.gather_triangles(&mut fused, tri, add, |k, acc| acc + DVec2::splat(k as f64));
+                for j in 0..mesh.nodes[1] {
+                    for i in 0..mesh.nodes[0] {
+                        let mut acc = DVec2::ZERO;
+                        mesh.each_triangle_of(i, j, |_, corners, t, g| {
+                            add(&mut acc, &tri(corners)[t], g)
+                        });
+                        let k = mesh.idx(i, j);
+                        let want = acc + DVec2::splat(k as f64);
+                        assert!(
+                            fused[k].x.to_bits() == want.x.to_bits()
+                                && fused[k].y.to_bits() == want.y.to_bits(),
+                            "{x:?}, periodic y {periodic_y}: node ({i}, {j}) {} against {want}",
+                            fused[k]
+                        );
+                    }
+                }
+            }
+        }
     }
 }
