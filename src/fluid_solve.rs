@@ -11,9 +11,11 @@
 //! [`SOLVER_PARAMS`] documents the solver settings a fluid system takes.
 
 use glam::DVec2;
+use rayon::prelude::*;
 
 use crate::error::SimError;
 use crate::fluid::dlm::{self, LambdaGuess};
+use crate::fluid::parallel::PAR_ELEMS;
 use crate::fluid::window::shift_coarse_columns;
 use crate::fluid::{Mesh, SolveReport, Solver, SolverSettings, StokesSolver};
 use crate::registry::ParamDoc;
@@ -211,9 +213,20 @@ impl FluidSolve {
         let grid = &mut res.fluid;
         let body = grid.boundary.body_force;
         self.force.clear();
-        self.force.extend(grid.force.iter().map(|f| *f + body));
-        if let Some(extra) = extra {
-            self.force.iter_mut().zip(extra).for_each(|(f, e)| *f += *e);
+        match extra {
+            Some(extra) => self.force.par_extend(
+                grid.force
+                    .par_iter()
+                    .zip(extra)
+                    .with_min_len(PAR_ELEMS)
+                    .map(|(f, e)| *f + body + *e),
+            ),
+            None => self.force.par_extend(
+                grid.force
+                    .par_iter()
+                    .with_min_len(PAR_ELEMS)
+                    .map(|f| *f + body),
+            ),
         }
         let rep = solver.solve_with_bodies(
             &mut grid.velocity,

@@ -10,3 +10,16 @@ pub const PAR_ELEMS: usize = 32768;
 pub fn rows_per_task(row_len: usize) -> usize {
     (PAR_ELEMS / 2 / row_len.max(1)).max(1)
 }
+
+/// The largest |v| over `v` (0 for none), in parallel: the largest |v|²
+/// by tasks of `PAR_ELEMS` and its square root, which is the largest of
+/// the square roots bit for bit (the square root is monotone and correctly
+/// rounded, the maximum exact): the same for any thread count, and the
+/// same as a sequential fold of `length()`.
+pub fn max_speed(v: &[glam::DVec2]) -> f64 {
+    use rayon::prelude::*;
+    v.par_chunks(PAR_ELEMS)
+        .map(|c| c.iter().fold(0.0_f64, |m, x| m.max(x.length_squared())))
+        .reduce(|| 0.0, f64::max)
+        .sqrt()
+}

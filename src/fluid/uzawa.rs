@@ -27,7 +27,7 @@ use std::sync::Arc;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::parallel::{PAR_ELEMS, rows_per_task};
+use super::parallel::{PAR_ELEMS, max_speed, rows_per_task};
 
 use super::boundary::{Boundary, XBoundary};
 use super::capacitance::{Capacitance, Field};
@@ -677,7 +677,7 @@ impl StokesSolver {
         let mesh = &self.mesh;
         mesh.divergence(u, &mut self.r, &mut self.fine);
         let (grad, speed) = match grad_sq {
-            Some(g) => (g.sqrt(), u.iter().fold(0.0_f64, |m, x| m.max(x.length()))),
+            Some(g) => (g.sqrt(), max_speed(u)),
             None => flow_scales(mesh, u, 0.0),
         };
         let scale = grad.max(speed);
@@ -1075,7 +1075,7 @@ fn rigid_speed(bodies: &[RigidBody]) -> f64 {
 }
 
 fn flow_scales(mesh: &Mesh, u: &[DVec2], body_speed: f64) -> (f64, f64) {
-    let speed = u.iter().fold(body_speed, |m, x| m.max(x.length()));
+    let speed = max_speed(u).max(body_speed);
     (mesh.gradient_norm_sq(u).sqrt(), speed)
 }
 

@@ -116,6 +116,6 @@ impl FluidGrid {
 
     /// The largest speed on the grid [m/s].
     pub fn max_speed(&self) -> f64 {
-        self.velocity.iter().fold(0.0_f64, |m, v| m.max(v.length()))
+        crate::fluid::parallel::max_speed(&self.velocity)
     }
 }
