@@ -11,10 +11,12 @@ use std::time::Instant;
 
 use glam::DVec2;
 use hecs::World;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::components::{CellId, Membrane, ParticleId, RigidParticle};
 use crate::error::SimError;
+use crate::fluid::parallel::PAR_ELEMS;
 use crate::resources::Resources;
 
 /// The stages of a step, in run order.
@@ -506,6 +508,26 @@ fn linearised(entries: &[Entry]) -> Linearised<'_> {
     out
 }
 
+/// The sum of every component of `f`, in tasks of `PAR_ELEMS` nodes each
+/// summed in four partial sums (not one chain of dependent adds), the
+/// tasks' sums added in order.
+fn finite_sum(f: &[DVec2]) -> f64 {
+    let lanes = |f: &[DVec2]| {
+        let mut acc = [0.0_f64; 4];
+        let mut chunks = f.chunks_exact(2);
+        for c in &mut chunks {
+            acc[0] += c[0].x;
+            acc[1] += c[0].y;
+            acc[2] += c[1].x;
+            acc[3] += c[1].y;
+        }
+        let rest: f64 = chunks.remainder().iter().map(|v| v.x + v.y).sum();
+        acc.iter().sum::<f64>() + rest
+    };
+    let parts: Vec<f64> = f.par_chunks(PAR_ELEMS).map(lanes).collect();
+    parts.iter().sum()
+}
+
 /// Finds the first non-finite value among what `writes` covers.
 pub fn check_finite(
     world: &mut World,
@@ -551,23 +573,15 @@ pub fn check_finite(
             }
         }
     }
-    if writes.intersects(Access::FLUID_VELOCITY | Access::FLUID_FORCE) {
-        // a NaN or an infinity anywhere makes the sum non-finite; four
-        // partial sums instead of one chain of dependent adds
-        let lanes = |f: &[DVec2]| {
-            let mut acc = [0.0_f64; 4];
-            let mut chunks = f.chunks_exact(2);
-            for c in &mut chunks {
-                acc[0] += c[0].x;
-                acc[1] += c[0].y;
-                acc[2] += c[1].x;
-                acc[3] += c[1].y;
-            }
-            let rest: f64 = chunks.remainder().iter().map(|v| v.x + v.y).sum();
-            acc.iter().sum::<f64>() + rest
-        };
-        let s = lanes(&res.fluid.velocity) + lanes(&res.fluid.force);
-        if !s.is_finite() {
+    // only the fields the system writes (each is a pass over the grid,
+    // after every system that writes it); a NaN or an infinity anywhere
+    // makes the sum non-finite
+    let fields = [
+        (Access::FLUID_VELOCITY, &res.fluid.velocity),
+        (Access::FLUID_FORCE, &res.fluid.force),
+    ];
+    for (access, field) in fields {
+        if writes.intersects(access) && !finite_sum(field).is_finite() {
             return Err(fail("the fluid grid".to_string()));
         }
     }
