@@ -64,7 +64,6 @@ pub struct FourierSaddle {
     pressure: Vec<C64>,
     /// Row-major complex scratch of the transposes.
     rows: Vec<C64>,
-    real: Vec<f64>,
 }
 
 struct Plans {
@@ -177,7 +176,6 @@ impl FourierSaddle {
             spec: [Vec::new(), Vec::new()],
             pressure: Vec::new(),
             rows: Vec::new(),
-            real: Vec::new(),
         };
         saddle.inv_d = saddle.denominators();
         Ok(saddle)
@@ -187,12 +185,12 @@ impl FourierSaddle {
     pub fn memory(&self) -> usize {
         let nk = self.n[0] / 2 + 1;
         let modes = nk * self.n[1];
-        modes * (32 + 8 + 2 * 16 + 16) + self.inv_d.len() * 8 + self.n[0] * self.n[1] * 8
+        modes * (32 + 8 + 2 * 16 + 16) + self.inv_d.len() * 8
     }
 
     /// The bytes a factorisation of `n` cells will hold.
     pub fn memory_estimate(n: [usize; 2]) -> usize {
-        (n[0] / 2 + 1) * n[1] * 88 + n[0] * n[1] * 8 + (n[0] / 4 + 1) * (n[1] / 2) * 8
+        (n[0] / 2 + 1) * n[1] * 88 + (n[0] / 4 + 1) * (n[1] / 2) * 8
     }
 
     /// The four fine aliases of coarse mode (K_x, K_y), each as (stored
@@ -245,11 +243,11 @@ impl FourierSaddle {
     pub fn solve(&mut self, rhs: &[DVec2], u: &mut [DVec2], p: &mut [f64]) -> f64 {
         let [n0, n1] = self.n;
         for c in 0..2 {
-            self.real.clear();
-            self.real
-                .extend(rhs.iter().map(|v| if c == 0 { v.x } else { v.y }));
             let mut spec = std::mem::take(&mut self.spec[c]);
-            forward_2d(&self.plans, &self.real, self.n, &mut self.rows, &mut spec);
+            forward_component_rows(&self.plans.fine_x.0, rhs, c, n0, &mut self.rows);
+            spec.resize((n0 / 2 + 1) * n1, C64::default());
+            transpose_into(&self.rows, n1, n0 / 2 + 1, &mut spec);
+            columns(&self.plans.fine_y.0, &mut spec, n1);
             self.spec[c] = spec;
         }
         self.pressure_modes();
@@ -257,34 +255,26 @@ impl FourierSaddle {
         let scale = 1.0 / (n0 * n1) as f64;
         for c in 0..2 {
             let mut spec = std::mem::take(&mut self.spec[c]);
-            inverse_2d(
-                (&self.plans.fine_x.1, &self.plans.fine_y.1),
-                &mut spec,
-                [n0, n1],
-                &mut self.rows,
-                &mut self.real,
-            );
+            inverse_columns(&self.plans.fine_y.1, &mut spec, [n0, n1], &mut self.rows);
             self.spec[c] = spec;
-            u.par_iter_mut().zip(&self.real).for_each(|(v, x)| {
-                if c == 0 {
-                    v.x = x * scale;
-                } else {
-                    v.y = x * scale;
-                }
-            });
+            inverse_component_rows(&self.plans.fine_x.1, &mut self.rows, n0, scale, u, c);
         }
         let mut pressure = std::mem::take(&mut self.pressure);
-        inverse_2d(
-            (&self.plans.coarse_x, &self.plans.coarse_y),
+        inverse_columns(
+            &self.plans.coarse_y,
             &mut pressure,
             [n0 / 2, n1 / 2],
             &mut self.rows,
-            &mut self.real,
         );
         self.pressure = pressure;
-        p.par_iter_mut()
-            .zip(&self.real)
-            .for_each(|(q, x)| *q = x * scale);
+        inverse_rows_with(
+            &self.plans.coarse_x,
+            &mut self.rows,
+            n0 / 2,
+            p,
+            n0 / 2,
+            |row, p| p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale),
+        );
         grad_sq
     }
 
@@ -372,36 +362,20 @@ impl Plans {
     }
 }
 
-/// The unnormalised 2D DFT of the real field `x` (n₀ × n₁, row-major) into
-/// `out`, k_x-major (k_x ∈ 0..=n₀/2, then k_y).
-fn forward_2d(
-    plans: &Plans,
-    x: &[f64],
-    [n0, n1]: [usize; 2],
-    rows: &mut Vec<C64>,
-    out: &mut Vec<C64>,
-) {
-    let nk = n0 / 2 + 1;
-    forward_rows(&plans.fine_x.0, x, n0, rows);
-    out.resize(nk * n1, C64::default());
-    transpose_into(rows, n1, nk, out);
-    columns(&plans.fine_y.0, out, n1);
-}
-
-/// The inverse of [`forward_2d`] (unnormalised) on a grid of `n` nodes:
-/// `spec` (k_x-major, destroyed) into the real `out` (row-major).
-fn inverse_2d(
-    (ix, iy): (&Arc<dyn ComplexToReal<f64>>, &Arc<dyn Fft<f64>>),
+/// The column (y) half of the inverse 2D DFT on a grid of `n` nodes:
+/// `spec` (k_x-major, destroyed) transformed along y and transposed into
+/// `rows` (y-major, k_x within a row), ready for the inverse real row
+/// transforms.
+fn inverse_columns(
+    iy: &Arc<dyn Fft<f64>>,
     spec: &mut [C64],
     [n0, n1]: [usize; 2],
     rows: &mut Vec<C64>,
-    out: &mut Vec<f64>,
 ) {
     let nk = n0 / 2 + 1;
     columns(iy, spec, n1);
     rows.resize(nk * n1, C64::default());
     transpose_into(spec, nk, n1, rows);
-    inverse_rows(ix, rows, n0, out);
 }
 
 /// The FFT `plan` of every length-`n` column of `x` (stored one after the
@@ -439,12 +413,45 @@ pub(super) fn forward_rows(
     n: usize,
     out: &mut Vec<C64>,
 ) {
+    forward_rows_with(f, x.len() / n, n, out, |j, row| {
+        row.copy_from_slice(&x[j * n..(j + 1) * n])
+    });
+}
+
+/// The real DFT of component `c` (0: x, 1: y) of each length-`n` row of
+/// `x` into `out` (rows × (n/2 + 1)), read straight from the vectors.
+pub(super) fn forward_component_rows(
+    f: &Arc<dyn RealToComplex<f64>>,
+    x: &[DVec2],
+    c: usize,
+    n: usize,
+    out: &mut Vec<C64>,
+) {
+    forward_rows_with(f, x.len() / n, n, out, |j, row| {
+        let x = &x[j * n..(j + 1) * n];
+        if c == 0 {
+            row.iter_mut().zip(x).for_each(|(r, v)| *r = v.x);
+        } else {
+            row.iter_mut().zip(x).for_each(|(r, v)| *r = v.y);
+        }
+    });
+}
+
+/// The real DFT of `rows` rows of length `n`, row j written into the
+/// transform's input by `fill(j, row)`, into `out` (rows × (n/2 + 1)).
+fn forward_rows_with(
+    f: &Arc<dyn RealToComplex<f64>>,
+    rows: usize,
+    n: usize,
+    out: &mut Vec<C64>,
+    fill: impl Fn(usize, &mut [f64]) + Sync,
+) {
     let nk = n / 2 + 1;
-    out.resize(x.len() / n * nk, C64::default());
-    out.par_chunks_mut(nk).zip(x.par_chunks(n)).for_each_init(
+    out.resize(rows * nk, C64::default());
+    out.par_chunks_mut(nk).enumerate().for_each_init(
         || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
-        |(row, scratch), (spec, x)| {
-            row.copy_from_slice(x);
+        |(row, scratch), (j, spec)| {
+            fill(j, row);
             f.process_with_scratch(row, spec, scratch)
                 .expect("the row has the length the plan was made for");
         },
@@ -459,19 +466,53 @@ pub(super) fn inverse_rows(
     n: usize,
     out: &mut Vec<f64>,
 ) {
+    out.resize(spec.len() / (n / 2 + 1) * n, 0.0);
+    inverse_rows_with(f, spec, n, out, n, |row, o| o.copy_from_slice(row));
+}
+
+/// The inverse of [`forward_component_rows`] times `scale` into component
+/// `c` of `x` (rows of `n` vectors), `spec` destroyed.
+pub(super) fn inverse_component_rows(
+    f: &Arc<dyn ComplexToReal<f64>>,
+    spec: &mut [C64],
+    n: usize,
+    scale: f64,
+    x: &mut [DVec2],
+    c: usize,
+) {
+    inverse_rows_with(f, spec, n, x, n, |row, x| {
+        if c == 0 {
+            x.iter_mut().zip(row).for_each(|(v, r)| v.x = r * scale);
+        } else {
+            x.iter_mut().zip(row).for_each(|(v, r)| v.y = r * scale);
+        }
+    });
+}
+
+/// The inverse real DFT of each row of `spec` (rows × (n/2 + 1),
+/// destroyed), row j handed to `put(row, out_j)` with the j-th
+/// `out_len`-long chunk of `out`.
+pub(super) fn inverse_rows_with<T: Send>(
+    f: &Arc<dyn ComplexToReal<f64>>,
+    spec: &mut [C64],
+    n: usize,
+    out: &mut [T],
+    out_len: usize,
+    put: impl Fn(&[f64], &mut [T]) + Sync,
+) {
     let nk = n / 2 + 1;
-    out.resize(spec.len() / nk * n, 0.0);
-    out.par_chunks_mut(n)
+    out.par_chunks_mut(out_len)
         .zip(spec.par_chunks_mut(nk))
         .for_each_init(
-            || vec![C64::default(); f.get_scratch_len()],
-            |scratch, (o, s)| {
+            || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
+            |(row, scratch), (o, s)| {
                 s[0].im = 0.0;
                 if n.is_multiple_of(2) {
                     s[nk - 1].im = 0.0;
                 }
-                f.process_with_scratch(s, o, scratch)
+                f.process_with_scratch(s, row, scratch)
                     .expect("the spectrum has the length the plan was made for");
+                put(row, o);
             },
         );
 }

@@ -36,7 +36,9 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use super::boundary::{Boundary, XBoundary};
 use super::direct::SchurFactor;
-use super::fourier::{forward_rows, inverse_rows, transpose_into};
+use super::fourier::{
+    forward_component_rows, forward_rows, inverse_component_rows, inverse_rows_with, transpose_into,
+};
 use super::mesh::Mesh;
 
 type C64 = Complex<f64>;
@@ -118,7 +120,6 @@ pub struct WalledSaddle {
     spec: [Vec<C64>; 2],
     rows: Vec<C64>,
     coarse: Vec<C64>,
-    real: Vec<f64>,
 }
 
 impl WalledSaddle {
@@ -182,14 +183,13 @@ impl WalledSaddle {
             spec: [Vec::new(), Vec::new()],
             rows: Vec::new(),
             coarse: Vec::new(),
-            real: Vec::new(),
         })
     }
 
     /// Bytes held (tables and scratch).
     pub fn memory(&self) -> usize {
         let nk = self.n0 / 2 + 1;
-        nk * (30 * 16 + 8) + 3 * nk * (self.cy + 1) * 16 + self.n0 * (self.cy + 1) * 8
+        nk * (30 * 16 + 8) + 3 * nk * (self.cy + 1) * 16
     }
 
     /// K̃⁻¹ in place with the Schur blocks `schur` of the same mesh: on
@@ -202,13 +202,13 @@ impl WalledSaddle {
         let nodes0 = n0;
         // the components' spectra, by mode over the rows 1..cy−1
         for c in 0..2 {
-            self.real.clear();
-            self.real.extend(
-                u[nodes0..nodes0 * cy]
-                    .iter()
-                    .map(|v| if c == 0 { v.x } else { v.y }),
+            forward_component_rows(
+                &self.forward,
+                &u[nodes0..nodes0 * cy],
+                c,
+                n0,
+                &mut self.rows,
             );
-            forward_rows(&self.forward, &self.real, n0, &mut self.rows);
             let mut spec = std::mem::take(&mut self.spec[c]);
             spec.resize(nk * rows, C64::default());
             transpose_into(&self.rows, rows, nk, &mut spec);
@@ -244,26 +244,21 @@ impl WalledSaddle {
             self.rows.resize(nk * rows, C64::default());
             transpose_into(&spec, nk, rows, &mut self.rows);
             self.spec[c] = spec;
-            inverse_rows(&self.inverse, &mut self.rows, n0, &mut self.real);
             let scale = 1.0 / n0 as f64;
-            u[nodes0..nodes0 * cy]
-                .par_iter_mut()
-                .zip(&self.real)
-                .for_each(|(v, x)| {
-                    if c == 0 {
-                        v.x = x * scale;
-                    } else {
-                        v.y = x * scale;
-                    }
-                });
+            let u = &mut u[nodes0..nodes0 * cy];
+            inverse_component_rows(&self.inverse, &mut self.rows, n0, scale, u, c);
         }
         self.rows.resize(nkc * nc1, C64::default());
         transpose_into(&self.coarse, nkc, nc1, &mut self.rows);
-        inverse_rows(&self.coarse_inverse, &mut self.rows, nc0, &mut self.real);
         let scale = 1.0 / nc0 as f64;
-        p.iter_mut()
-            .zip(&self.real)
-            .for_each(|(q, x)| *q = x * scale);
+        inverse_rows_with(
+            &self.coarse_inverse,
+            &mut self.rows,
+            nc0,
+            p,
+            nc0,
+            |row, p| p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale),
+        );
     }
 
     /// Coarse mode `k`: p̂ and (alias K, alias K + N₀/2) × component û.
