@@ -68,8 +68,6 @@ pub struct NavierStokesStep {
     #[serde(skip)]
     advection: Advection,
     #[serde(skip)]
-    frozen: Vec<DVec2>,
-    #[serde(skip)]
     dt: f64,
 }
 
@@ -90,7 +88,6 @@ impl Default for NavierStokesStep {
             solve: FluidSolve::default(),
             implicit: ImplicitCoupling::default(),
             advection: Advection::default(),
-            frozen: Vec::new(),
             dt: 0.0,
         }
     }
@@ -191,9 +188,7 @@ impl System for NavierStokesStep {
             system: "NavierStokesStep".into(),
             message: "run before setup".into(),
         })?;
-        self.frozen.clear();
-        self.frozen.extend_from_slice(&res.fluid.velocity);
-        let (q, vmax) = Advection::substeps(mesh, &self.frozen, self.dt, self.cfl);
+        let (q, vmax) = Advection::substeps(mesh, &res.fluid.velocity, self.dt, self.cfl);
         if q > self.max_advection_substeps {
             return Err(SimError::Step {
                 system: "NavierStokesStep".into(),
@@ -213,7 +208,7 @@ impl System for NavierStokesStep {
             });
         }
         self.advection
-            .advect(mesh, &mut res.fluid.velocity, &self.frozen, self.dt, q);
+            .advect_by_itself(mesh, &mut res.fluid.velocity, self.dt, q);
         res.counters
             .record("NavierStokesStep.advection_substeps", q as f64);
         let start = match self.coupling {

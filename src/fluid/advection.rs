@@ -60,13 +60,33 @@ impl Advection {
     /// count [`substeps`](Self::substeps) gives for the CFL number wanted
     /// (the caller computes it once, to check it and to record it; nothing
     /// is done when `q` is 0, V vanishing).
-    ///
-    /// Each sub-step is one pass over the grid ([`Mesh::gather_triangles`]):
-    /// the triangles' V and V·∇u, their sum at each node and the update.
     pub fn advect(&mut self, mesh: &Mesh, u: &mut [DVec2], v: &[DVec2], dt: f64, q: usize) {
-        if q == 0 {
-            return;
+        if q > 0 {
+            u.copy_from_slice(self.sub_steps(mesh, u, v, dt, q));
         }
+    }
+
+    /// [`advect`](Self::advect) of `u` by itself frozen, uⁿ · ∇ (the
+    /// Navier–Stokes step's advection): the same arithmetic, with no copy
+    /// of uⁿ kept as V and the result swapped in rather than copied.
+    pub fn advect_by_itself(&mut self, mesh: &Mesh, u: &mut Vec<DVec2>, dt: f64, q: usize) {
+        if q > 0 {
+            std::mem::swap(u, self.sub_steps(mesh, u, u, dt, q));
+        }
+    }
+
+    /// The `q` ≥ 1 sub-steps from `u0` by `v`; returns the buffer holding
+    /// the result. Each sub-step is one pass over the grid
+    /// ([`Mesh::gather_triangles`]): the triangles' V and V·∇u, their sum
+    /// at each node and the update.
+    fn sub_steps(
+        &mut self,
+        mesh: &Mesh,
+        u0: &[DVec2],
+        v: &[DVec2],
+        dt: f64,
+        q: usize,
+    ) -> &mut Vec<DVec2> {
         let tau = dt / q as f64;
         self.held_nodes(mesh, v);
         let area = 0.5 * mesh.h * mesh.h;
@@ -81,16 +101,16 @@ impl Advection {
             }
         };
         // u^{q−1} is first read at sub-step 1, after the swap below: `prev`
-        // needs no start value; with one sub-step u itself is u⁰
-        self.prev.resize(u.len(), DVec2::ZERO);
-        self.next.resize(u.len(), DVec2::ZERO);
+        // needs no start value; with one sub-step u0 itself is read
+        self.prev.resize(u0.len(), DVec2::ZERO);
+        self.next.resize(u0.len(), DVec2::ZERO);
         if q > 1 {
             self.cur.clear();
-            self.cur.extend_from_slice(u);
+            self.cur.extend_from_slice(u0);
         }
         for step in 0..q {
             let (ck, cc) = coefficients(step);
-            let cur: &[DVec2] = if q == 1 { u } else { &self.cur };
+            let cur: &[DVec2] = if q == 1 { u0 } else { &self.cur };
             let (prev, inv_mass) = (&self.prev, &self.inv_mass);
             mesh.gather_triangles(
                 &mut self.next,
@@ -105,13 +125,12 @@ impl Advection {
                 },
             );
             if q == 1 {
-                u.copy_from_slice(&self.next);
-                return;
+                return &mut self.next;
             }
             std::mem::swap(&mut self.prev, &mut self.cur);
             std::mem::swap(&mut self.cur, &mut self.next);
         }
-        u.copy_from_slice(&self.cur);
+        &mut self.cur
     }
 
     /// `inv_mass`: 1/m at the moving nodes, 0 at the held ones (Dirichlet

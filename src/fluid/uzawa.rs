@@ -756,6 +756,10 @@ impl StokesSolver {
             mesh.stiffness(&self.ubar, &mut self.lift);
             self.lift_of = Some(self.dirichlet.iter().map(|&k| bits(u[k])).collect());
         }
+        // without Dirichlet nodes the lift is zero: nothing to subtract
+        if self.dirichlet.is_empty() {
+            return;
+        }
         let nu = self.nu;
         self.rhs
             .par_iter_mut()
