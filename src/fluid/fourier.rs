@@ -64,6 +64,8 @@ pub struct FourierSaddle {
     pressure: Vec<C64>,
     /// Row-major complex scratch of the transposes.
     rows: Vec<C64>,
+    /// cos(2π k_y / N₁) per k_y.
+    cos_y: Vec<f64>,
 }
 
 struct Plans {
@@ -71,6 +73,18 @@ struct Plans {
     fine_y: (Arc<dyn Fft<f64>>, Arc<dyn Fft<f64>>),
     coarse_x: Arc<dyn ComplexToReal<f64>>,
     coarse_y: Arc<dyn Fft<f64>>,
+}
+
+impl Plans {
+    /// Scratch for any of the in-place y transforms.
+    fn column_scratch(&self) -> Vec<C64> {
+        let len = [&self.fine_y.0, &self.fine_y.1, &self.coarse_y]
+            .iter()
+            .map(|f| f.get_inplace_scratch_len())
+            .max()
+            .unwrap_or(0);
+        vec![C64::default(); len]
+    }
 }
 
 /// The stencils of B (β_c(m) = (B e_{m,c})(0,0)) and of G (γ(m) = (G e₀)(m))
@@ -176,6 +190,9 @@ impl FourierSaddle {
             spec: [Vec::new(), Vec::new()],
             pressure: Vec::new(),
             rows: Vec::new(),
+            cos_y: (0..n1)
+                .map(|k| (two_pi * k as f64 / n1 as f64).cos())
+                .collect(),
         };
         saddle.inv_d = saddle.denominators();
         Ok(saddle)
@@ -242,31 +259,24 @@ impl FourierSaddle {
     /// round-off, without a pass over the grid).
     pub fn solve(&mut self, rhs: &[DVec2], u: &mut [DVec2], p: &mut [f64]) -> f64 {
         let [n0, n1] = self.n;
+        let nk = n0 / 2 + 1;
         for c in 0..2 {
             let mut spec = std::mem::take(&mut self.spec[c]);
             forward_component_rows(&self.plans.fine_x.0, rhs, c, n0, &mut self.rows);
-            spec.resize((n0 / 2 + 1) * n1, C64::default());
-            transpose_into(&self.rows, n1, n0 / 2 + 1, &mut spec);
-            columns(&self.plans.fine_y.0, &mut spec, n1);
+            spec.resize(nk * n1, C64::default());
+            transpose_into(&self.rows, n1, nk, &mut spec);
             self.spec[c] = spec;
         }
-        self.pressure_modes();
-        let grad_sq = self.velocity_modes();
+        let grad_sq = self.modes();
         let scale = 1.0 / (n0 * n1) as f64;
         for c in 0..2 {
-            let mut spec = std::mem::take(&mut self.spec[c]);
-            inverse_columns(&self.plans.fine_y.1, &mut spec, [n0, n1], &mut self.rows);
-            self.spec[c] = spec;
+            self.rows.resize(nk * n1, C64::default());
+            transpose_into(&self.spec[c], nk, n1, &mut self.rows);
             inverse_component_rows(&self.plans.fine_x.1, &mut self.rows, n0, scale, u, c);
         }
-        let mut pressure = std::mem::take(&mut self.pressure);
-        inverse_columns(
-            &self.plans.coarse_y,
-            &mut pressure,
-            [n0 / 2, n1 / 2],
-            &mut self.rows,
-        );
-        self.pressure = pressure;
+        let kxs = n0 / 4 + 1;
+        self.rows.resize(kxs * (n1 / 2), C64::default());
+        transpose_into(&self.pressure, kxs, n1 / 2, &mut self.rows);
         inverse_rows_with(
             &self.plans.coarse_x,
             &mut self.rows,
@@ -278,74 +288,142 @@ impl FourierSaddle {
         grad_sq
     }
 
-    /// p̂_K for K_x ∈ 0..=N₀/4 (the coarse grid's stored half).
-    fn pressure_modes(&mut self) {
-        let [n0, n1] = self.n;
-        let kys = n1 / 2;
-        let mut pressure = std::mem::take(&mut self.pressure);
-        pressure.resize((n0 / 4 + 1) * kys, C64::default());
-        let this = &*self;
-        pressure
-            .par_chunks_mut(kys)
-            .enumerate()
-            .for_each(|(kx, out)| {
-                for (ky, o) in out.iter_mut().enumerate() {
-                    let inv_d = this.inv_d[kx * kys + ky];
-                    let mut num = C64::default();
-                    if inv_d != 0.0 {
-                        for (k, conj) in this.aliases(kx, ky) {
-                            let b = this.b[k];
-                            let f = [this.spec[0][k], this.spec[1][k]];
-                            // b(−k)·F̂(−k) = conj(b(k)·F̂(k)) for the conjugate alias
-                            let s = (b[0] * f[0] + b[1] * f[1]) * this.inv_t[k];
-                            num += if conj { s.conj() } else { s };
-                        }
-                    }
-                    *o = -num * inv_d;
-                }
-            });
-        self.pressure = pressure;
-    }
-
-    /// û(k) = (F̂(k) + ĝ(k) p̂_K)/T(k) for every stored fine mode, in
-    /// place; returns ‖∇u‖² = (1/N) Σ_k |ũ(k)|² λ(k) over all N modes (ũ
-    /// the unnormalised coefficients, λ = 4 − 2cos θ_x − 2cos θ_y the symbol
-    /// of A; a stored k_x other than 0 and N₀/2 stands for itself and its
-    /// conjugate), summed per k_x and then in k_x order.
-    fn velocity_modes(&mut self) -> f64 {
+    /// The y half of the solve, in one pass over the k_x-major spectra: per
+    /// coarse column K_x ∈ 0..=N₀/4, the forward y FFTs of its two fine
+    /// columns K_x and N₀/2 − K_x (every alias of K_x lies in them, the
+    /// second as conjugates), p̂_K, the velocities û(k) = (F̂(k) + ĝ(k)
+    /// p̂_K)/T(k) and the inverse y FFTs of the fine and the coarse
+    /// columns, while they are in cache. Returns ‖∇u‖² = (1/N) Σ_k |ũ(k)|²
+    /// λ(k) over all N modes (ũ the unnormalised coefficients, λ = 4 − 2cos
+    /// θ_x − 2cos θ_y the symbol of A; a stored k_x other than 0 and N₀/2
+    /// stands for itself and its conjugate), summed per fine column and
+    /// then in k_x order.
+    fn modes(&mut self) -> f64 {
         let [n0, n1] = self.n;
         let (half, kys) = (n0 / 2, n1 / 2);
-        let (pressure, b, inv_t, g) = (&self.pressure, &self.b, &self.inv_t, self.g_scale);
-        let two_pi = 2.0 * std::f64::consts::PI;
-        let cos_y: Vec<f64> = (0..n1)
-            .map(|k| (two_pi * k as f64 / n1 as f64).cos())
-            .collect();
-        let [sx, sy] = &mut self.spec;
-        let mut energy = vec![0.0; sx.len() / n1];
-        sx.par_chunks_mut(n1)
-            .zip(sy.par_chunks_mut(n1))
-            .zip(energy.par_iter_mut())
-            .enumerate()
-            .for_each(|(kx, ((sx, sy), e))| {
-                let cos_x = (two_pi * kx as f64 / n0 as f64).cos();
-                let weight = if kx == 0 || 2 * kx == n0 { 1.0 } else { 2.0 };
-                let cx = kx % half;
-                for ky in 0..n1 {
-                    let cy = ky % kys;
-                    let p = if cx <= n0 / 4 {
-                        pressure[cx * kys + cy]
-                    } else {
-                        pressure[(half - cx) * kys + (kys - cy) % kys].conj()
-                    };
-                    let k = kx * n1 + ky;
-                    let bk = b[k];
-                    sx[ky] = (sx[ky] + bk[0].conj() * (g * p)) * inv_t[k];
-                    sy[ky] = (sy[ky] + bk[1].conj() * (g * p)) * inv_t[k];
-                    let lambda = 4.0 - 2.0 * cos_x - 2.0 * cos_y[ky];
-                    *e += weight * lambda * (sx[ky].norm_sqr() + sy[ky].norm_sqr());
-                }
-            });
+        let kxs = n0 / 4 + 1;
+        let mut pressure = std::mem::take(&mut self.pressure);
+        pressure.resize(kxs * kys, C64::default());
+        let mut energy = vec![0.0; half + 1];
+        let [mut sx, mut sy] = std::mem::take(&mut self.spec);
+        // columns 0..kxs, and kxs..=N₀/2, whose reverse pairs with the
+        // first ones (K_x with N₀/2 − K_x); where N₀/4 is whole, its column
+        // is its own partner (`lone`) and has none in the second part
+        let pairs = half + 1 - kxs;
+        {
+            let this = &*self;
+            let (ax, bx) = sx.split_at_mut(kxs * n1);
+            let (ay, by) = sy.split_at_mut(kxs * n1);
+            let (ea, eb) = energy.split_at_mut(kxs);
+            let (ax, lone_x) = ax.split_at_mut(pairs * n1);
+            let (ay, lone_y) = ay.split_at_mut(pairs * n1);
+            let (pa, lone_p) = pressure.split_at_mut(pairs * kys);
+            let (ea, lone_e) = ea.split_at_mut(pairs);
+            let partner = bx
+                .par_chunks_mut(n1)
+                .zip(by.par_chunks_mut(n1))
+                .zip(eb.par_iter_mut())
+                .rev();
+            ax.par_chunks_mut(n1)
+                .zip(ay.par_chunks_mut(n1))
+                .zip(pa.par_chunks_mut(kys))
+                .zip(ea.par_iter_mut())
+                .zip(partner)
+                .enumerate()
+                .for_each_init(
+                    || this.plans.column_scratch(),
+                    |scratch, (kx, ((((ax, ay), pk), ea), ((bx, by), eb)))| {
+                        this.column_pair(kx, [ax, ay], pk, ea, Some(([bx, by], eb)), scratch);
+                    },
+                );
+            if let Some(e) = lone_e.first_mut() {
+                let mut scratch = this.plans.column_scratch();
+                this.column_pair(pairs, [lone_x, lone_y], lone_p, e, None, &mut scratch);
+            }
+        }
+        self.spec = [sx, sy];
+        self.pressure = pressure;
         energy.iter().sum::<f64>() / (n0 * n1) as f64
+    }
+
+    /// [`modes`](Self::modes) of coarse column `kx`: the fine columns `own`
+    /// (k_x = kx) and `partner` (k_x = N₀/2 − kx, where it is another
+    /// column) of both components, the coarse column `pk` of p̂, and each
+    /// fine column's share of ‖∇u‖².
+    fn column_pair(
+        &self,
+        kx: usize,
+        mut own: [&mut [C64]; 2],
+        pk: &mut [C64],
+        e_own: &mut f64,
+        mut partner: Option<([&mut [C64]; 2], &mut f64)>,
+        scratch: &mut Vec<C64>,
+    ) {
+        let [n0, n1] = self.n;
+        let (half, kys) = (n0 / 2, n1 / 2);
+        let fine_y = &self.plans.fine_y;
+        for col in own.iter_mut() {
+            fine_y.0.process_with_scratch(col, scratch);
+        }
+        if let Some((cols, _)) = partner.as_mut() {
+            for col in cols.iter_mut() {
+                fine_y.0.process_with_scratch(col, scratch);
+            }
+        }
+        // p̂_K for K = (kx, ky), ky ∈ 0..N₁/2: the aliases in column kx are
+        // stored, those in column N₀/2 − kx are conjugates
+        for (ky, o) in pk.iter_mut().enumerate() {
+            let inv_d = self.inv_d[kx * kys + ky];
+            let mut num = C64::default();
+            if inv_d != 0.0 {
+                for (k, conj) in self.aliases(kx, ky) {
+                    let (fx, fy) = (k / n1, k % n1);
+                    let f = if fx == kx {
+                        [own[0][fy], own[1][fy]]
+                    } else {
+                        let (cols, _) =
+                            partner.as_ref().expect("the alias's column is the partner");
+                        [cols[0][fy], cols[1][fy]]
+                    };
+                    let b = self.b[k];
+                    // b(−k)·F̂(−k) = conj(b(k)·F̂(k)) for the conjugate alias
+                    let s = (b[0] * f[0] + b[1] * f[1]) * self.inv_t[k];
+                    num += if conj { s.conj() } else { s };
+                }
+            }
+            *o = -num * inv_d;
+        }
+        // the velocities of each fine column, then its inverse y FFTs
+        let p_col: &[C64] = pk;
+        let mut velocities = |fx: usize, [sx, sy]: [&mut [C64]; 2], e: &mut f64| {
+            let two_pi = 2.0 * std::f64::consts::PI;
+            let cos_x = (two_pi * fx as f64 / n0 as f64).cos();
+            let weight = if fx == 0 || 2 * fx == n0 { 1.0 } else { 2.0 };
+            let cx = fx % half;
+            let g = self.g_scale;
+            for ky in 0..n1 {
+                let cy = ky % kys;
+                let p = if cx <= n0 / 4 {
+                    p_col[cy]
+                } else {
+                    p_col[(kys - cy) % kys].conj()
+                };
+                let k = fx * n1 + ky;
+                let bk = self.b[k];
+                sx[ky] = (sx[ky] + bk[0].conj() * (g * p)) * self.inv_t[k];
+                sy[ky] = (sy[ky] + bk[1].conj() * (g * p)) * self.inv_t[k];
+                let lambda = 4.0 - 2.0 * cos_x - 2.0 * self.cos_y[ky];
+                *e += weight * lambda * (sx[ky].norm_sqr() + sy[ky].norm_sqr());
+            }
+            for col in [sx, sy] {
+                fine_y.1.process_with_scratch(col, scratch);
+            }
+        };
+        velocities(kx, own, e_own);
+        if let Some((cols, e)) = partner {
+            velocities(half - kx, cols, e);
+        }
+        self.plans.coarse_y.process_with_scratch(pk, scratch);
     }
 }
 
@@ -360,32 +438,6 @@ impl Plans {
             coarse_y: complex.plan_fft_inverse(n1 / 2),
         }
     }
-}
-
-/// The column (y) half of the inverse 2D DFT on a grid of `n` nodes:
-/// `spec` (k_x-major, destroyed) transformed along y and transposed into
-/// `rows` (y-major, k_x within a row), ready for the inverse real row
-/// transforms.
-fn inverse_columns(
-    iy: &Arc<dyn Fft<f64>>,
-    spec: &mut [C64],
-    [n0, n1]: [usize; 2],
-    rows: &mut Vec<C64>,
-) {
-    let nk = n0 / 2 + 1;
-    columns(iy, spec, n1);
-    rows.resize(nk * n1, C64::default());
-    transpose_into(spec, nk, n1, rows);
-}
-
-/// The FFT `plan` of every length-`n` column of `x` (stored one after the
-/// other), in batches of columns per task with one scratch each.
-fn columns(plan: &Arc<dyn Fft<f64>>, x: &mut [C64], n: usize) {
-    let batch = n * (4096 / n).max(1);
-    x.par_chunks_mut(batch).for_each_init(
-        || vec![C64::default(); plan.get_inplace_scratch_len()],
-        |scratch, cols| plan.process_with_scratch(cols, scratch),
-    );
 }
 
 /// `x` (rows × cols, row-major) transposed into `out` (cols × rows), by
