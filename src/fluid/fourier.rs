@@ -62,8 +62,8 @@ pub struct FourierSaddle {
     spec: [Vec<C64>; 2],
     /// The coarse pressure spectrum, K_x-major.
     pressure: Vec<C64>,
-    /// Row-major complex scratch of the transposes.
-    rows: Vec<C64>,
+    /// Row-major complex scratch of the transposes, per component.
+    rows: [Vec<C64>; 2],
     /// cos(2π k_y / N₁) per k_y.
     cos_y: Vec<f64>,
 }
@@ -189,7 +189,7 @@ impl FourierSaddle {
             plans: Plans::new(n),
             spec: [Vec::new(), Vec::new()],
             pressure: Vec::new(),
-            rows: Vec::new(),
+            rows: [Vec::new(), Vec::new()],
             cos_y: (0..n1)
                 .map(|k| (two_pi * k as f64 / n1 as f64).cos())
                 .collect(),
@@ -202,12 +202,12 @@ impl FourierSaddle {
     pub fn memory(&self) -> usize {
         let nk = self.n[0] / 2 + 1;
         let modes = nk * self.n[1];
-        modes * (32 + 8 + 2 * 16 + 16) + self.inv_d.len() * 8
+        modes * (32 + 8 + 4 * 16) + self.inv_d.len() * 8
     }
 
     /// The bytes a factorisation of `n` cells will hold.
     pub fn memory_estimate(n: [usize; 2]) -> usize {
-        (n[0] / 2 + 1) * n[1] * 88 + (n[0] / 4 + 1) * (n[1] / 2) * 8
+        (n[0] / 2 + 1) * n[1] * 104 + (n[0] / 4 + 1) * (n[1] / 2) * 8
     }
 
     /// The four fine aliases of coarse mode (K_x, K_y), each as (stored
@@ -260,31 +260,23 @@ impl FourierSaddle {
     pub fn solve(&mut self, rhs: &[DVec2], u: &mut [DVec2], p: &mut [f64]) -> f64 {
         let [n0, n1] = self.n;
         let nk = n0 / 2 + 1;
-        for c in 0..2 {
-            let mut spec = std::mem::take(&mut self.spec[c]);
-            forward_component_rows(&self.plans.fine_x.0, rhs, c, n0, &mut self.rows);
-            spec.resize(nk * n1, C64::default());
-            transpose_into(&self.rows, n1, nk, &mut spec);
-            self.spec[c] = spec;
-        }
+        forward_components(&self.plans.fine_x.0, rhs, n0, &mut self.rows);
+        let [sx, sy] = &mut self.spec;
+        sx.resize(nk * n1, C64::default());
+        sy.resize(nk * n1, C64::default());
+        transpose_both([&self.rows[0], &self.rows[1]], n1, nk, [sx, sy]);
         let grad_sq = self.modes();
         let scale = 1.0 / (n0 * n1) as f64;
-        for c in 0..2 {
-            self.rows.resize(nk * n1, C64::default());
-            transpose_into(&self.spec[c], nk, n1, &mut self.rows);
-            inverse_component_rows(&self.plans.fine_x.1, &mut self.rows, n0, scale, u, c);
-        }
+        let [rx, ry] = &mut self.rows;
+        transpose_both([&self.spec[0], &self.spec[1]], nk, n1, [rx, ry]);
+        inverse_components(&self.plans.fine_x.1, &mut self.rows, n0, scale, u);
         let kxs = n0 / 4 + 1;
-        self.rows.resize(kxs * (n1 / 2), C64::default());
-        transpose_into(&self.pressure, kxs, n1 / 2, &mut self.rows);
-        inverse_rows_with(
-            &self.plans.coarse_x,
-            &mut self.rows,
-            n0 / 2,
-            p,
-            n0 / 2,
-            |row, p| p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale),
-        );
+        let rows = &mut self.rows[0];
+        rows.resize(kxs * (n1 / 2), C64::default());
+        transpose_into(&self.pressure, kxs, n1 / 2, rows);
+        inverse_rows_with(&self.plans.coarse_x, rows, n0 / 2, p, n0 / 2, |row, p| {
+            p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale)
+        });
         grad_sq
     }
 
@@ -440,22 +432,40 @@ impl Plans {
     }
 }
 
+/// Output rows per task of the transposes.
+const TILE: usize = 16;
+
 /// `x` (rows × cols, row-major) transposed into `out` (cols × rows), by
 /// tiles of `TILE` output rows (read `TILE` columns of `x` at a time).
 pub(super) fn transpose_into(x: &[C64], rows: usize, cols: usize, out: &mut [C64]) {
-    const TILE: usize = 16;
     out.par_chunks_mut(rows * TILE)
         .enumerate()
-        .for_each(|(t, o)| {
-            let c0 = t * TILE;
-            let width = o.len() / rows;
-            for r in 0..rows {
-                let src = &x[r * cols + c0..r * cols + c0 + width];
-                for (dc, z) in src.iter().enumerate() {
-                    o[dc * rows + r] = *z;
-                }
-            }
+        .for_each(|(t, o)| transpose_tile(x, rows, cols, t, o));
+}
+
+/// [`transpose_into`] of the two components' arrays at once.
+pub(super) fn transpose_both(x: [&[C64]; 2], rows: usize, cols: usize, out: [&mut [C64]; 2]) {
+    let [ox, oy] = out;
+    ox.par_chunks_mut(rows * TILE)
+        .zip(oy.par_chunks_mut(rows * TILE))
+        .enumerate()
+        .for_each(|(t, (ox, oy))| {
+            transpose_tile(x[0], rows, cols, t, ox);
+            transpose_tile(x[1], rows, cols, t, oy);
         });
+}
+
+/// Tile `t` of [`transpose_into`]: output rows t·TILE … into `o`.
+#[inline]
+fn transpose_tile(x: &[C64], rows: usize, cols: usize, t: usize, o: &mut [C64]) {
+    let c0 = t * TILE;
+    let width = o.len() / rows;
+    for r in 0..rows {
+        let src = &x[r * cols + c0..r * cols + c0 + width];
+        for (dc, z) in src.iter().enumerate() {
+            o[dc * rows + r] = *z;
+        }
+    }
 }
 
 /// The real DFT of each length-`n` row of `x` into `out` (rows × (n/2 + 1)).
@@ -470,23 +480,37 @@ pub(super) fn forward_rows(
     });
 }
 
-/// The real DFT of component `c` (0: x, 1: y) of each length-`n` row of
-/// `x` into `out` (rows × (n/2 + 1)), read straight from the vectors.
-pub(super) fn forward_component_rows(
+/// The real DFT of both components of each length-`n` row of `x` into
+/// `out[0]` (x) and `out[1]` (y), each rows × (n/2 + 1): one pass over
+/// the vectors, a row's two transforms in one task.
+pub(super) fn forward_components(
     f: &Arc<dyn RealToComplex<f64>>,
     x: &[DVec2],
-    c: usize,
     n: usize,
-    out: &mut Vec<C64>,
+    [out_x, out_y]: &mut [Vec<C64>; 2],
 ) {
-    forward_rows_with(f, x.len() / n, n, out, |j, row| {
-        let x = &x[j * n..(j + 1) * n];
-        if c == 0 {
-            row.iter_mut().zip(x).for_each(|(r, v)| *r = v.x);
-        } else {
-            row.iter_mut().zip(x).for_each(|(r, v)| *r = v.y);
-        }
-    });
+    let nk = n / 2 + 1;
+    let rows = x.len() / n;
+    out_x.resize(rows * nk, C64::default());
+    out_y.resize(rows * nk, C64::default());
+    out_x
+        .par_chunks_mut(nk)
+        .zip(out_y.par_chunks_mut(nk))
+        .zip(x.par_chunks(n))
+        .for_each_init(
+            || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
+            |(row, scratch), ((sx, sy), x)| {
+                for (c, spec) in [sx, sy].into_iter().enumerate() {
+                    if c == 0 {
+                        row.iter_mut().zip(x).for_each(|(r, v)| *r = v.x);
+                    } else {
+                        row.iter_mut().zip(x).for_each(|(r, v)| *r = v.y);
+                    }
+                    f.process_with_scratch(row, spec, scratch)
+                        .expect("the row has the length the plan was made for");
+                }
+            },
+        );
 }
 
 /// The real DFT of `rows` rows of length `n`, row j written into the
@@ -522,23 +546,49 @@ pub(super) fn inverse_rows(
     inverse_rows_with(f, spec, n, out, n, |row, o| o.copy_from_slice(row));
 }
 
-/// The inverse of [`forward_component_rows`] times `scale` into component
-/// `c` of `x` (rows of `n` vectors), `spec` destroyed.
-pub(super) fn inverse_component_rows(
+/// The inverse of [`forward_components`] times `scale` into `x` (rows of
+/// `n` vectors), `spec` destroyed: a row's two transforms in one task.
+pub(super) fn inverse_components(
     f: &Arc<dyn ComplexToReal<f64>>,
-    spec: &mut [C64],
+    [spec_x, spec_y]: &mut [Vec<C64>; 2],
     n: usize,
     scale: f64,
     x: &mut [DVec2],
-    c: usize,
 ) {
-    inverse_rows_with(f, spec, n, x, n, |row, x| {
-        if c == 0 {
-            x.iter_mut().zip(row).for_each(|(v, r)| v.x = r * scale);
-        } else {
-            x.iter_mut().zip(row).for_each(|(v, r)| v.y = r * scale);
-        }
-    });
+    let nk = n / 2 + 1;
+    x.par_chunks_mut(n)
+        .zip(spec_x.par_chunks_mut(nk))
+        .zip(spec_y.par_chunks_mut(nk))
+        .for_each_init(
+            || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
+            |(row, scratch), ((x, sx), sy)| {
+                for (c, s) in [sx, sy].into_iter().enumerate() {
+                    inverse_row(f, s, row, scratch);
+                    if c == 0 {
+                        x.iter_mut().zip(&*row).for_each(|(v, r)| v.x = r * scale);
+                    } else {
+                        x.iter_mut().zip(&*row).for_each(|(v, r)| v.y = r * scale);
+                    }
+                }
+            },
+        );
+}
+
+/// One inverse real DFT of `spec` (destroyed) into `row`: a real field's
+/// k = 0 and Nyquist coefficients are taken as real.
+fn inverse_row(
+    f: &Arc<dyn ComplexToReal<f64>>,
+    spec: &mut [C64],
+    row: &mut [f64],
+    scratch: &mut [C64],
+) {
+    let (n, nk) = (row.len(), spec.len());
+    spec[0].im = 0.0;
+    if n.is_multiple_of(2) {
+        spec[nk - 1].im = 0.0;
+    }
+    f.process_with_scratch(spec, row, scratch)
+        .expect("the spectrum has the length the plan was made for");
 }
 
 /// The inverse real DFT of each row of `spec` (rows × (n/2 + 1),
@@ -558,12 +608,7 @@ pub(super) fn inverse_rows_with<T: Send>(
         .for_each_init(
             || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
             |(row, scratch), (o, s)| {
-                s[0].im = 0.0;
-                if n.is_multiple_of(2) {
-                    s[nk - 1].im = 0.0;
-                }
-                f.process_with_scratch(s, row, scratch)
-                    .expect("the spectrum has the length the plan was made for");
+                inverse_row(f, s, row, scratch);
                 put(row, o);
             },
         );

@@ -37,7 +37,8 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use super::boundary::{Boundary, XBoundary};
 use super::direct::SchurFactor;
 use super::fourier::{
-    forward_component_rows, forward_rows, inverse_component_rows, inverse_rows_with, transpose_into,
+    forward_components, forward_rows, inverse_components, inverse_rows_with, transpose_both,
+    transpose_into,
 };
 use super::mesh::Mesh;
 
@@ -118,7 +119,7 @@ pub struct WalledSaddle {
     /// Scratch: the components' spectra by mode (k_x-major over rows
     /// 1..cy−1), rows, the coarse spectra.
     spec: [Vec<C64>; 2],
-    rows: Vec<C64>,
+    rows: [Vec<C64>; 2],
     coarse: Vec<C64>,
 }
 
@@ -181,7 +182,7 @@ impl WalledSaddle {
             coarse_inverse: planner.plan_fft_inverse(n0 / 2),
             coarse_forward: planner.plan_fft_forward(n0 / 2),
             spec: [Vec::new(), Vec::new()],
-            rows: Vec::new(),
+            rows: [Vec::new(), Vec::new()],
             coarse: Vec::new(),
         })
     }
@@ -189,7 +190,7 @@ impl WalledSaddle {
     /// Bytes held (tables and scratch).
     pub fn memory(&self) -> usize {
         let nk = self.n0 / 2 + 1;
-        nk * (30 * 16 + 8) + 3 * nk * (self.cy + 1) * 16
+        nk * (30 * 16 + 8) + 4 * nk * (self.cy + 1) * 16
     }
 
     /// K̃⁻¹ in place with the Schur blocks `schur` of the same mesh: on
@@ -201,24 +202,16 @@ impl WalledSaddle {
         let (nk, rows) = (n0 / 2 + 1, cy - 1);
         let nodes0 = n0;
         // the components' spectra, by mode over the rows 1..cy−1
-        for c in 0..2 {
-            forward_component_rows(
-                &self.forward,
-                &u[nodes0..nodes0 * cy],
-                c,
-                n0,
-                &mut self.rows,
-            );
-            let mut spec = std::mem::take(&mut self.spec[c]);
-            spec.resize(nk * rows, C64::default());
-            transpose_into(&self.rows, rows, nk, &mut spec);
-            self.spec[c] = spec;
-        }
+        forward_components(&self.forward, &u[nodes0..nodes0 * cy], n0, &mut self.rows);
+        let [sx, sy] = &mut self.spec;
+        sx.resize(nk * rows, C64::default());
+        sy.resize(nk * rows, C64::default());
+        transpose_both([&self.rows[0], &self.rows[1]], rows, nk, [sx, sy]);
         let (nc0, nc1) = (n0 / 2, cy / 2 + 1);
         let nkc = nc0 / 2 + 1;
-        forward_rows(&self.coarse_forward, p, nc0, &mut self.rows);
+        forward_rows(&self.coarse_forward, p, nc0, &mut self.rows[0]);
         self.coarse.resize(nkc * nc1, C64::default());
-        transpose_into(&self.rows, nc1, nkc, &mut self.coarse);
+        transpose_into(&self.rows[0], nc1, nkc, &mut self.coarse);
         // each coarse mode: its pressure and its two aliases' velocities
         let this = &*self;
         let solved: Vec<Mode> = (0..nkc)
@@ -239,26 +232,20 @@ impl WalledSaddle {
             }
         }
         // back to the grid
-        for c in 0..2 {
-            let spec = std::mem::take(&mut self.spec[c]);
-            self.rows.resize(nk * rows, C64::default());
-            transpose_into(&spec, nk, rows, &mut self.rows);
-            self.spec[c] = spec;
-            let scale = 1.0 / n0 as f64;
-            let u = &mut u[nodes0..nodes0 * cy];
-            inverse_component_rows(&self.inverse, &mut self.rows, n0, scale, u, c);
-        }
-        self.rows.resize(nkc * nc1, C64::default());
-        transpose_into(&self.coarse, nkc, nc1, &mut self.rows);
+        let [rx, ry] = &mut self.rows;
+        rx.resize(nk * rows, C64::default());
+        ry.resize(nk * rows, C64::default());
+        transpose_both([&self.spec[0], &self.spec[1]], nk, rows, [rx, ry]);
+        let scale = 1.0 / n0 as f64;
+        let u = &mut u[nodes0..nodes0 * cy];
+        inverse_components(&self.inverse, &mut self.rows, n0, scale, u);
+        let coarse_rows = &mut self.rows[0];
+        coarse_rows.resize(nkc * nc1, C64::default());
+        transpose_into(&self.coarse, nkc, nc1, coarse_rows);
         let scale = 1.0 / nc0 as f64;
-        inverse_rows_with(
-            &self.coarse_inverse,
-            &mut self.rows,
-            nc0,
-            p,
-            nc0,
-            |row, p| p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale),
-        );
+        inverse_rows_with(&self.coarse_inverse, coarse_rows, nc0, p, nc0, |row, p| {
+            p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale)
+        });
     }
 
     /// Coarse mode `k`: p̂ and (alias K, alias K + N₀/2) × component û.
