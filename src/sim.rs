@@ -74,6 +74,51 @@ pub struct Simulation {
     pub setup: Setup,
     /// Wall time spent in `step` \[s\].
     pub wall_seconds: f64,
+    /// This process's steps' wall times (not kept in checkpoints).
+    pub step_times: StepTimes,
+}
+
+/// Step wall times in bins 1 % wide on a log scale from 1 µs: the median
+/// step to within half a percent in a few kB, whatever the run's length.
+/// The median is the figure to compare on a shared machine, where stalls
+/// of other work move the mean (IB2d's timing harness, the peer measured
+/// against, reports medians too).
+#[derive(Default, Clone, Debug)]
+pub struct StepTimes {
+    bins: Vec<u64>,
+    count: u64,
+}
+
+impl StepTimes {
+    const FLOOR: f64 = 1e-6;
+    const WIDTH: f64 = 1.01;
+
+    pub fn record(&mut self, seconds: f64) {
+        let i = if seconds > Self::FLOOR {
+            ((seconds / Self::FLOOR).ln() / Self::WIDTH.ln()) as usize
+        } else {
+            0
+        };
+        if i >= self.bins.len() {
+            self.bins.resize(i + 1, 0);
+        }
+        self.bins[i] += 1;
+        self.count += 1;
+    }
+
+    /// The median step \[s\] (the geometric centre of its bin), or None
+    /// before the first step.
+    pub fn median(&self) -> Option<f64> {
+        let half = self.count.div_ceil(2);
+        let mut seen = 0;
+        self.bins
+            .iter()
+            .position(|b| {
+                seen += b;
+                self.count > 0 && seen >= half
+            })
+            .map(|i| Self::FLOOR * Self::WIDTH.powf(i as f64 + 0.5))
+    }
 }
 
 impl Simulation {
@@ -179,6 +224,7 @@ impl Simulation {
             pipeline,
             setup,
             wall_seconds: 0.0,
+            step_times: StepTimes::default(),
         })
     }
 
@@ -190,7 +236,9 @@ impl Simulation {
         // from the main thread (a wake-up per loop).
         let (pipeline, world, res) = (&mut self.pipeline, &mut self.world, &mut self.res);
         let r = rayon::scope(|_| pipeline.run_step(world, res));
-        self.wall_seconds += t0.elapsed().as_secs_f64();
+        let seconds = t0.elapsed().as_secs_f64();
+        self.wall_seconds += seconds;
+        self.step_times.record(seconds);
         r?;
         self.res.clock.step += 1;
         // t = n Δt, not a running sum, so long runs do not drift
@@ -405,5 +453,32 @@ impl Simulation {
         for (id, p) in v {
             f(id, p);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StepTimes;
+
+    /// The median of the recorded times to within the bins' half width
+    /// (0.5 %), unmoved by a few long stalls that double the mean: 90 steps
+    /// of 10–12 ms and 10 of 1 s.
+    #[test]
+    fn the_median_step_ignores_the_stalls() {
+        let mut t = StepTimes::default();
+        assert_eq!(t.median(), None);
+        let mut times: Vec<f64> = (0..90).map(|i| 0.010 + 0.002 * i as f64 / 89.0).collect();
+        times.extend([1.0; 10]);
+        for s in &times {
+            t.record(*s);
+        }
+        let mut sorted = times.clone();
+        sorted.sort_by(f64::total_cmp);
+        let want = sorted[49];
+        let got = t.median().unwrap();
+        assert!(
+            (got / want - 1.0).abs() < 0.005,
+            "median {got} against {want}"
+        );
     }
 }

@@ -13,8 +13,11 @@ pub fn print_timing(sim: &Simulation) {
     let rows = sim.pipeline.timings();
     let total: f64 = rows.iter().map(|r| r.timing.seconds).sum();
     let steps = sim.res.clock.step;
+    let median = sim.step_times.median().map_or(String::new(), |m| {
+        format!("; median step {:.3} ms", m * 1e3)
+    });
     println!(
-        "\n{steps} steps in {:.3} s ({:.1} steps/s)",
+        "\n{steps} steps in {:.3} s ({:.1} steps/s{median})",
         sim.wall_seconds,
         steps as f64 / sim.wall_seconds.max(1e-12)
     );

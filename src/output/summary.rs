@@ -75,6 +75,9 @@ pub struct Summary<'a> {
     /// Wall time spent stepping \[s\].
     pub wall_time: f64,
     pub steps_per_second: f64,
+    /// The median of this process's step wall times \[s\] (a resumed run
+    /// counts its own steps only).
+    pub median_step_seconds: Option<f64>,
     pub timing: Vec<TimingRow>,
     pub counters: &'a Counters,
     pub cells: Vec<CellState>,
@@ -115,6 +118,7 @@ impl<'a> Summary<'a> {
             } else {
                 0.0
             },
+            median_step_seconds: sim.step_times.median(),
             timing: sim.pipeline.timings(),
             counters: &sim.res.counters,
             cells,
