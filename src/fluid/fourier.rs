@@ -20,6 +20,12 @@
 //! the fast solver returns). A solve is a forward real 2D FFT of both force
 //! components, the two per-mode passes and the inverse FFTs of the velocity
 //! and the (coarse) pressure: about the cost of one fast velocity solve.
+//! The passes are arranged for memory traffic, which is what a step on a
+//! grid past the caches costs: the x transforms of a row do both
+//! components in one task, and everything along y (the forward transforms,
+//! both per-mode passes, the inverse fine and coarse transforms) is one
+//! pass over the coarse columns, each task holding the two fine columns
+//! K_x and N₀/2 − K_x in which every alias of its K_x lies.
 //!
 //! The symbols are not derived by hand: b's stencil β(m) = (B e_m)(0, 0)
 //! and G's γ(m) = (G e₀)(m) are probed from the mesh's own `divergence` and
