@@ -268,7 +268,7 @@ fn divergence_of_a_linear_field_is_exact() {
 
 /// The stencil passes (divergence, gradient, stiffness) take a shortcut at
 /// nodes with all six triangles; they must equal the operators assembled
-/// triangle by triangle through `per_triangle` and `gather` on every
+/// triangle by triangle through `gather_triangles` on every
 /// boundary combination, edges and seams included (to round-off: the sums
 /// are ordered differently).
 #[test]
@@ -285,15 +285,18 @@ fn stencil_operators_match_their_triangle_assembly() {
             )
         };
         // B v: |T| (∇·v)_T / 3 gathered to the fine nodes, then restricted
-        let mut tri = Vec::new();
-        mesh.per_triangle(&mut tri, |[a, b, c, d]| {
-            [
-                ((v[b].x - v[a].x) + (v[c].y - v[b].y)) * h / 6.0,
-                ((v[c].x - v[d].x) + (v[d].y - v[a].y)) * h / 6.0,
-            ]
-        });
         let mut fine_div = vec![0.0; mesh.len()];
-        mesh.gather(&tri, &mut fine_div, |acc: &mut f64, t: &f64, _| *acc += *t);
+        mesh.gather_triangles(
+            &mut fine_div,
+            |[a, b, c, d]| {
+                [
+                    ((v[b].x - v[a].x) + (v[c].y - v[b].y)) * h / 6.0,
+                    ((v[c].x - v[d].x) + (v[d].y - v[a].y)) * h / 6.0,
+                ]
+            },
+            |acc: &mut f64, t: &f64, _| *acc += *t,
+            |_, acc| acc,
+        );
         let mut expected = vec![0.0; mesh.coarse_len()];
         mesh.restrict(&fine_div, &mut expected);
         let (mut fine, mut bv) = (Vec::new(), vec![0.0; mesh.coarse_len()]);
@@ -304,13 +307,13 @@ fn stencil_operators_match_their_triangle_assembly() {
         // Bᵀ q: |T| mean(Q) ∇φ_a on each triangle of node a, Q the prolonged q
         let mut qf = vec![0.0; mesh.len()];
         mesh.prolong(&q, &mut qf);
-        mesh.per_triangle(&mut tri, |[a, b, c, d]| {
-            [qf[a] + qf[b] + qf[c], qf[a] + qf[c] + qf[d]]
-        });
         let mut expected = vec![DVec2::ZERO; mesh.len()];
-        mesh.gather(&tri, &mut expected, |acc: &mut DVec2, s: &f64, g| {
-            *acc += g * (*s * h / 6.0)
-        });
+        mesh.gather_triangles(
+            &mut expected,
+            |[a, b, c, d]| [qf[a] + qf[b] + qf[c], qf[a] + qf[c] + qf[d]],
+            |acc: &mut DVec2, s: &f64, g| *acc += g * (*s * h / 6.0),
+            |_, acc| acc,
+        );
         let mut btq = vec![DVec2::ZERO; mesh.len()];
         mesh.gradient(&q, &mut btq, &mut fine);
         for (k, (a, b)) in btq.iter().zip(&expected).enumerate() {
@@ -318,15 +321,12 @@ fn stencil_operators_match_their_triangle_assembly() {
             close(a.y, b.y, "Bᵀq y", k);
         }
         // stiffness: Σ_T |T| ∇v_T·∇φ_a = ½ Σ_T (h ∇v_T)·g per component
-        let mut grads = Vec::new();
-        mesh.per_triangle(&mut grads, |[a, b, c, d]| {
-            [[v[b] - v[a], v[c] - v[b]], [v[c] - v[d], v[d] - v[a]]]
-        });
         let mut expected = vec![DVec2::ZERO; mesh.len()];
-        mesh.gather(
-            &grads,
+        mesh.gather_triangles(
             &mut expected,
+            |[a, b, c, d]| [[v[b] - v[a], v[c] - v[b]], [v[c] - v[d], v[d] - v[a]]],
             |acc: &mut DVec2, [dx, dy]: &[DVec2; 2], g| *acc += (*dx * g.x + *dy * g.y) * 0.5,
+            |_, acc| acc,
         );
         let mut av = vec![DVec2::ZERO; mesh.len()];
         mesh.stiffness(&v, &mut av);
