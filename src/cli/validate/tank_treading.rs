@@ -521,15 +521,15 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             .filter(|r| r.implicit && r.dt != IMPLICIT_DT)
             .collect();
         if !implicit.is_empty() {
-            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
             chart
-                .draw_series(
-                    implicit
-                        .iter()
-                        .map(|r| TriangleMarker::new((r.s, value(r)), 7, CYAN.stroke_width(2))),
-                )
+                .draw_series(implicit.iter().map(|r| {
+                    TriangleMarker::new((r.s, panel_value(r, k)), 7, CYAN.stroke_width(2))
+                }))
                 .map_err(e)?
-                .label("implicit coupling, Δt 10 and 50 × the seed's")
+                .label(format!(
+                    "implicit coupling, Δt {} × the seed's",
+                    ladder(&implicit)
+                ))
                 .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, CYAN.stroke_width(2)));
         }
         // the runs at another Δt (the seed's): crosses
@@ -538,12 +538,11 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             .filter(|r| r.dt != FULL_DT && !r.implicit)
             .collect();
         if !other.is_empty() {
-            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
             chart
                 .draw_series(
                     other
                         .iter()
-                        .map(|r| Cross::new((r.s, value(r)), 7, MAGENTA.stroke_width(2))),
+                        .map(|r| Cross::new((r.s, panel_value(r, k)), 7, MAGENTA.stroke_width(2))),
                 )
                 .map_err(e)?
                 .label(format!("Δt = {:e} ms", other[0].dt))
@@ -574,6 +573,27 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
     root.present().map_err(|e| e.to_string())
 }
 
+/// A run's settled value on panel `k` (1: ψ, 2: v_tt).
+fn panel_value(r: &Row, k: usize) -> f64 {
+    if k == 1 { r.settled.psi } else { r.settled.vtt }
+}
+
+/// The runs' Δt as multiples of the seed's, in increasing order: "10 and
+/// 50", "10, 50 and 100".
+fn ladder(runs: &[&Row]) -> String {
+    let mut m: Vec<u64> = runs
+        .iter()
+        .map(|r| (r.dt / SEED_DT).round() as u64)
+        .collect();
+    m.sort_unstable();
+    m.dedup();
+    let m: Vec<String> = m.iter().map(u64::to_string).collect();
+    match m.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+        _ => m.concat(),
+    }
+}
+
 /// Fig. 3.4's runs on panel `k` (1: ψ, 2: v_tt), each case in its colour:
 /// the explicit ones at [`FULL_DT`] as dots (with ψ's range over the last
 /// strain unit), the implicit ones at [`IMPLICIT_DT`] as triangles.
@@ -600,7 +620,6 @@ fn fig34<DB: plotters::prelude::DrawingBackend>(
             if mine.is_empty() {
                 continue;
             }
-            let value = |r: &Row| if k == 1 { r.settled.psi } else { r.settled.vtt };
             if k == 1 && !implicit {
                 chart
                     .draw_series(mine.iter().map(|r| {
@@ -618,10 +637,9 @@ fn fig34<DB: plotters::prelude::DrawingBackend>(
             );
             if implicit {
                 chart
-                    .draw_series(
-                        mine.iter()
-                            .map(|r| TriangleMarker::new((r.s, value(r)), size, c.stroke_width(2))),
-                    )
+                    .draw_series(mine.iter().map(|r| {
+                        TriangleMarker::new((r.s, panel_value(r, k)), size, c.stroke_width(2))
+                    }))
                     .map_err(e)?
                     .label(label)
                     .legend(move |(x, y)| {
@@ -631,7 +649,7 @@ fn fig34<DB: plotters::prelude::DrawingBackend>(
                 chart
                     .draw_series(
                         mine.iter()
-                            .map(|r| Circle::new((r.s, value(r)), size, c.filled())),
+                            .map(|r| Circle::new((r.s, panel_value(r, k)), size, c.filled())),
                     )
                     .map_err(e)?
                     .label(label)
@@ -733,6 +751,22 @@ mod tests {
         other.s = 0.8;
         let lone = [row("II", &root.join("gone"), 11.0, 0.5, 4), other];
         assert!(case_agreement(&lone).unwrap().is_empty());
+    }
+
+    /// The plot's legend names the ladder's Δt as the runs have them, in
+    /// order and once each (the legend said "10 and 50" whatever was run).
+    #[test]
+    fn the_ladder_legend_names_the_runs_time_steps() {
+        let dir = std::env::temp_dir();
+        let at = |dt: f64| {
+            let mut r = row("II", &dir, 18.88, 0.495, 3);
+            r.dt = dt;
+            r
+        };
+        let (a, b, c) = (at(5e-4), at(1e-4), at(2e-3));
+        assert_eq!(ladder(&[&a, &b]), "10 and 50");
+        assert_eq!(ladder(&[&c, &a, &b, &a]), "10, 50 and 200");
+        assert_eq!(ladder(&[&b]), "10");
     }
 
     /// Runs at different Δt (the Δt check) are matched by time, to a tenth
