@@ -77,10 +77,9 @@ pub struct SchurFactor {
     kind: Kind,
     /// τ of the K = 0 block's τ11ᵀ (0 with y periodic).
     tau: f64,
-    /// r̂ by row (J, K), then by mode (K, J), and p: scratch of a solve.
+    /// r̂ by row (J, K), then by mode (K, J): scratch of a solve.
     rows: Vec<C64>,
     modes: Vec<C64>,
-    real: Vec<f64>,
 }
 
 enum Kind {
@@ -165,7 +164,6 @@ impl SchurFactor {
             tau,
             rows: Vec::new(),
             modes: Vec::new(),
-            real: Vec::new(),
         })
     }
 
@@ -246,11 +244,7 @@ impl SchurFactor {
             }
         }
         transpose_into(&self.modes, nk, n1, &mut self.rows);
-        let mut out = std::mem::take(&mut self.real);
-        inverse_rows(&self.inverse, &mut self.rows, n0, &mut out);
-        let scale = 1.0 / n0 as f64;
-        p.par_iter_mut().zip(&out).for_each(|(q, x)| *q = x * scale);
-        self.real = out;
+        inverse_rows(&self.inverse, &mut self.rows, n0, 1.0 / n0 as f64, p);
     }
 }
 

@@ -280,9 +280,7 @@ impl FourierSaddle {
         let rows = &mut self.rows[0];
         rows.resize(kxs * (n1 / 2), C64::default());
         transpose_into(&self.pressure, kxs, n1 / 2, rows);
-        inverse_rows_with(&self.plans.coarse_x, rows, n0 / 2, p, n0 / 2, |row, p| {
-            p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale)
-        });
+        inverse_rows(&self.plans.coarse_x, rows, n0 / 2, scale, p);
         grad_sq
     }
 
@@ -481,9 +479,16 @@ pub(super) fn forward_rows(
     n: usize,
     out: &mut Vec<C64>,
 ) {
-    forward_rows_with(f, x.len() / n, n, out, |j, row| {
-        row.copy_from_slice(&x[j * n..(j + 1) * n])
-    });
+    let nk = n / 2 + 1;
+    out.resize(x.len() / n * nk, C64::default());
+    out.par_chunks_mut(nk).zip(x.par_chunks(n)).for_each_init(
+        || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
+        |(row, scratch), (spec, x)| {
+            row.copy_from_slice(x);
+            f.process_with_scratch(row, spec, scratch)
+                .expect("the row has the length the plan was made for");
+        },
+    );
 }
 
 /// The real DFT of both components of each length-`n` row of `x` into
@@ -519,37 +524,24 @@ pub(super) fn forward_components(
         );
 }
 
-/// The real DFT of `rows` rows of length `n`, row j written into the
-/// transform's input by `fill(j, row)`, into `out` (rows × (n/2 + 1)).
-fn forward_rows_with(
-    f: &Arc<dyn RealToComplex<f64>>,
-    rows: usize,
-    n: usize,
-    out: &mut Vec<C64>,
-    fill: impl Fn(usize, &mut [f64]) + Sync,
-) {
-    let nk = n / 2 + 1;
-    out.resize(rows * nk, C64::default());
-    out.par_chunks_mut(nk).enumerate().for_each_init(
-        || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
-        |(row, scratch), (j, spec)| {
-            fill(j, row);
-            f.process_with_scratch(row, spec, scratch)
-                .expect("the row has the length the plan was made for");
-        },
-    );
-}
-
-/// The inverse of [`forward_rows`] (unnormalised), `spec` destroyed: a
-/// real field's k = 0 and Nyquist coefficients are taken as real.
+/// The inverse of [`forward_rows`] (unnormalised) times `scale` into
+/// `out` (rows of `n`), `spec` destroyed.
 pub(super) fn inverse_rows(
     f: &Arc<dyn ComplexToReal<f64>>,
     spec: &mut [C64],
     n: usize,
-    out: &mut Vec<f64>,
+    scale: f64,
+    out: &mut [f64],
 ) {
-    out.resize(spec.len() / (n / 2 + 1) * n, 0.0);
-    inverse_rows_with(f, spec, n, out, n, |row, o| o.copy_from_slice(row));
+    out.par_chunks_mut(n)
+        .zip(spec.par_chunks_mut(n / 2 + 1))
+        .for_each_init(
+            || vec![C64::default(); f.get_scratch_len()],
+            |scratch, (o, s)| {
+                inverse_row(f, s, o, scratch);
+                o.iter_mut().for_each(|x| *x *= scale);
+            },
+        );
 }
 
 /// The inverse of [`forward_components`] times `scale` into `x` (rows of
@@ -595,27 +587,4 @@ fn inverse_row(
     }
     f.process_with_scratch(spec, row, scratch)
         .expect("the spectrum has the length the plan was made for");
-}
-
-/// The inverse real DFT of each row of `spec` (rows × (n/2 + 1),
-/// destroyed), row j handed to `put(row, out_j)` with the j-th
-/// `out_len`-long chunk of `out`.
-pub(super) fn inverse_rows_with<T: Send>(
-    f: &Arc<dyn ComplexToReal<f64>>,
-    spec: &mut [C64],
-    n: usize,
-    out: &mut [T],
-    out_len: usize,
-    put: impl Fn(&[f64], &mut [T]) + Sync,
-) {
-    let nk = n / 2 + 1;
-    out.par_chunks_mut(out_len)
-        .zip(spec.par_chunks_mut(nk))
-        .for_each_init(
-            || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
-            |(row, scratch), (o, s)| {
-                inverse_row(f, s, row, scratch);
-                put(row, o);
-            },
-        );
 }

@@ -37,7 +37,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use super::boundary::{Boundary, XBoundary};
 use super::direct::SchurFactor;
 use super::fourier::{
-    forward_components, forward_rows, inverse_components, inverse_rows_with, transpose_both,
+    forward_components, forward_rows, inverse_components, inverse_rows, transpose_both,
     transpose_into,
 };
 use super::mesh::Mesh;
@@ -243,9 +243,7 @@ impl WalledSaddle {
         coarse_rows.resize(nkc * nc1, C64::default());
         transpose_into(&self.coarse, nkc, nc1, coarse_rows);
         let scale = 1.0 / nc0 as f64;
-        inverse_rows_with(&self.coarse_inverse, coarse_rows, nc0, p, nc0, |row, p| {
-            p.iter_mut().zip(row).for_each(|(q, x)| *q = x * scale)
-        });
+        inverse_rows(&self.coarse_inverse, coarse_rows, nc0, scale, p);
     }
 
     /// Coarse mode `k`: p̂ and (alias K, alias K + N₀/2) × component û.
