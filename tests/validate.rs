@@ -182,3 +182,124 @@ fn publish_is_refused_up_front() {
     );
     assert_eq!(r.status.code(), Some(2));
 }
+
+/// Kept runs (`--keep`): a case's run folders copied into the repository
+/// and taken back on a machine whose output folder lacks them. Here the
+/// quick tank-treading runs capped at 30 steps (the command line keeps the
+/// full runs only). Taken back, an ended run is not run again: its
+/// manifest and series are byte for byte the original's, and so is the
+/// table, with each run's wall time (which a run made again would
+/// change); its checkpoint holds the run's bodies, clock and counters,
+/// its grid fields zeroed (what an ended run's kept copy leaves out), and
+/// `run --resume` refuses to extend it. A run
+/// kept after an interruption and taken back continues from the kept step
+/// (its manifest records the resume) to the series of the uninterrupted
+/// run, byte for byte.
+#[test]
+fn kept_runs_are_taken_back_instead_of_run_again() {
+    use cellflow::cli::validate::{Options, folders, kept, run};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static GO: AtomicBool = AtomicBool::new(false);
+    static CUT: AtomicBool = AtomicBool::new(false);
+    let dir = temp_dir("validate_kept");
+    let registry = cellflow::prelude::Registry::builtin();
+    let opts = |out: &str, stop: &'static AtomicBool, kept: Option<&std::path::Path>| {
+        let mut o = Options::new(dir.join(out), true, None, stop);
+        o.steps = Some(30);
+        o.kept = kept.map(std::path::Path::to_path_buf);
+        o
+    };
+    let first = opts("first", &GO, None);
+    run("tank_treading", &first, &registry).unwrap();
+    let names = folders("tank_treading", &first, &registry).unwrap();
+    assert_eq!(names.len(), 4, "{names:?}");
+    let store = dir.join("repo/docs/validation/tank_treading/runs");
+    let done = kept::keep(&first.out, &names, &store).unwrap();
+    assert_eq!(done.len(), 4);
+    assert!(done.iter().all(|k| k.step == 30 && k.ended && k.bytes > 0));
+
+    let again = opts("again", &GO, Some(&store));
+    run("tank_treading", &again, &registry).unwrap();
+    for f in &names {
+        for file in ["manifest.json", "cells.csv"] {
+            let read = |out: &std::path::Path| std::fs::read(out.join(f).join(file)).unwrap();
+            assert!(read(&again.out) == read(&first.out), "{f}/{file} differs");
+        }
+        let state =
+            |out: &std::path::Path| cellflow::output::checkpoint::read(&out.join(f)).unwrap().1;
+        let (was, is) = (state(&first.out), state(&again.out));
+        let names: Vec<&str> = was.names().collect();
+        let left_out = cellflow::output::checkpoint::FIELDS_LEFT_OUT;
+        let kept: Vec<&str> = is.names().filter(|n| *n != left_out).collect();
+        assert_eq!(names, kept);
+        // marked, so that it is not continued with zero fields
+        let err = cellflow::output::checkpoint::resume(&again.out.join(f), 1, &registry)
+            .err()
+            .unwrap();
+        assert!(err.contains("fluid fields left out"), "{err}");
+        for name in names {
+            let (a, b) = (was.get(name).unwrap(), is.get(name).unwrap());
+            if name.starts_with("fluid.") {
+                assert!(
+                    b.iter().all(|x| *x == 0.0) && a.iter().any(|x| *x != 0.0),
+                    "{name}"
+                );
+            } else if name.starts_with("cell.")
+                || name.starts_with("counter.")
+                || name.starts_with("clock")
+            {
+                assert!(a == b, "{f}: {name}");
+            }
+        }
+    }
+    assert_eq!(
+        std::fs::read(again.out.join("tank_treading.csv")).unwrap(),
+        std::fs::read(first.out.join("tank_treading.csv")).unwrap()
+    );
+
+    // interrupted before its first step, the first run keeps a checkpoint
+    // (at step 0: still a resume, which a run started over would not log)
+    CUT.store(true, Ordering::SeqCst);
+    let cut = opts("cut", &CUT, None);
+    assert!(run("tank_treading", &cut, &registry).is_err());
+    let store = dir.join("repo2/runs");
+    let done = kept::keep(&cut.out, &names, &store).unwrap();
+    assert_eq!(done.len(), 1);
+    let (f, step) = (&done[0].folder, done[0].step);
+    assert!(!done[0].ended && step < 30, "step {step}");
+    CUT.store(false, Ordering::SeqCst);
+    let resumed = opts("resumed", &CUT, Some(&store));
+    run("tank_treading", &resumed, &registry).unwrap();
+    let manifest = read_json(&resumed.out.join(f).join("manifest.json"));
+    let log = manifest["resumed"].as_array().unwrap();
+    assert_eq!(log.len(), 1, "{f}: {manifest}");
+    assert!(
+        log[0].as_str().unwrap().contains(&format!("step {step}")),
+        "{manifest}"
+    );
+    assert_eq!(
+        std::fs::read(resumed.out.join(f).join("cells.csv")).unwrap(),
+        std::fs::read(first.out.join(f).join("cells.csv")).unwrap(),
+        "{f}"
+    );
+}
+
+/// `--keep` outside a repository's root is refused naming docs/, before
+/// anything is read; with nothing checkpointed it says so and fails; it
+/// keeps only a case's own full runs (not with --quick).
+#[test]
+fn keep_is_refused_where_it_has_nothing_to_keep() {
+    let dir = temp_dir("validate_keep_refused");
+    let r = cellflow_in(&dir, &["validate", "tank_treading", "--keep"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("no docs/ folder"), "{err}");
+    std::fs::create_dir_all(dir.join("docs")).unwrap();
+    let r = cellflow_in(&dir, &["validate", "tank_treading", "--keep"]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("has a checkpoint yet"), "{err}");
+    assert!(!dir.join("docs/validation").exists());
+    let r = cellflow_in(&dir, &["validate", "tank_treading", "--keep", "--quick"]);
+    assert_eq!(r.status.code(), Some(2));
+}

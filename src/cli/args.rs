@@ -226,4 +226,12 @@ pub struct ValidateArgs {
     /// every run. The full runs only: not with --quick, --steps or --only.
     #[arg(long, conflicts_with_all = ["quick", "steps", "only"])]
     pub publish: bool,
+    /// Copy the case's run folders that have a checkpoint, ended or not,
+    /// into docs/validation/<case>/runs/ of the repository (run from its
+    /// root; the checkpoint compressed, without frames), and run nothing.
+    /// `validate` on a machine that lacks a run folder takes the kept one
+    /// (same scenario): an ended run is tabulated, a checkpointed one
+    /// continues. Safe beside the processes running the folders.
+    #[arg(long, conflicts_with_all = ["quick", "steps", "only", "solver", "publish"])]
+    pub keep: bool,
 }

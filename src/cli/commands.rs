@@ -156,6 +156,7 @@ fn validate(args: ValidateArgs, registry: &Registry) -> ExitCode {
         solver,
         steps,
         publish,
+        keep,
     } = args;
     if let Err(code) = set_threads(threads) {
         return code;
@@ -170,6 +171,13 @@ fn validate(args: ValidateArgs, registry: &Registry) -> ExitCode {
     opts.solver = solver;
     opts.steps = steps;
     let root = Path::new(".");
+    // the kept run folders belong to the case's own full runs
+    if !quick && steps.is_none() && solver.is_none() {
+        opts.kept = Some(super::validate::kept::kept_dir(root, &case));
+    }
+    if keep {
+        return keep_runs(&case, &opts, root, registry);
+    }
     if let Err(e) = super::validate::check_only(&case, &opts, registry).and_then(|()| {
         if publish {
             super::validate::publish::check_root(root)
@@ -209,6 +217,51 @@ fn validate(args: ValidateArgs, registry: &Registry) -> ExitCode {
             } else {
                 EXIT_BAD_INPUT
             })
+        }
+    }
+}
+
+/// `validate CASE --keep`: the case's checkpointed run folders copied into
+/// the repository ([`super::validate::kept`]).
+fn keep_runs(
+    case: &str,
+    opts: &super::validate::Options,
+    root: &Path,
+    registry: &Registry,
+) -> ExitCode {
+    use super::validate::{folders, kept, publish};
+    let listed = publish::check_root(root).and_then(|()| folders(case, opts, registry));
+    let folders = match listed {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: validate {case} --keep: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let to = kept::kept_dir(root, case);
+    match kept::keep(&opts.out, &folders, &to) {
+        Ok(done) if done.is_empty() => {
+            eprintln!(
+                "error: validate {case} --keep: no run folder in {} has a checkpoint yet",
+                opts.out.display()
+            );
+            ExitCode::from(EXIT_FAILED)
+        }
+        Ok(done) => {
+            for k in done {
+                println!(
+                    "kept {}: step {}, {}, {:.1} MB",
+                    to.join(&k.folder).display(),
+                    k.step,
+                    if k.ended { "ended" } else { "to continue" },
+                    k.bytes as f64 / 1e6
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: validate {case} --keep: {e}");
+            ExitCode::from(EXIT_FAILED)
         }
     }
 }

@@ -62,7 +62,13 @@ fn checksum(bytes: &[u8]) -> String {
 
 /// Writes `state` with `header` (whose `sections` and `checksums` are
 /// filled in here) to `dir/checkpoint.bin`, atomically.
-pub fn write(dir: &Path, mut header: Header, state: &State) -> io::Result<()> {
+pub fn write(dir: &Path, header: Header, state: &State) -> io::Result<()> {
+    super::write_atomic(&dir.join(FILE), &encode(header, state)?)
+}
+
+/// The bytes of a checkpoint file holding `state` with `header` (whose
+/// `sections` and `checksums` are filled in here).
+pub fn encode(mut header: Header, state: &State) -> io::Result<Vec<u8>> {
     let data: Vec<Vec<u8>> = state
         .sections()
         .map(|(_, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
@@ -83,13 +89,19 @@ pub fn write(dir: &Path, mut header: Header, state: &State) -> io::Result<()> {
     for d in &data {
         bytes.extend_from_slice(d);
     }
-    super::write_atomic(&dir.join(FILE), &bytes)
+    Ok(bytes)
 }
 
 /// Reads `dir/checkpoint.bin`. Errors say what is wrong with the file.
 pub fn read(dir: &Path) -> Result<(Header, State), String> {
     let path = dir.join(FILE);
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    decode(&bytes, &path)
+}
+
+/// The header and state in the bytes of checkpoint file `path` (named in
+/// the errors, which say what is wrong with it).
+pub fn decode(bytes: &[u8], path: &Path) -> Result<(Header, State), String> {
     let bad = |m: &str| format!("{}: {m}", path.display());
     let line_end = |from: usize| {
         bytes[from..]
@@ -144,12 +156,24 @@ pub fn read(dir: &Path) -> Result<(Header, State), String> {
     Ok((header, state))
 }
 
+/// The section that marks a checkpoint whose grid fields were left out
+/// (zeroed): an ended run's copy kept for its tables
+/// (`validate --keep`), which [`restore`] reads and [`resume`] refuses.
+pub const FIELDS_LEFT_OUT: &str = "kept.fields_left_out";
+
 /// The simulation of run folder `dir`, rebuilt from `dir/scenario.ron` and
 /// put back in the state of its checkpoint, with the checkpoint's header.
 pub fn restore(
     dir: &Path,
     registry: &crate::registry::Registry,
 ) -> Result<(crate::Simulation, Header), String> {
+    restore_state(dir, registry).map(|(sim, header, _)| (sim, header))
+}
+
+fn restore_state(
+    dir: &Path,
+    registry: &crate::registry::Registry,
+) -> Result<(crate::Simulation, Header, State), String> {
     let file = dir.join("scenario.ron");
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
     let loaded =
@@ -167,7 +191,7 @@ pub fn restore(
     if sim.res.clock.step != header.step {
         return Err(format!("{FILE}: inconsistent step"));
     }
-    Ok((sim, header))
+    Ok((sim, header, state))
 }
 
 /// [`restore`], and the folder's outputs reopened to continue the run: its
@@ -177,7 +201,13 @@ pub fn resume(
     threads: usize,
     registry: &crate::registry::Registry,
 ) -> Result<(crate::Simulation, crate::output::Outputs), String> {
-    let (sim, header) = restore(dir, registry)?;
+    let (sim, header, state) = restore_state(dir, registry)?;
+    if state.get(FIELDS_LEFT_OUT).is_ok() {
+        return Err(format!(
+            "{}: the kept copy of an ended run, its fluid fields left out: it is tabulated, not continued (run the scenario afresh to go further)",
+            dir.join(FILE).display()
+        ));
+    }
     let outputs = crate::output::Outputs::resume(dir, &sim, threads, &header.outputs)
         .map_err(|e| e.to_string())?;
     Ok((sim, outputs))

@@ -3,7 +3,9 @@
 //! output folder. Tables are rewritten (atomically) after every run, so an
 //! interrupted validation keeps the rows it finished. Long runs are run
 //! folders of their own under the output folder, checkpointed like any run:
-//! running the same validation again continues them where they stopped.
+//! running the same validation again continues them where they stopped,
+//! on another machine too when they were kept in the repository
+//! (`--keep`, [`kept`]).
 //!
 //! The run lists of the cases with run folders are the shipped sweeps of
 //! scenarios/sweeps/ (`<case>.ron`, `<case>_quick.ron`), built into the
@@ -58,6 +60,7 @@
 mod capillary;
 mod compound;
 mod jeffery;
+pub mod kept;
 mod poiseuille;
 pub mod publish;
 mod tank_treading;
@@ -107,6 +110,10 @@ pub struct Options {
     /// `--steps N`: every run folder's run ends after N steps in all (the
     /// harness end to end in seconds; the numbers are not the validation's).
     pub steps: Option<u64>,
+    /// Where the case's kept run folders are ([`kept`]): a run folder this
+    /// output folder lacks is taken from there when it holds the same
+    /// scenario. None: nothing is taken.
+    pub kept: Option<PathBuf>,
 }
 
 impl Options {
@@ -126,6 +133,7 @@ impl Options {
             folders: Default::default(),
             solver: None,
             steps: None,
+            kept: None,
         }
     }
 
@@ -165,19 +173,7 @@ pub fn check_only(case: &str, opts: &Options, registry: &Registry) -> Result<(),
     if !CASES.contains(&case) {
         return run(case, opts, registry);
     }
-    let peek = Options {
-        peek: true,
-        solver: opts.solver,
-        steps: opts.steps,
-        ..Options::new(
-            opts.out.clone(),
-            opts.quick,
-            opts.only.clone(),
-            opts.interrupt,
-        )
-    };
-    run(case, &peek, registry)?;
-    let folders = peek.folders.into_inner();
+    let folders = folders(case, opts, registry)?;
     if folders.contains(only) {
         return Ok(());
     }
@@ -190,6 +186,25 @@ pub fn check_only(case: &str, opts: &Options, registry: &Registry) -> Result<(),
             folders.join(", ")
         )
     })
+}
+
+/// The case's run folders, in order, from a pass that runs nothing (it
+/// tabulates the runs that have ended, as every pass does).
+pub fn folders(case: &str, opts: &Options, registry: &Registry) -> Result<Vec<String>, String> {
+    let peek = Options {
+        peek: true,
+        solver: opts.solver,
+        steps: opts.steps,
+        kept: opts.kept.clone(),
+        ..Options::new(
+            opts.out.clone(),
+            opts.quick,
+            opts.only.clone(),
+            opts.interrupt,
+        )
+    };
+    run(case, &peek, registry)?;
+    Ok(peek.folders.into_inner())
 }
 
 /// Runs `case`, printing a line per run; the table and plot go to `opts.out`.
@@ -501,6 +516,11 @@ fn run_folder_to(
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
     };
+    if let Some(kept) = &opts.kept
+        && kept::restore(kept, dir, &loaded)?
+    {
+        eprintln!("{name}: {} taken from {}", dir.display(), kept.display());
+    }
     let state = folder_state(dir, &loaded);
     let folder = dir.file_name().map(|f| f.to_string_lossy().into_owned());
     opts.folders.borrow_mut().extend(folder.clone());
