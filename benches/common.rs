@@ -34,3 +34,12 @@ pub fn simulation(text: &str) -> Simulation {
             .unwrap();
     Simulation::new(loaded).unwrap()
 }
+
+/// Criterion as every bench here runs: on the worker pool as `cellflow`
+/// starts it, the bench's own thread among the workers
+/// ([`cellflow::sim::start_workers`]; `RAYON_NUM_THREADS` sets their
+/// count), so that a loop a bench starts is timed as a step's is.
+pub fn criterion() -> criterion::Criterion {
+    let _ = cellflow::sim::start_workers(0);
+    criterion::Criterion::default()
+}

@@ -317,12 +317,9 @@ fn seconds_of(sim: &Simulation, name: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
-criterion_group!(
-    benches,
-    elliptic,
-    operators,
-    fluid_step,
-    particle_step,
-    periodic_step
-);
+criterion_group! {
+    name = benches;
+    config = common::criterion();
+    targets = elliptic, operators, fluid_step, particle_step, periodic_step
+}
 criterion_main!(benches);

@@ -136,12 +136,10 @@ fn tank_treading(c: &mut Criterion) {
     );
 }
 
-criterion_group!(
-    benches,
-    empty_pipeline,
-    capillary_12,
-    capillary_12_implicit,
-    tank_treading
-);
+criterion_group! {
+    name = benches;
+    config = common::criterion();
+    targets = empty_pipeline, capillary_12, capillary_12_implicit, tank_treading
+}
 
 criterion_main!(benches);

@@ -68,5 +68,9 @@ fn systems(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, systems);
+criterion_group! {
+    name = benches;
+    config = common::criterion();
+    targets = systems
+}
 criterion_main!(benches);

@@ -121,6 +121,22 @@ impl StepTimes {
     }
 }
 
+/// Starts the global worker pool with `threads` workers (0: rayon's
+/// default, `RAYON_NUM_THREADS` or the core count), the calling thread
+/// being the first of them. A step's parallel loops then start on the
+/// thread that calls [`Simulation::step`] instead of being handed to a
+/// pool thread and waited for: a wake-up of each thread a step, which the
+/// 2-core machine's virtual cores make dear (docs/solver-measurements.md:
+/// 4–10 % of the rubber band's step at 256² on two threads). The answer
+/// does not change: the loops split their work the same way.
+/// Fails if the global pool has been started already.
+pub fn start_workers(threads: usize) -> Result<(), rayon::ThreadPoolBuildError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .use_current_thread()
+        .build_global()
+}
+
 impl Simulation {
     /// Spawns the bodies and sets the systems up.
     pub fn new(loaded: Loaded) -> Result<Self, SimError> {
@@ -231,9 +247,10 @@ impl Simulation {
     /// One step of every system, then the clock.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t0 = Instant::now();
-        // Run the step on a pool thread: the systems' parallel loops then
-        // split work among the workers instead of handing every loop over
-        // from the main thread (a wake-up per loop).
+        // Run the step on a pool thread (in place where this thread is one,
+        // `start_workers`): the systems' parallel loops then split work
+        // among the workers instead of handing every loop over from a
+        // thread outside the pool (a wake-up per loop).
         let (pipeline, world, res) = (&mut self.pipeline, &mut self.world, &mut self.res);
         let r = rayon::scope(|_| pipeline.run_step(world, res));
         let seconds = t0.elapsed().as_secs_f64();

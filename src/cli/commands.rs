@@ -276,15 +276,17 @@ fn bad_input(e: &ScenarioError) -> ExitCode {
 /// the machine (100 000 hung with nothing printed).
 const MAX_THREADS: usize = 1024;
 
-/// Starts the worker pool with `threads` (rayon's default when `None`);
-/// a count outside 1..=MAX_THREADS is bad input.
+/// Starts the worker pool with `threads` (rayon's default when `None`),
+/// the main thread among them ([`crate::sim::start_workers`]); a count
+/// outside 1..=MAX_THREADS is bad input.
 fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
-    let Some(n) = threads else { return Ok(()) };
-    let built = (1..=MAX_THREADS).contains(&n)
-        && rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .is_ok();
+    let Some(n) = threads else {
+        // rayon's count, on this thread too; a pool already started (a
+        // second `main_from` in one process) is kept
+        let _ = crate::sim::start_workers(0);
+        return Ok(());
+    };
+    let built = (1..=MAX_THREADS).contains(&n) && crate::sim::start_workers(n).is_ok();
     if built {
         Ok(())
     } else {
