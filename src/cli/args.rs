@@ -228,7 +228,8 @@ pub struct ValidateArgs {
     pub publish: bool,
     /// Copy the case's run folders that have a checkpoint, ended or not,
     /// into docs/validation/<case>/runs/ of the repository (run from its
-    /// root; the checkpoint compressed, without frames), and run nothing.
+    /// root; series and checkpoint gzipped, an ended run's checkpoint
+    /// without its grid fields; no frames), and run nothing.
     /// `validate` on a machine that lacks a run folder takes the kept one
     /// (same scenario): an ended run is tabulated, a checkpointed one
     /// continues. Safe beside the processes running the folders.

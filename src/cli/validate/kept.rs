@@ -16,8 +16,9 @@
 //! An ended run's kept checkpoint has its grid fields zeroed (the fluid's
 //! velocity, force and pressure and every system state of their size):
 //! the tables read only its clock, bodies and counters, and the fields are
-//! nine tenths of a checkpoint and all but incompressible (0.6 MB of a
-//! tank-treading run's 1.3 MB; 2.6 of 5 MB with 68 cells). Its bodies,
+//! nine tenths of a checkpoint and all but incompressible (gzipped, a
+//! tank-treading checkpoint is still 0.6 of its 1.3 MB, one with 68 cells
+//! 2.6 of 5 MB; without them, 11 kB). Its bodies,
 //! counters and clock are the run's own, so it is tabulated as the run
 //! itself; it is marked so, and `run --resume` refuses to extend it
 //! ([`checkpoint::FIELDS_LEFT_OUT`]).
