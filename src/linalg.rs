@@ -91,10 +91,36 @@ pub struct NotPositiveDefinite {
     pub pivot: usize,
 }
 
-/// Solves L Lᵀ x = b in place for the packed factor `l` of [`cholesky`],
-/// with a vector right-hand side per unknown (both components share the
-/// matrix).
-pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [DVec2]) {
+/// An unknown's right-hand side in [`cholesky_solve`]: a number, or a
+/// vector whose components share the matrix.
+pub trait Rhs:
+    Copy
+    + std::ops::Sub<Output = Self>
+    + std::ops::Div<f64, Output = Self>
+    + std::ops::Mul<f64, Output = Self>
+    + std::ops::SubAssign
+    + std::ops::DivAssign<f64>
+{
+    /// Σ a_k b_k, in interleaved partial sums (fixed order).
+    fn dot(a: &[f64], b: &[Self]) -> Self;
+}
+
+impl Rhs for f64 {
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        dot(a, b)
+    }
+}
+
+impl Rhs for DVec2 {
+    fn dot(a: &[f64], b: &[DVec2]) -> DVec2 {
+        dot_vec(a, b)
+    }
+}
+
+/// Solves L Lᵀ x = b in place for the packed factor `l` of [`cholesky`]:
+/// one right-hand side of numbers, or of vectors (both components sharing
+/// the matrix).
+pub fn cholesky_solve<T: Rhs>(l: &[f64], n: usize, b: &mut [T]) {
     assert_eq!(
         l.len(),
         packed_len(n),
@@ -108,7 +134,7 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [DVec2]) {
     // L y = b, row by row
     for i in 0..n {
         let row = &l[packed_row(i)];
-        let s = dot_vec(&row[..i], &b[..i]);
+        let s = T::dot(&row[..i], &b[..i]);
         b[i] = (b[i] - s) / row[i];
     }
     // Lᵀ x = y, by columns of Lᵀ (rows of L), so the reads stay contiguous
