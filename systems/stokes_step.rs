@@ -254,7 +254,7 @@ impl Configurable for StokesStep {
         ParamDoc {
             name: "multiplier_preconditioner",
             dim: Dim::None,
-            doc: "particles: Green (default: the dense inverse of the multiplier block with a translated Green's function, for bodies of up to 1000 collocation points) or Local (the sparse C H C^T)",
+            doc: "particles: Green (default: the dense inverse of the multiplier block, with a translated Green's function, or with solver Direct and x periodic the exact block of the pose snapped to h/8; for bodies of up to 1000 collocation points) or Local (the sparse C H C^T)",
         },
     ];
 }

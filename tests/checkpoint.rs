@@ -44,6 +44,24 @@ fn ellipse_stokes(max_steps: u64) -> String {
     )
 }
 
+/// A disk carried along x by Poiseuille flow (`Direct`): it moves about
+/// h/4 a step, so its multiplier preconditioner's reference geometry
+/// (`fluid::exact_block`) changes every step or so and comes round again
+/// every two columns, at another anchor.
+fn disk_poiseuille(max_steps: u64) -> String {
+    format!(
+        r#"Scenario(
+    name: "disk",
+    domain: (size: (4.0, 1.0), h: 0.03125, periodic: (true, false)),
+    fluid: Stokes(viscosity: 1.0, flow: Poiseuille(centre_speed: 1.0)),
+    systems: [StokesStep(solver: Direct, tolerance: 1e-8, max_iterations: 3000)],
+    bodies: [Particle(shape: Disk(radius: 0.2), centre: (2.0, 0.4), density: 1.0)],
+    time: (dt: 0.01, max_steps: {max_steps}),
+    outputs: (csv: (every: Steps(3)), checkpoint: (every: Steps(10))),
+)"#
+    )
+}
+
 fn write(dir: &Path, text: &str) -> PathBuf {
     let f = dir.join("s.ron");
     std::fs::write(&f, text).unwrap();
@@ -133,6 +151,22 @@ fn a_stopped_particle_run_resumes_to_the_same_bytes() {
         "resume_particle",
         ellipse_stokes,
         16,
+        40,
+        &["particles.csv", "domain.csv"],
+    );
+}
+
+/// The resumed run starts with no multiplier factors kept and factors the
+/// reference geometries it meets where it meets them, at other anchors than
+/// the uninterrupted run did; the factors are the same to the bit (built at
+/// the anchor's canonical place), and so are the series. Built where the
+/// geometry was met instead, the resumed series differ (seeded).
+#[test]
+fn a_carried_particle_run_resumes_to_the_same_bytes() {
+    resume_after_stop(
+        "resume_carried",
+        disk_poiseuille,
+        20,
         40,
         &["particles.csv", "domain.csv"],
     );

@@ -460,3 +460,57 @@ fn multiplier_preconditioners_agree_and_green_iterates_less() {
     );
     assert_eq!(fallbacks, 0.0, "the Green factor failed to form");
 }
+
+/// The `Green` preconditioner of a `Direct` solve is the exact multiplier
+/// block of the body at its reference pose (`fluid::dlm::ExactGeometry`):
+/// a disk of radius 0.2 in Stokes Poiseuille flow (x periodic, h = 1/32),
+/// centred on the reference lattice (h/8), from rest and zero multipliers,
+/// so that the reference geometry is the body's own. The CG on the
+/// multipliers then has the block's exact inverse (up to the relative
+/// shift of 1e-8 that keeps its factor finite on the multipliers the fluid
+/// does not feel) and converges in one or two iterations to tolerance
+/// 1e-10 (measured: 2); the translated Green's function of H (`Green`
+/// before this block, and still where x is not periodic) took 71 and
+/// `Local` 333. A block assembled with the responses of the wrong column
+/// parity (the pressure lives on the coarse grid, so only shifts by two
+/// columns are exact) took 44.
+#[test]
+fn the_direct_solve_inverts_the_exact_multiplier_block_in_a_step() {
+    let h = 1.0 / 32.0;
+    let text = |pc: &str, x: f64| {
+        format!(
+            "Scenario(name: \"disk\", domain: (size: (4.0, 1.0), h: {h}, periodic: (true, false)),
+             fluid: Stokes(viscosity: 1.0, flow: Poiseuille(centre_speed: 1.0)),
+             systems: [StokesStep(solver: Direct, tolerance: 1e-10, max_iterations: 2000, multiplier_preconditioner: {pc})],
+             bodies: [Particle(shape: Disk(radius: 0.2), centre: ({x}, {y}), density: 1.0)],
+             time: (dt: 1e-3, max_steps: 1), outputs: (csv: None), nan_check: false)",
+            y = 13.25 * h
+        )
+    };
+    let iterations = |pc: &str, x: f64| {
+        let loaded = cellflow::scenario::load_str(
+            std::path::Path::new("disk.ron"),
+            &text(pc, x),
+            &[],
+            &Registry::builtin(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Simulation::new(loaded).unwrap();
+        sim.step().unwrap();
+        let c = |name: &str| sim.res.counters.get(name).copied().unwrap();
+        assert_eq!(c("StokesStep.local_fallbacks").sum, 0.0, "{pc}: no factor");
+        assert!(
+            c("StokesStep.residual").last <= 1e-10,
+            "{pc}: not converged"
+        );
+        c("StokesStep.iterations").sum
+    };
+    let on_lattice = iterations("Green", 2.0 + 0.375 * h);
+    let local = iterations("Local", 2.0 + 0.375 * h);
+    println!("exact block: {on_lattice} iterations, Local {local}");
+    assert!(
+        on_lattice <= 2.0,
+        "{on_lattice} iterations with the exact block"
+    );
+    assert!(local > 20.0 * on_lattice, "Local took {local}");
+}

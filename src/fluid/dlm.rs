@@ -41,6 +41,13 @@
 //!   come out not positive definite (a particle against a wall, where the
 //!   translated Green's function is poor), the body falls back to `Local`.
 //!
+//! In a `Direct` solve where x is periodic, `Green` is instead the exact
+//! multiplier block C S Cᵀ + R D Rᵀ (S the velocity block of the saddle
+//! system's inverse, incompressible and with the walls' images) of a
+//! reference geometry near the body's: [`super::exact_block`]. The
+//! translated Green's function of H serves `Direct` elsewhere, and Uzawa,
+//! whose one-shot CG has H itself in its velocity block.
+//!
 //! `Green` serves bodies of up to [`GREEN_MAX_POINTS`] collocation points,
 //! past which its dense factor costs more than the iterations it saves, and
 //! `Local` the larger ones (counted in `StokesStep.local_fallbacks`). The
@@ -101,6 +108,9 @@ pub struct RigidBody {
     pub interior: usize,
     /// The geometry the `Green` multiplier preconditioner is built on.
     pub green: GreenGeometry,
+    /// The reference geometry of the `Green` preconditioner of a `Direct`
+    /// solve.
+    pub exact: ExactGeometry,
 }
 
 /// The geometry a body's `Green` multiplier preconditioner is factored on:
@@ -143,6 +153,7 @@ impl RigidBody {
         let green = green_geometry(particle, mesh, origin, &points, interior, &stencil);
         RigidBody {
             green,
+            exact: ExactGeometry::new(particle, mesh, origin, depth),
             centre: particle.centre,
             mass,
             inertia,
@@ -294,17 +305,66 @@ impl RigidBody {
     /// [`GreenGeometry`]) and this step's body term R D Rᵀ, D from `dt`,
     /// added by the Woodbury formula.
     pub fn green_block(&self, factor: std::sync::Arc<Vec<f64>>, dt: f64) -> GreenBlock {
-        let n = self.points.len();
         assert_eq!(
             factor.len(),
-            packed_len(n),
+            packed_len(self.points.len()),
             "a Green factor of another geometry"
         );
-        // S⁻¹ = S₀⁻¹ − Y (D⁻¹ + Rᵀ Y)⁻¹ Yᵀ, Y = S₀⁻¹ R
+        self.woodbury(Base::Shared(factor), dt)
+    }
+
+    /// The `Green` preconditioner of a `Direct` solve: the exact block's
+    /// `factor` on `geometry` (from `exact_block::exact_factor`), through the
+    /// correspondence `index` of this body's points to the reference points
+    /// ([`ExactGeometry::map`]), each point without one by the inverse of
+    /// its own 2 × 2 block (`own`), and the body term by Woodbury.
+    pub fn exact_block(
+        &self,
+        factor: std::sync::Arc<Vec<f64>>,
+        geometry: &ExactGeometry,
+        index: Vec<Option<usize>>,
+        own: &dyn Fn(usize) -> [[f64; 2]; 2],
+        dt: f64,
+    ) -> GreenBlock {
+        let n_ref = geometry.points();
+        assert_eq!(
+            factor.len(),
+            packed_len(2 * n_ref),
+            "an exact factor of another geometry"
+        );
+        let jacobi = index
+            .iter()
+            .enumerate()
+            .map(|(k, p)| match p {
+                Some(_) => [[0.0; 2]; 2],
+                None => {
+                    let [[a, b], [c, d]] = own(k);
+                    let det = a * d - b * c;
+                    if det > 0.0 && a > 0.0 {
+                        [[d / det, -b / det], [-c / det, a / det]]
+                    } else {
+                        [[0.0; 2]; 2]
+                    }
+                }
+            })
+            .collect();
+        let base = Base::Tensor {
+            factor,
+            index,
+            jacobi,
+            n_ref,
+        };
+        self.woodbury(base, dt)
+    }
+
+    /// The block (B⁻¹ + R D Rᵀ)⁻¹ = B − B R (D⁻¹ + Rᵀ B R)⁻¹ Rᵀ B for the
+    /// base B ≈ S₀⁻¹ and this step's body term.
+    fn woodbury(&self, base: Base, dt: f64) -> GreenBlock {
+        let n = self.points.len();
         let modes = self.rigid_modes();
         let mut y = modes.clone();
         for v in &mut y {
-            cholesky_solve(&factor, n, v);
+            base.apply(v);
         }
         let small = if dt > 0.0 {
             let dinv = [self.mass / dt, self.mass / dt, self.inertia / dt];
@@ -324,7 +384,7 @@ impl RigidBody {
         };
         GreenBlock {
             n,
-            factor,
+            base,
             modes,
             y,
             small,
@@ -504,25 +564,74 @@ impl RigidBody {
 }
 
 /// The factored `Green` multiplier preconditioner of one body
-/// ([`RigidBody::green_block`]).
+/// ([`RigidBody::green_block`], [`RigidBody::exact_block`]).
 #[derive(Clone, Debug)]
 pub struct GreenBlock {
     n: usize,
-    /// The Cholesky factor of S₀ = C G Cᵀ, packed ([`crate::linalg::cholesky`]).
-    factor: std::sync::Arc<Vec<f64>>,
+    /// B ≈ S₀⁻¹.
+    base: Base,
     /// The rigid modes R at the points (x, y translation and rotation).
     modes: [Vec<DVec2>; 3],
-    /// S₀⁻¹ R.
+    /// B R.
     y: [Vec<DVec2>; 3],
-    /// (D⁻¹ + Rᵀ S₀⁻¹ R)⁻¹.
+    /// (D⁻¹ + Rᵀ B R)⁻¹.
     small: [[f64; 3]; 3],
 }
 
+/// The base B of a [`GreenBlock`].
+#[derive(Clone, Debug)]
+enum Base {
+    /// The Cholesky factor of the n × n block both components share.
+    Shared(std::sync::Arc<Vec<f64>>),
+    /// The Cholesky factor of a reference geometry's 2n × 2n block, the
+    /// reference point of each point (`index`), and the inverse 2 × 2 block
+    /// of each point without one.
+    Tensor {
+        factor: std::sync::Arc<Vec<f64>>,
+        index: Vec<Option<usize>>,
+        jacobi: Vec<[[f64; 2]; 2]>,
+        n_ref: usize,
+    },
+}
+
+impl Base {
+    /// v = B v.
+    fn apply(&self, v: &mut [DVec2]) {
+        match self {
+            Base::Shared(factor) => cholesky_solve(factor, v.len(), v),
+            Base::Tensor {
+                factor,
+                index,
+                jacobi,
+                n_ref,
+            } => {
+                let mut flat = vec![0.0; 2 * n_ref];
+                for (x, p) in v.iter().zip(index) {
+                    if let Some(p) = p {
+                        flat[2 * p] = x.x;
+                        flat[2 * p + 1] = x.y;
+                    }
+                }
+                cholesky_solve(factor, 2 * n_ref, &mut flat);
+                for ((x, p), j) in v.iter_mut().zip(index).zip(jacobi) {
+                    *x = match p {
+                        Some(p) => DVec2::new(flat[2 * p], flat[2 * p + 1]),
+                        None => {
+                            DVec2::new(j[0][0] * x.x + j[0][1] * x.y, j[1][0] * x.x + j[1][1] * x.y)
+                        }
+                    };
+                }
+            }
+        }
+    }
+}
+
 impl GreenBlock {
-    /// z = (S₀ + R D Rᵀ)⁻¹ r.
+    /// z = (B⁻¹ + R D Rᵀ)⁻¹ r.
     pub fn apply(&self, r: &[DVec2], z: &mut [DVec2]) {
+        debug_assert_eq!(r.len(), self.n);
         z.copy_from_slice(r);
-        cholesky_solve(&self.factor, self.n, z);
+        self.base.apply(z);
         let t: [f64; 3] = std::array::from_fn(|i| {
             self.modes[i]
                 .iter()
@@ -534,6 +643,117 @@ impl GreenBlock {
         for (k, v) in z.iter_mut().enumerate() {
             *v -= self.y[0][k] * c[0] + self.y[1][k] * c[1] + self.y[2][k] * c[2];
         }
+    }
+}
+
+/// The lattice of the `Direct` multiplier preconditioner's reference
+/// poses, in h (`super::exact_block`).
+pub const EXACT_SNAP: f64 = 0.125;
+
+/// What identifies an [`ExactGeometry`]'s factor: the interior nodes'
+/// offsets from the anchor node, the pose in lattice units (x from the
+/// anchor where x is periodic, absolute otherwise), the number of boundary
+/// points and the bits of the shape's bounding radius.
+pub type ExactKey = (Vec<(i64, i64)>, [i64; 3], usize, u64);
+
+/// The reference geometry the `Green` preconditioner of a `Direct` solve
+/// is factored on: the body at its pose snapped to [`EXACT_SNAP`], anchored
+/// at an even column so that, x being periodic, every pose two columns
+/// apart shares the factor (the saddle system is invariant under shifts by
+/// one pressure cell).
+#[derive(Clone, Debug)]
+pub struct ExactGeometry {
+    pub key: ExactKey,
+    /// The P1 stencils of the reference points: interior nodes, then the
+    /// boundary points.
+    pub stencil: Vec<[(usize, f64); 3]>,
+    /// The reference interior nodes' offsets from the anchor → their index.
+    index: std::collections::BTreeMap<(i64, i64), usize>,
+    /// The anchor node (unwrapped column, row).
+    anchor: (i64, i64),
+    interior: usize,
+    /// Where node (0, 0) is \[m\].
+    origin: DVec2,
+}
+
+impl ExactGeometry {
+    /// The reference geometry of `particle` (`super::exact_block`). Where x is
+    /// periodic it is built at the anchor's canonical place, column 0 (its
+    /// stencils wrap across the seam), so that its factor is a function of
+    /// the key alone, to the bit, wherever along x it is first needed: a
+    /// resumed run factors what the uninterrupted one had cached.
+    pub fn new(particle: &RigidParticle, mesh: &Mesh, origin: DVec2, depth: f64) -> Self {
+        let h = mesh.h;
+        let r = particle.shape.bounding_radius();
+        let c = (particle.centre - origin) / h;
+        let snap = |v: f64| (v / EXACT_SNAP).round() as i64;
+        let (cx, cy) = (snap(c.x), snap(c.y));
+        // the anchor: an even column at or below the snapped centre
+        let per_two = (2.0 / EXACT_SNAP).round() as i64;
+        let anchor = if mesh.periodic()[0] {
+            2 * cx.div_euclid(per_two)
+        } else {
+            0
+        };
+        let reduced = cx - anchor * per_two / 2;
+        let turn = EXACT_SNAP * h / r;
+        let angle = (frame_angle(particle) / turn).round() as i64;
+        let mut reference = particle.clone();
+        reference.centre = origin + DVec2::new(reduced as f64, cy as f64) * (EXACT_SNAP * h);
+        reference.angle = angle as f64 * turn;
+        let (points, interior) = collocation_points(&reference, mesh, origin, depth);
+        let offsets: Vec<(i64, i64)> = points[..interior]
+            .iter()
+            .map(|x| {
+                let q = ((*x - origin) / h).round();
+                (q.x as i64, q.y as i64)
+            })
+            .collect();
+        let index = offsets.iter().enumerate().map(|(k, o)| (*o, k)).collect();
+        let stencil = points
+            .iter()
+            .map(|x| p1_stencil(mesh, origin, *x))
+            .collect();
+        ExactGeometry {
+            key: (
+                offsets,
+                [reduced, cy, angle],
+                points.len() - interior,
+                r.to_bits(),
+            ),
+            stencil,
+            index,
+            anchor: (anchor, 0),
+            interior,
+            origin,
+        }
+    }
+
+    /// The number of reference points.
+    pub fn points(&self) -> usize {
+        self.stencil.len()
+    }
+
+    /// For each of `body`'s points, the reference point it corresponds to:
+    /// an interior node by its offset from the anchor, a boundary point by
+    /// its index (when the counts agree); `None` where there is none.
+    pub fn map(&self, body: &RigidBody, mesh: &Mesh) -> Vec<Option<usize>> {
+        let origin = self.origin;
+        let nb = self.stencil.len() - self.interior;
+        let same_boundary = body.points.len() - body.interior == nb;
+        (0..body.points.len())
+            .map(|k| {
+                if k < body.interior {
+                    let q = ((body.points[k] - origin) / mesh.h).round();
+                    let o = (q.x as i64 - self.anchor.0, q.y as i64 - self.anchor.1);
+                    self.index.get(&o).copied()
+                } else if same_boundary {
+                    Some(self.interior + k - body.interior)
+                } else {
+                    None
+                }
+            })
+            .collect()
     }
 }
 
@@ -593,6 +813,18 @@ fn second_moment(shape: &crate::rigid::ParticleShape) -> f64 {
     }
 }
 
+/// The angle of the frame `p`'s boundary points are fixed in: its own for
+/// an ellipse, 0 for a disk. A disk's outline does not change as it turns:
+/// its boundary points stay fixed in the lab frame, so a steadily spinning
+/// disk keeps the same points and stencils and the last step's multipliers
+/// remain a nearly exact start (a few iterations a step instead of ~100).
+pub(super) fn frame_angle(p: &RigidParticle) -> f64 {
+    match p.shape {
+        crate::rigid::ParticleShape::Disk { .. } => 0.0,
+        crate::rigid::ParticleShape::Ellipse { .. } => p.angle,
+    }
+}
+
 /// The fine nodes inside the particle deeper than `depth`·h below its
 /// boundary, in grid order, then boundary points about h apart,
 /// counter-clockwise (body-fixed for an ellipse, lab-fixed for a disk);
@@ -623,15 +855,7 @@ pub fn collocation_points(
         .sum();
     let n = ((perimeter / h).ceil() as usize).max(8);
     let interior = pts.len();
-    // a disk's outline does not change as it turns: its boundary points stay
-    // fixed in the lab frame, so a steadily spinning disk keeps the same
-    // points and stencils and the last step's multipliers remain a nearly
-    // exact start (a few iterations a step instead of ~100)
-    let angle = match p.shape {
-        crate::rigid::ParticleShape::Disk { .. } => 0.0,
-        crate::rigid::ParticleShape::Ellipse { .. } => p.angle,
-    };
-    pts.extend(p.shape.outline(p.centre, angle, n));
+    pts.extend(p.shape.outline(p.centre, frame_angle(p), n));
     (pts, interior)
 }
 

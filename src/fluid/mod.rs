@@ -16,7 +16,10 @@
 //!   problem (the capacitance-matrix method).
 //! - [`advection`]: the wave-like equation method for the advection sub-step.
 //! - [`dlm`]: rigid bodies by distributed Lagrange multipliers (collocation
-//!   points, C and Cᵀ); the one-shot Uzawa solve is in [`uzawa`].
+//!   points, C and Cᵀ, the multiplier preconditioners); the one-shot Uzawa
+//!   solve and `Direct`'s CG on the multipliers are in [`uzawa`].
+//! - [`exact_block`]: the exact multiplier block of a body, `Direct`'s
+//!   multiplier preconditioner where x is periodic.
 //!
 //! - [`window`]: grid fields carried along a moving window.
 //!
@@ -32,6 +35,7 @@ pub mod capacitance;
 pub mod direct;
 pub mod dlm;
 pub mod elliptic;
+pub mod exact_block;
 pub mod fourier;
 pub mod mesh;
 pub mod parallel;

@@ -36,6 +36,7 @@ use super::dlm::{
     GREEN_MAX_POINTS, GreenBlock, GreenKey, MultiplierPreconditioner, RigidBody, Rows, apply_rows,
 };
 use super::elliptic::FastSolver;
+use super::exact_block::ExactBlocks;
 use super::fourier::FourierSaddle;
 use super::mesh::Mesh;
 use super::walled::WalledSaddle;
@@ -134,6 +135,9 @@ pub struct StokesSolver {
     green_cache: Vec<Option<GreenCached>>,
     /// The factorised Schur complement of the `Direct` solver.
     direct: Option<SchurFactor>,
+    /// The exact multiplier blocks' responses and factors (`Direct` with
+    /// rigid bodies, x periodic).
+    exact: ExactBlocks,
     /// Doubly periodic: the whole saddle system in one pass of 2D FFTs
     /// (`Direct` without bodies).
     fourier: Option<FourierSaddle>,
@@ -201,6 +205,7 @@ impl StokesSolver {
             lift_of: None,
             green_cache: Vec::new(),
             direct: None,
+            exact: ExactBlocks::default(),
             fourier: None,
             walled: None,
             ends: None,
@@ -457,7 +462,7 @@ impl StokesSolver {
         }
         self.assemble_rhs(u, f);
         let (entry, body_speed) = self.first_iterate(u, p, bodies);
-        let (mut blocks, local_fallbacks) = self.body_blocks(u, bodies, dt, settings);
+        let (mut blocks, local_fallbacks) = self.body_blocks(u, bodies, dt, settings, false);
         let (grad, speed) = flow_scales(&self.mesh, u, body_speed);
         let (grad, speed) = match entry {
             Some((g, v)) => (grad.min(g), speed.min(v)),
@@ -572,7 +577,7 @@ impl StokesSolver {
             b.scatter(&b.lambda, &mut self.rhs);
         }
         self.exact_pass(u, p);
-        let (mut blocks, local_fallbacks) = self.body_blocks(u, bodies, dt, settings);
+        let (mut blocks, local_fallbacks) = self.body_blocks(u, bodies, dt, settings, true);
         // the largest speed of the first iterate, or on entry where that is
         // smaller: a poor warm start drives spurious flow in the first
         // iterate (see `first_iterate`)
@@ -815,35 +820,49 @@ impl StokesSolver {
         bodies: &mut [RigidBody],
         dt: f64,
         settings: &SolverSettings,
+        exact: bool,
     ) -> (Vec<BodyBlock>, usize) {
-        let mesh = &self.mesh;
         let (alpha, nu) = (self.alpha, self.nu);
-        let (m, s) = (alpha * mesh.h * mesh.h, nu);
+        let (m, s) = (alpha * self.mesh.h * self.mesh.h, nu);
         let mut blocks: Vec<BodyBlock> = Vec::with_capacity(bodies.len());
         let mut local_fallbacks = 0;
         for b in bodies.iter_mut() {
             let (sl, tl) = b.load(&b.lambda);
             b.velocity += (b.force - sl) * (dt / b.mass);
             b.omega += (b.torque - tl) * (dt / b.inertia);
+            // a `Direct` solve where x is periodic: the exact block of the
+            // reference geometry; else, or should it not be positive
+            // definite, the translated Green's function of H
+            let k = blocks.len();
+            let exact_block = (exact
+                && self.mesh.periodic()[0]
+                && settings.multipliers == MultiplierPreconditioner::Green
+                && b.exact.points() <= GREEN_MAX_POINTS)
+                .then(|| {
+                    let mut exact = std::mem::take(&mut self.exact);
+                    let mesh = self.mesh.clone();
+                    let block = exact.block(&mesh, b, k, dt, &mut |node| self.stokes_columns(node));
+                    self.exact = exact;
+                    block
+                })
+                .flatten();
             let green = match settings.multipliers {
+                _ if exact_block.is_some() => exact_block,
                 MultiplierPreconditioner::Green if b.points.len() <= GREEN_MAX_POINTS => {
-                    let k = blocks.len();
                     if self.green_cache.len() <= k {
                         self.green_cache.resize(k + 1, None);
                     }
                     let hit = matches!(&self.green_cache[k], Some((key, _)) if *key == b.green.key);
                     if !hit {
                         green_column(
-                            mesh,
+                            &self.mesh,
                             &mut self.velocity,
                             b.green.centre_node(),
                             &mut self.comp,
                             &mut self.column,
                         );
-                        self.green_cache[k] = Some((
-                            b.green.key.clone(),
-                            b.green_factor(mesh, &self.column).map(Arc::new),
-                        ));
+                        let factor = b.green_factor(&self.mesh, &self.column);
+                        self.green_cache[k] = Some((b.green.key.clone(), factor.map(Arc::new)));
                     }
                     let factor = self.green_cache[k].as_ref().and_then(|(_, f)| f.clone());
                     factor.map(|f| b.green_block(f, dt))
@@ -855,12 +874,26 @@ impl StokesSolver {
                 None => {
                     local_fallbacks +=
                         usize::from(settings.multipliers == MultiplierPreconditioner::Green);
-                    BlockPreconditioner::Local(b.preconditioner(mesh, m, s))
+                    BlockPreconditioner::Local(b.preconditioner(&self.mesh, m, s))
                 }
             };
             blocks.push(BodyBlock::new(b, u, precond));
         }
         (blocks, local_fallbacks)
+    }
+
+    /// The exact saddle solve's velocity response to a unit force along x
+    /// and along y at grid node `node` (zero Dirichlet values).
+    fn stokes_columns(&mut self, node: (usize, usize)) -> [Vec<DVec2>; 2] {
+        let k = self.mesh.idx(node.0, node.1);
+        let mut p = vec![0.0; self.mesh.coarse_len()];
+        std::array::from_fn(|d| {
+            self.rhs.iter_mut().for_each(|r| *r = DVec2::ZERO);
+            self.rhs[k] = if d == 0 { DVec2::X } else { DVec2::Y };
+            let mut u = vec![DVec2::ZERO; self.mesh.len()];
+            self.exact_pass(&mut u, &mut p);
+            u
+        })
     }
 
     /// CG on (p, λ), restarted from the true residual when the recursively
