@@ -147,7 +147,13 @@ impl System for StokesStep {
             .map(|(_, p)| {
                 p.centre += p.velocity * dt;
                 p.angle += p.angular_velocity * dt;
-                RigidBody::new(p, &solver.mesh, res.domain.origin, depth)
+                let body = RigidBody::new(p, &solver.mesh, res.domain.origin, depth);
+                match self.solver {
+                    Solver::Direct => {
+                        body.with_exact_reference(p, &solver.mesh, res.domain.origin, depth)
+                    }
+                    Solver::Uzawa => body,
+                }
             })
             .collect();
         if self.lambda.len() != bodies.len() {

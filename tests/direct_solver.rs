@@ -247,6 +247,10 @@ fn direct_matches_uzawa_with_a_rigid_particle() {
                 s.factorise().expect("x is periodic");
             }
             let mut body = RigidBody::new(&disk, &mesh, DVec2::ZERO, 1.0);
+            if which == Solver::Direct {
+                // where x is periodic, through the exact multiplier block
+                body = body.with_exact_reference(&disk, &mesh, DVec2::ZERO, 1.0);
+            }
             let (mut u, mut p) = (start.clone(), vec![0.0; mesh.coarse_len()]);
             let rep = s.solve_with_bodies(
                 &mut u,

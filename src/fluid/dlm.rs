@@ -109,8 +109,8 @@ pub struct RigidBody {
     /// The geometry the `Green` multiplier preconditioner is built on.
     pub green: GreenGeometry,
     /// The reference geometry of the `Green` preconditioner of a `Direct`
-    /// solve.
-    pub exact: ExactGeometry,
+    /// solve, where one asked for it ([`RigidBody::with_exact_reference`]).
+    pub exact: Option<ExactGeometry>,
 }
 
 /// The geometry a body's `Green` multiplier preconditioner is factored on:
@@ -153,7 +153,7 @@ impl RigidBody {
         let green = green_geometry(particle, mesh, origin, &points, interior, &stencil);
         RigidBody {
             green,
-            exact: ExactGeometry::new(particle, mesh, origin, depth),
+            exact: None,
             centre: particle.centre,
             mass,
             inertia,
@@ -166,6 +166,20 @@ impl RigidBody {
             stencil,
             interior,
         }
+    }
+
+    /// The body with the reference geometry of a `Direct` solve's exact
+    /// multiplier block ([`ExactGeometry::new`], same arguments as
+    /// [`RigidBody::new`]); only a `Direct` solve reads it.
+    pub fn with_exact_reference(
+        mut self,
+        particle: &RigidParticle,
+        mesh: &Mesh,
+        origin: DVec2,
+        depth: f64,
+    ) -> Self {
+        self.exact = Some(ExactGeometry::new(particle, mesh, origin, depth));
+        self
     }
 
     /// The grid node of interior point `k`.

@@ -47,7 +47,7 @@ use std::sync::Arc;
 
 use glam::DVec2;
 
-use super::dlm::{ExactKey, GreenBlock, RigidBody};
+use super::dlm::{ExactGeometry, ExactKey, GreenBlock, RigidBody};
 use super::mesh::Mesh;
 use crate::linalg::{cholesky, packed_index, packed_len};
 
@@ -199,7 +199,7 @@ pub struct ExactBlocks {
 
 impl ExactBlocks {
     /// Body `k`'s `Green` block for this step, from the factor of its
-    /// reference geometry (factored now if it is not kept); `solve(i, j)`
+    /// reference geometry `geometry` (factored now if it is not kept); `solve(i, j)`
     /// gives the exact velocity responses to a unit force along x and
     /// along y at node (i, j) on the whole grid. `None` when the block is
     /// not positive definite. x must be periodic.
@@ -207,14 +207,14 @@ impl ExactBlocks {
         &mut self,
         mesh: &Mesh,
         b: &RigidBody,
+        geometry: &ExactGeometry,
         k: usize,
         dt: f64,
         solve: &mut dyn FnMut((usize, usize)) -> [Vec<DVec2>; 2],
     ) -> Option<GreenBlock> {
         debug_assert!(mesh.periodic()[0]);
         let nx = mesh.nodes[0];
-        let nodes: Vec<usize> = b
-            .exact
+        let nodes: Vec<usize> = geometry
             .stencil
             .iter()
             .chain(&b.stencil)
@@ -254,19 +254,19 @@ impl ExactBlocks {
             [[x.x, y.x], [x.y, y.y]]
         };
         let cache = &mut self.factors[k];
-        let factor = match cache.iter().find(|(key, _)| *key == b.exact.key) {
+        let factor = match cache.iter().find(|(key, _)| *key == geometry.key) {
             Some((_, f)) => f.clone(),
             None => {
-                let f = exact_factor(&b.exact.stencil, &response).map(Arc::new);
+                let f = exact_factor(&geometry.stencil, &response).map(Arc::new);
                 if cache.len() >= EXACT_CACHE {
                     cache.remove(0);
                 }
-                cache.push((b.exact.key.clone(), f.clone()));
+                cache.push((geometry.key.clone(), f.clone()));
                 f
             }
         }?;
-        let index = b.exact.map(b, mesh);
+        let index = geometry.map(b, mesh);
         let own = |p: usize| block(&b.stencil[p], &b.stencil[p], &response);
-        Some(b.exact_block(factor, &b.exact, index, &own, dt))
+        Some(b.exact_block(factor, geometry, index, &own, dt))
     }
 }
