@@ -3,9 +3,12 @@
 //!   velocity components (Dirichlet in x and y, the seed's moving-window case);
 //! - `operator/<name>/<nx>x<ny>`: one divergence B u or gradient Bᵀ p;
 //! - `system/fluid_step/<model>/<nx>x<ny>`: one `StokesStep` or
-//!   `NavierStokesStep` of a channel in shear flow holding one stretched RBC
-//!   (so the forcing changes every step, as in a real run); the other systems
-//!   of the step run untimed. The mean Uzawa iterations per step are printed.
+//!   `NavierStokesStep` of a channel in shear flow (Dirichlet ends and
+//!   walls) holding one stretched RBC (so the forcing changes every step, as
+//!   in a real run); the other systems of the step run untimed. The mean
+//!   Uzawa iterations per step are printed. `navier_stokes_direct`: the
+//!   same step by the `Direct` solver, on the channels (the capacitance
+//!   correction of a periodic embedding), with its set-up time.
 //! - `periodic/<what>/<n>x<n>`: IB2d's rubber band (scenarios/rubber_band.ron:
 //!   the doubly periodic unit box, µ = 0.01, ρ = 1, Δt = 1e-3, an ellipse of
 //!   2n spring-only nodes): one `NavierStokesStep` with the `Direct` and the
@@ -24,13 +27,20 @@ use cellflow::prelude::*;
 mod common;
 
 /// (nx, ny) grid cells and the domain in µm at the seed's resolutions.
-const GRIDS: [(usize, usize, f64); 5] = [
+const GRIDS: [(usize, usize, f64); 6] = [
     (64, 64, 0.15625),
     (256, 256, 0.15625),
     (1024, 1024, 0.15625),
     (640, 56, 0.125),
     (512, 64, 0.15625),
+    (1024, 128, 0.15625),
 ];
+
+/// Whether the `Direct` step is benched on a grid: the channels (the
+/// capacitance matrix of non-periodic ends has rank about 20 N_y, dense).
+fn channel_grid(nx: usize, ny: usize) -> bool {
+    ny <= 128 && nx > ny
+}
 
 fn elliptic(c: &mut Criterion) {
     let mut g = c.benchmark_group("solver");
@@ -87,12 +97,14 @@ fn operators(c: &mut Criterion) {
 }
 
 /// A channel of `nx × ny` cells of side `h` µm, Dirichlet shear flow, one
-/// stretched RBC at the centre.
-fn channel(model: &str, nx: usize, ny: usize, h: f64) -> Simulation {
+/// stretched RBC at the centre; the fluid solved by `solver`.
+fn channel(model: &str, solver: &str, nx: usize, ny: usize, h: f64) -> Simulation {
     let (lx, ly) = (nx as f64 * h, ny as f64 * h);
     let fluid = match model {
-        "stokes" => "Stokes(viscosity: 0.012, flow: Shear(rate: 275.0))",
-        _ => "NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0))",
+        "stokes" => format!("Stokes(viscosity: 0.012, flow: Shear(rate: 275.0), solver: {solver})"),
+        _ => format!(
+            "NavierStokes(density: 1.0, viscosity: 0.012, flow: Shear(rate: 275.0), solver: {solver})"
+        ),
     };
     let text = format!(
         "Scenario(name: \"bench\", units: (base: Seed), domain: (size: ({lx}, {ly}), h: {h}),
@@ -109,17 +121,35 @@ fn fluid_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("system");
     g.sample_size(10);
     g.warm_up_time(Duration::from_secs(1));
-    for model in ["stokes", "navier_stokes"] {
+    for (model, solver) in [
+        ("stokes", "Uzawa"),
+        ("navier_stokes", "Uzawa"),
+        ("navier_stokes", "Direct"),
+    ] {
         for (nx, ny, h) in GRIDS {
-            let mut sim = channel(model, nx, ny, h);
+            if solver == "Direct" && !channel_grid(nx, ny) {
+                continue;
+            }
+            let t0 = std::time::Instant::now();
+            let mut sim = channel(model, solver, nx, ny, h);
+            if solver == "Direct" {
+                eprintln!(
+                    "fluid_step/{model}_direct {nx}x{ny}: set-up (the whole simulation) {:.2} s",
+                    t0.elapsed().as_secs_f64()
+                );
+            }
             let name = if model == "stokes" {
                 "StokesStep"
             } else {
                 "NavierStokesStep"
             };
+            let bench = match solver {
+                "Direct" => format!("fluid_step/{model}_direct"),
+                _ => format!("fluid_step/{model}"),
+            };
             g.throughput(Throughput::Elements(sim.res.fluid.len() as u64));
             g.bench_function(
-                BenchmarkId::new(format!("fluid_step/{model}"), format!("{nx}x{ny}")),
+                BenchmarkId::new(bench, format!("{nx}x{ny}")),
                 |bn| {
                     bn.iter_custom(|iters| {
                         let mut total = Duration::ZERO;
