@@ -212,26 +212,33 @@ impl FluidSolve {
         })?;
         let grid = &mut res.fluid;
         let body = grid.boundary.body_force;
-        self.force.clear();
-        match extra {
-            Some(extra) => self.force.par_extend(
-                grid.force
-                    .par_iter()
-                    .zip(extra)
-                    .with_min_len(PAR_ELEMS)
-                    .map(|(f, e)| *f + body + *e),
-            ),
-            None => self.force.par_extend(
-                grid.force
-                    .par_iter()
-                    .with_min_len(PAR_ELEMS)
-                    .map(|f| *f + body),
-            ),
-        }
+        // the grid's force as it is where nothing is added (one pass fewer)
+        let force: &[DVec2] = match extra {
+            None if body == DVec2::ZERO => &grid.force,
+            _ => {
+                self.force.clear();
+                match extra {
+                    Some(extra) => self.force.par_extend(
+                        grid.force
+                            .par_iter()
+                            .zip(extra)
+                            .with_min_len(PAR_ELEMS)
+                            .map(|(f, e)| *f + body + *e),
+                    ),
+                    None => self.force.par_extend(
+                        grid.force
+                            .par_iter()
+                            .with_min_len(PAR_ELEMS)
+                            .map(|f| *f + body),
+                    ),
+                }
+                &self.force
+            }
+        };
         let rep = solver.solve_with_bodies(
             &mut grid.velocity,
             &mut grid.pressure,
-            &self.force,
+            force,
             bodies,
             res.clock.dt,
             settings,
