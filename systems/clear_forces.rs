@@ -3,6 +3,7 @@
 //! Reads: —. Writes: Membrane.forces, RigidParticle.force and torque,
 //! FluidGrid.force (= 0).
 
+use crate::fluid::parallel::PAR_ELEMS;
 use crate::prelude::*;
 
 /// Zeroes membrane node forces, particle forces and torques, and the grid force density.
@@ -24,7 +25,12 @@ impl System for ClearForces {
             p.force = DVec2::ZERO;
             p.torque = 0.0;
         }
-        ctx.res.fluid.force.fill(DVec2::ZERO);
+        // the grid in parallel chunks: a pass over memory, for both cores
+        ctx.res
+            .fluid
+            .force
+            .par_chunks_mut(PAR_ELEMS)
+            .for_each(|c| c.fill(DVec2::ZERO));
         ctx.processed(n);
         Ok(())
     }
