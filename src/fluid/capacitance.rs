@@ -21,7 +21,12 @@
 //! ```
 //!
 //! two periodic solves a step and one dense solve with the capacitance
-//! matrix I + Vᵀ K⁻¹ U, factorised once (r periodic solves at set-up).
+//! matrix I + Vᵀ K⁻¹ U, factorised once. U's columns are unit sources at
+//! D's rows; K being invariant under shifts by two fine columns (one
+//! pressure cell), K⁻¹ of each is a shift of K⁻¹ of the source of the same
+//! unknown and row at its column's parity, so the set-up takes one
+//! periodic solve per (unknown, parity, row), about 4.5 N_y, instead of r
+//! (about 17 N_y).
 //!
 //! Nothing is derived by hand: D = T − K is probed column by column from
 //! the meshes' own operators (mass, stiffness, gradient, divergence) on a
@@ -75,6 +80,47 @@ impl Layout {
             }
         } else {
             z.p[at - 2 * self.fine] += value;
+        }
+    }
+}
+
+/// Shifts along x of E's flat indices by an even number of fine columns
+/// (a whole number of coarse ones).
+struct Shift {
+    layout: Layout,
+    /// E's fine nodes per direction.
+    fine: [usize; 2],
+    /// E's coarse nodes per row.
+    coarse: usize,
+}
+
+impl Shift {
+    /// The index at the same row and kind whose column is `at`'s parity
+    /// (fine) or 0 (coarse), and the shift in fine columns from it to `at`.
+    fn base(&self, at: usize) -> (usize, usize) {
+        let n0 = self.fine[0];
+        if at < 2 * self.layout.fine {
+            let i = (at / 2) % n0;
+            (at - 2 * (i - i % 2), i - i % 2)
+        } else {
+            let q = at - 2 * self.layout.fine;
+            let i = q % self.coarse;
+            (at - i, 2 * i)
+        }
+    }
+
+    /// The index `s` fine columns before `at` (periodically).
+    fn back(&self, at: usize, s: usize) -> usize {
+        let n0 = self.fine[0];
+        if at < 2 * self.layout.fine {
+            let (k, c) = (at / 2, at % 2);
+            let (i, j) = (k % n0, k / n0);
+            2 * (j * n0 + (i + n0 - s % n0) % n0) + c
+        } else {
+            let q = at - 2 * self.layout.fine;
+            let (i, j) = (q % self.coarse, q / self.coarse);
+            let t = s / 2 % self.coarse;
+            2 * self.layout.fine + j * self.coarse + (i + self.coarse - t) % self.coarse
         }
     }
 }
@@ -292,13 +338,37 @@ impl Capacitance {
             lu: vec![0.0; m * m],
             pivots: Vec::new(),
         };
-        for col in 0..m {
+        // K is invariant under shifts by two fine columns (one coarse): K⁻¹
+        // of a unit source is that of the source of the same kind and row
+        // at its column's parity, shifted; one periodic solve per (unknown,
+        // parity, row) serves every column of U at that parity and row
+        let shift = Shift {
+            layout,
+            fine: e.nodes,
+            coarse: e.coarse[0],
+        };
+        let mut sources: std::collections::BTreeMap<(usize, usize), Vec<(usize, usize)>> =
+            Default::default();
+        for (col, (at, _)) in cap.rows.iter().enumerate() {
+            let (base, s) = shift.base(*at);
+            sources.entry((base, 0)).or_default().push((col, s));
+        }
+        for col in cap.rows.len()..m {
+            sources.entry((usize::MAX, col)).or_default().push((col, 0));
+        }
+        for ((base, dense), cols) in sources {
             let mut z = empty.clone();
-            cap.put_u(col, 1.0, &mut z);
+            if base == usize::MAX {
+                cap.put_u(dense, 1.0, &mut z);
+            } else {
+                layout.add(&mut z, base, 1.0);
+            }
             solve(&mut z);
-            let v = cap.apply_vt(&z);
-            for (row, x) in v.iter().enumerate() {
-                cap.lu[row * m + col] = x + if row == col { 1.0 } else { 0.0 };
+            for (col, s) in cols {
+                let v = cap.apply_vt_with(|at| layout.get(&z, shift.back(at, s)));
+                for (row, x) in v.iter().enumerate() {
+                    cap.lu[row * m + col] = x + if row == col { 1.0 } else { 0.0 };
+                }
             }
         }
         cap.pivots = lu_factor(&mut cap.lu, m)
@@ -327,23 +397,24 @@ impl Capacitance {
 
     /// Vᵀ z.
     fn apply_vt(&self, z: &Field) -> Vec<f64> {
+        self.apply_vt_with(|at| self.layout.get(z, at))
+    }
+
+    /// Vᵀ z, z given by its value at each flat index.
+    fn apply_vt_with(&self, z: impl Fn(usize) -> f64) -> Vec<f64> {
         let mut v: Vec<f64> = self
             .rows
             .iter()
-            .map(|(_, entries)| {
-                entries
-                    .iter()
-                    .map(|&(at, d)| d * self.layout.get(z, at))
-                    .sum()
-            })
+            .map(|(_, entries)| entries.iter().map(|&(at, d)| d * z(at)).sum())
             .collect();
+        let pressure = 2 * self.layout.fine;
         for (gamma, mask) in &self.dense {
-            let s: f64 =
-                z.p.iter()
-                    .zip(mask)
-                    .filter(|(_, m)| **m)
-                    .map(|(p, _)| p)
-                    .sum();
+            let s: f64 = mask
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| **m)
+                .map(|(q, _)| z(pressure + q))
+                .sum();
             v.push(gamma * s);
         }
         v
