@@ -201,33 +201,62 @@ fn pairwise(v: [f64; LANES]) -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Singular;
 
+/// Columns per panel of [`lu_factor`].
+const LU_PANEL: usize = 32;
+
 /// LU with partial pivoting of the m × m row-major `a`, in place (the
 /// capacitance matrix, the implicit coupling's cell blocks); fails on a
 /// zero pivot.
+///
+/// Blocked by panels of [`LU_PANEL`] columns with the updates of the
+/// trailing rows delayed to the panel's end, so that a trailing row is
+/// swept once a panel (with the panel's rows of U in cache) rather than once
+/// a column. Every entry receives the same subtractions in the same order
+/// as the column-by-column elimination: the factors are the same to the
+/// bit.
 pub fn lu_factor(a: &mut [f64], m: usize) -> Result<Vec<usize>, Singular> {
     let mut piv = vec![0; m];
-    for k in 0..m {
-        let p = (k..m)
-            .max_by(|&x, &y| a[x * m + k].abs().total_cmp(&a[y * m + k].abs()))
-            .unwrap_or(k);
-        if !(a[p * m + k].abs() > 0.0) {
-            return Err(Singular);
-        }
-        piv[k] = p;
-        if p != k {
-            for c in 0..m {
-                a.swap(k * m + c, p * m + c);
+    for k0 in (0..m).step_by(LU_PANEL) {
+        let kend = (k0 + LU_PANEL).min(m);
+        // the panel's columns, eliminated column by column
+        for k in k0..kend {
+            let p = (k..m)
+                .max_by(|&x, &y| a[x * m + k].abs().total_cmp(&a[y * m + k].abs()))
+                .unwrap_or(k);
+            if !(a[p * m + k].abs() > 0.0) {
+                return Err(Singular);
+            }
+            piv[k] = p;
+            if p != k {
+                for c in 0..m {
+                    a.swap(k * m + c, p * m + c);
+                }
+            }
+            let d = a[k * m + k];
+            for r in k + 1..m {
+                let f = a[r * m + k] / d;
+                a[r * m + k] = f;
+                if f != 0.0 {
+                    let (top, bottom) = a.split_at_mut(r * m);
+                    let pivot_row = &top[k * m + k + 1..k * m + kend];
+                    for (x, y) in bottom[k + 1..kend].iter_mut().zip(pivot_row) {
+                        *x -= f * y;
+                    }
+                }
             }
         }
-        let d = a[k * m + k];
-        for r in k + 1..m {
-            let f = a[r * m + k] / d;
-            a[r * m + k] = f;
-            if f != 0.0 {
-                let (top, bottom) = a.split_at_mut(r * m);
-                let pivot_row = &top[k * m + k + 1..k * m + m];
-                for (x, y) in bottom[k + 1..m].iter_mut().zip(pivot_row) {
-                    *x -= f * y;
+        // the columns right of the panel: the panel's rows of U, then every
+        // row below, each taking the panel's eliminations in order
+        for r in k0 + 1..m {
+            let (top, bottom) = a.split_at_mut(r * m);
+            let row = &mut bottom[..m];
+            for k in k0..kend.min(r) {
+                let f = row[k];
+                if f != 0.0 {
+                    let pivot_row = &top[k * m + kend..k * m + m];
+                    for (x, y) in row[kend..].iter_mut().zip(pivot_row) {
+                        *x -= f * y;
+                    }
                 }
             }
         }
@@ -306,6 +335,57 @@ mod tests {
     /// pivots) of n = 37 (the dot products' lanes and tails): LU with
     /// partial pivoting is backward stable and κ is below 3 here, so x is
     /// recovered to 1e-13.
+    /// The column-by-column elimination the blocked one must equal.
+    fn lu_by_columns(a: &mut [f64], m: usize) -> Vec<usize> {
+        let mut piv = vec![0; m];
+        for k in 0..m {
+            let p = (k..m)
+                .max_by(|&x, &y| a[x * m + k].abs().total_cmp(&a[y * m + k].abs()))
+                .unwrap();
+            piv[k] = p;
+            for c in 0..m {
+                a.swap(k * m + c, p * m + c);
+            }
+            for r in k + 1..m {
+                let f = a[r * m + k] / a[k * m + k];
+                a[r * m + k] = f;
+                if f != 0.0 {
+                    for c in k + 1..m {
+                        a[r * m + c] -= f * a[k * m + c];
+                    }
+                }
+            }
+        }
+        piv
+    }
+
+    /// The blocked LU is the column-by-column elimination to the bit: the
+    /// same pivots and factors, on sizes below, at and across the panel
+    /// width, with rows that pivoting must swap and zeros it must skip.
+    #[test]
+    fn the_blocked_lu_is_the_elimination_by_columns_to_the_bit() {
+        for m in [5, 32, 33, 70, 129] {
+            let mut state = 12345_u64;
+            let a: Vec<f64> = (0..m * m)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    let v = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    if state >> 60 == 0 { 0.0 } else { v }
+                })
+                .collect();
+            let (mut blocked, mut columns) = (a.clone(), a);
+            let pb = lu_factor(&mut blocked, m).unwrap_or_else(|_| panic!("m = {m}: singular"));
+            let pc = lu_by_columns(&mut columns, m);
+            assert_eq!(pb, pc, "m = {m}: pivots");
+            assert!(pb.iter().enumerate().any(|(k, p)| *p != k), "m = {m}: no row swapped");
+            for (k, (x, y)) in blocked.iter().zip(&columns).enumerate() {
+                assert_eq!(x.to_bits(), y.to_bits(), "m = {m}: entry {k}: {x} vs {y}");
+            }
+        }
+    }
+
     #[test]
     fn lu_solves_a_pivoting_system_through_its_lanes() {
         let m = 37;
