@@ -285,7 +285,8 @@ pub struct Capacitance {
     /// The rows of D = T − K (flat E indices) with their entries.
     rows: Vec<SparseRow>,
     /// The rank-one terms γ v vᵀ of D on the pressure (columns of U, rows
-    /// of Vᵀ): γ and the coarse nodes where v is 1 (zero elsewhere).
+    /// of Vᵀ): γ and the coarse nodes where v is 1 (zero elsewhere), whole
+    /// coarse columns of E (the set-up sums them by column).
     dense: Vec<(f64, Vec<bool>)>,
     /// The LU factors (row-major, unit lower) and pivots of I + Vᵀ K⁻¹ U.
     lu: Vec<f64>,
@@ -364,8 +365,24 @@ impl Capacitance {
                 layout.add(&mut z, base, 1.0);
             }
             solve(&mut z);
+            // the pressure terms' sums by coarse column (their masks are
+            // whole columns)
+            let c0 = e.coarse[0];
+            let mut column_sums = vec![0.0; c0];
+            for (q, p) in z.p.iter().enumerate() {
+                column_sums[q % c0] += p;
+            }
             for (col, s) in cols {
-                let v = cap.apply_vt_with(|at| layout.get(&z, shift.back(at, s)));
+                let t = s / 2 % c0;
+                let v = cap.apply_vt_with(
+                    |at| layout.get(&z, shift.back(at, s)),
+                    |mask| {
+                        (0..c0)
+                            .filter(|&i| mask[i])
+                            .map(|i| column_sums[(i + c0 - t) % c0])
+                            .sum()
+                    },
+                );
                 for (row, x) in v.iter().enumerate() {
                     cap.lu[row * m + col] = x + if row == col { 1.0 } else { 0.0 };
                 }
@@ -397,25 +414,32 @@ impl Capacitance {
 
     /// Vᵀ z.
     fn apply_vt(&self, z: &Field) -> Vec<f64> {
-        self.apply_vt_with(|at| self.layout.get(z, at))
+        self.apply_vt_with(
+            |at| self.layout.get(z, at),
+            |mask| {
+                z.p.iter()
+                    .zip(mask)
+                    .filter(|(_, m)| **m)
+                    .map(|(p, _)| p)
+                    .sum()
+            },
+        )
     }
 
-    /// Vᵀ z, z given by its value at each flat index.
-    fn apply_vt_with(&self, z: impl Fn(usize) -> f64) -> Vec<f64> {
+    /// Vᵀ z, z given by its value at each flat index (`z`) and its sum
+    /// over each rank-one term's mask of pressure nodes (`masked`).
+    fn apply_vt_with(
+        &self,
+        z: impl Fn(usize) -> f64,
+        masked: impl Fn(&[bool]) -> f64,
+    ) -> Vec<f64> {
         let mut v: Vec<f64> = self
             .rows
             .iter()
             .map(|(_, entries)| entries.iter().map(|&(at, d)| d * z(at)).sum())
             .collect();
-        let pressure = 2 * self.layout.fine;
         for (gamma, mask) in &self.dense {
-            let s: f64 = mask
-                .iter()
-                .enumerate()
-                .filter(|(_, m)| **m)
-                .map(|(q, _)| z(pressure + q))
-                .sum();
-            v.push(gamma * s);
+            v.push(gamma * masked(mask));
         }
         v
     }
