@@ -148,20 +148,17 @@ fn fluid_step(c: &mut Criterion) {
                 _ => format!("fluid_step/{model}"),
             };
             g.throughput(Throughput::Elements(sim.res.fluid.len() as u64));
-            g.bench_function(
-                BenchmarkId::new(bench, format!("{nx}x{ny}")),
-                |bn| {
-                    bn.iter_custom(|iters| {
-                        let mut total = Duration::ZERO;
-                        for _ in 0..iters {
-                            let before = seconds_of(&sim, name);
-                            sim.step().unwrap();
-                            total += Duration::from_secs_f64(seconds_of(&sim, name) - before);
-                        }
-                        total
-                    })
-                },
-            );
+            g.bench_function(BenchmarkId::new(bench, format!("{nx}x{ny}")), |bn| {
+                bn.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let before = seconds_of(&sim, name);
+                        sim.step().unwrap();
+                        total += Duration::from_secs_f64(seconds_of(&sim, name) - before);
+                    }
+                    total
+                })
+            });
             let it = sim
                 .res
                 .counters

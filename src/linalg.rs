@@ -331,10 +331,6 @@ mod tests {
         );
     }
 
-    /// A diagonally dominant system with a zero leading entry (so that it
-    /// pivots) of n = 37 (the dot products' lanes and tails): LU with
-    /// partial pivoting is backward stable and κ is below 3 here, so x is
-    /// recovered to 1e-13.
     /// The column-by-column elimination the blocked one must equal.
     fn lu_by_columns(a: &mut [f64], m: usize) -> Vec<usize> {
         let mut piv = vec![0; m];
@@ -379,13 +375,20 @@ mod tests {
             let pb = lu_factor(&mut blocked, m).unwrap_or_else(|_| panic!("m = {m}: singular"));
             let pc = lu_by_columns(&mut columns, m);
             assert_eq!(pb, pc, "m = {m}: pivots");
-            assert!(pb.iter().enumerate().any(|(k, p)| *p != k), "m = {m}: no row swapped");
+            assert!(
+                pb.iter().enumerate().any(|(k, p)| *p != k),
+                "m = {m}: no row swapped"
+            );
             for (k, (x, y)) in blocked.iter().zip(&columns).enumerate() {
                 assert_eq!(x.to_bits(), y.to_bits(), "m = {m}: entry {k}: {x} vs {y}");
             }
         }
     }
 
+    /// A diagonally dominant system with a zero leading entry (so that it
+    /// pivots) of n = 37 (the dot products' lanes and tails): LU with
+    /// partial pivoting is backward stable and κ is below 3 here, so x is
+    /// recovered to 1e-13.
     #[test]
     fn lu_solves_a_pivoting_system_through_its_lanes() {
         let m = 37;

@@ -428,11 +428,7 @@ impl Capacitance {
 
     /// Vᵀ z, z given by its value at each flat index (`z`) and its sum
     /// over each rank-one term's mask of pressure nodes (`masked`).
-    fn apply_vt_with(
-        &self,
-        z: impl Fn(usize) -> f64,
-        masked: impl Fn(&[bool]) -> f64,
-    ) -> Vec<f64> {
+    fn apply_vt_with(&self, z: impl Fn(usize) -> f64, masked: impl Fn(&[bool]) -> f64) -> Vec<f64> {
         let mut v: Vec<f64> = self
             .rows
             .iter()
