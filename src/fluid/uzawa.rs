@@ -834,13 +834,13 @@ impl StokesSolver {
             // reference geometry; else, or should it not be positive
             // definite, the translated Green's function of H
             let k = blocks.len();
-            let reference = b.exact.take().filter(|g| {
+            let reference = b.exact.as_ref().filter(|g| {
                 exact
                     && self.mesh.periodic()[0]
                     && settings.multipliers == MultiplierPreconditioner::Green
                     && g.points() <= GREEN_MAX_POINTS
             });
-            let exact_block = reference.as_ref().and_then(|geometry| {
+            let exact_block = reference.and_then(|geometry| {
                 let mut blocks = std::mem::take(&mut self.exact);
                 let mesh = self.mesh.clone();
                 let block = blocks.block(&mesh, b, geometry, k, dt, &mut |node| {
@@ -849,7 +849,6 @@ impl StokesSolver {
                 self.exact = blocks;
                 block
             });
-            b.exact = reference;
             let green = match settings.multipliers {
                 _ if exact_block.is_some() => exact_block,
                 MultiplierPreconditioner::Green if b.points.len() <= GREEN_MAX_POINTS => {
