@@ -7,13 +7,18 @@
 //! in the x-periodic grid E of `pad` more fine columns (an even number ≥ 2,
 //! chosen so that E's FFT lengths have no prime factor above 13): W's
 //! columns 0..=cx are E's, E's columns cx + 1 … cx + pad − 1 are a padding
-//! strip. On E's unknowns define T, two closed problems side by side: the
-//! window's momentum and continuity rows on its own unknowns, the periodic
-//! rows of the padding strip with the window's end columns as its
-//! Dirichlet walls and its own pressure nodes, and identity rows on the
-//! window's Dirichlet end columns. T differs from the x-periodic operator K
-//! of E only in the rows near the two ends, so T = K + U Vᵀ with U, V of
-//! rank r = O(N_y), whatever the padding's width.
+//! strip. On E's unknowns define T: the window's momentum and continuity
+//! rows on its own unknowns (its triangles alone, its end columns' values
+//! seen as K sees them), identity rows on the window's Dirichlet end
+//! columns, and K's own rows on the padding strip's unknowns, which see the
+//! window's end columns and end pressures as data. T is then block
+//! triangular, its window block the window's own system, and it differs
+//! from the x-periodic operator K of E only in the end columns' momentum
+//! rows (identity rows, or at a do-nothing end the window's triangles
+//! alone) and the end pressure nodes' continuity rows (the window's
+//! triangles alone): T = K + U Vᵀ with U, V of rank r ≈ 5 N_y (2 N_y per
+//! end column and N_y / 2 per end pressure column), whatever the padding's
+//! width (docs/method.md Appendix B.1).
 //! With K⁻¹ exact and cheap (`super::direct`), Woodbury gives
 //!
 //! ```text
@@ -25,8 +30,8 @@
 //! D's rows; K being invariant under shifts by two fine columns (one
 //! pressure cell), K⁻¹ of each is a shift of K⁻¹ of the source of the same
 //! unknown and row at its column's parity, so the set-up takes one
-//! periodic solve per (unknown, parity, row), about 4.5 N_y, instead of r
-//! (about 17 N_y).
+//! periodic solve per (unknown, parity, row), about 2.5 N_y (the end
+//! columns share a parity), instead of r.
 //!
 //! Nothing is derived by hand: D = T − K is probed column by column from
 //! the meshes' own operators (mass, stiffness, gradient, divergence) on a
@@ -34,9 +39,9 @@
 //! enough apart to tell apart, and mapped onto the real window by column
 //! offset from each end. K carries the periodic solver's regularisation
 //! c 11ᵀ of the pressure (its constant mode); T carries c 1_W 1_Wᵀ on the
-//! window's pressure where it has a constant mode (Dirichlet at both ends)
-//! and c 1_P 1_Pᵀ on the padding's (always closed); these rank-one terms
-//! are more (dense) columns of U.
+//! window's pressure where it has a constant mode (Dirichlet at both ends;
+//! the padding's block has none, its end pressures being the window's);
+//! these rank-one terms are more (dense) columns of U.
 
 use glam::DVec2;
 
@@ -189,46 +194,35 @@ impl Pair {
     }
 
     /// T z without the regularisations: the window's rows on its
-    /// unknowns, the padding strip's periodic rows on its own (the window's
-    /// end columns and pressures zero there), identity rows on the rest.
+    /// unknowns, K's rows on the padding strip's, identity rows on the
+    /// window's Dirichlet end columns. The window's rows see its end
+    /// columns as K does (their values are the identity rows' data) and
+    /// only the window's triangles, so they differ from K's at the end
+    /// columns' momentum (a do-nothing end) and the end pressure nodes'
+    /// continuity alone; the padding's see the window's end columns and end
+    /// pressures as data, so T is block triangular and its window block is
+    /// the window's own system.
     fn apply_t(&self, z: &Field) -> Field {
         let (w, e) = (&self.w, &self.e);
         let mut uw = vec![DVec2::ZERO; w.len()];
-        for j in 0..w.nodes[1] {
+        for j in (0..w.nodes[1]).filter(|&j| !self.wall(j)) {
             for i in 0..w.nodes[0] {
-                if self.window_unknown(i, j) {
-                    uw[w.idx(i, j)] = z.u[e.idx(i, j)];
-                }
+                uw[w.idx(i, j)] = z.u[e.idx(i, j)];
             }
         }
         let pw: Vec<f64> = (0..w.coarse_len())
             .map(|q| z.p[e.coarse_idx(q % w.coarse[0], q / w.coarse[0])])
             .collect();
         let (mom, div) = Self::saddle(w, self.alpha_h2, self.nu, &uw, &pw);
-        // the padding strip: E's operator on the padding's own unknowns
-        let mut zp = Field {
-            u: vec![DVec2::ZERO; e.len()],
-            p: vec![0.0; e.coarse_len()],
-        };
-        for j in (0..e.nodes[1]).filter(|&j| !self.wall(j)) {
-            for i in (0..e.nodes[0]).filter(|&i| self.padding(i)) {
-                zp.u[e.idx(i, j)] = z.u[e.idx(i, j)];
-            }
-        }
-        for j in 0..e.coarse[1] {
-            for i in (0..e.coarse[0]).filter(|&i| self.padding_coarse(i)) {
-                zp.p[e.coarse_idx(i, j)] = z.p[e.coarse_idx(i, j)];
-            }
-        }
-        let (pmom, pdiv) = Self::saddle(e, self.alpha_h2, self.nu, &zp.u, &zp.p);
+        let k = self.apply_k(z);
         let mut out = z.clone();
         for j in 0..e.nodes[1] {
             for i in 0..e.nodes[0] {
-                let k = e.idx(i, j);
+                let at = e.idx(i, j);
                 if self.window_unknown(i, j) {
-                    out.u[k] = mom[w.idx(i, j)];
-                } else if self.padding(i) && !self.wall(j) {
-                    out.u[k] = pmom[k];
+                    out.u[at] = mom[w.idx(i, j)];
+                } else if self.padding(i) {
+                    out.u[at] = k.u[at];
                 }
             }
         }
@@ -236,7 +230,7 @@ impl Pair {
             for i in 0..e.coarse[0] {
                 let q = e.coarse_idx(i, j);
                 out.p[q] = if self.padding_coarse(i) {
-                    pdiv[q]
+                    k.p[q]
                 } else {
                     div[w.coarse_idx(i, j)]
                 };
@@ -315,7 +309,8 @@ impl Capacitance {
         let big = Pair::new(window, cx, pad, alpha_h2, nu);
         let rows = probe_rows(&probe, &big)?;
         let layout = Layout { fine: big.e.len() };
-        // K's c 11ᵀ, T's c 1_W 1_Wᵀ (a closed window) and c 1_P 1_Pᵀ (the padding's)
+        // K's c 11ᵀ and T's c 1_W 1_Wᵀ (a closed window); the padding's
+        // block has no constant mode, its end pressures being the window's
         let e = &big.e;
         let mask = |keep: &dyn Fn(usize) -> bool| -> Vec<bool> {
             (0..e.coarse_len()).map(|q| keep(q % e.coarse[0])).collect()
@@ -323,9 +318,6 @@ impl Capacitance {
         let mut dense = vec![(-c, mask(&|_| true))];
         if window.boundary.pressure_has_constant_mode() {
             dense.push((c, mask(&|i| !big.padding_coarse(i))));
-        }
-        if (0..e.coarse[0]).any(|i| big.padding_coarse(i)) {
-            dense.push((c, mask(&|i| big.padding_coarse(i))));
         }
         let m = rows.len() + dense.len();
         let empty = Field {
