@@ -153,13 +153,41 @@ pub fn histories<DB: plotters::prelude::DrawingBackend>(
     axes: (&str, &str),
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<(), String> {
-    use plotters::prelude::*;
-    let end = series
+    let groups: Vec<(String, Vec<&[(f64, f64)]>)> = series
         .iter()
-        .filter_map(|s| s.1.last().map(|p| p.0))
+        .map(|(label, points)| (label.clone(), vec![points.as_slice()]))
+        .collect();
+    grouped_histories(area, caption, y, axes, &groups)
+}
+
+/// [`histories`] of groups of lines: each group's lines in one colour under
+/// one legend entry (runs that lie on one line, told apart in the table).
+pub fn grouped_histories<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    y: std::ops::Range<f64>,
+    axes: (&str, &str),
+    groups: &[(String, Vec<&[(f64, f64)]>)],
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let end = groups
+        .iter()
+        .flat_map(|g| g.1.iter().filter_map(|l| l.last().map(|p| p.0)))
         .fold(1.0_f64, f64::max);
     let mut chart = chart(area, caption, 0.0..end, y, axes)?;
-    lines(&mut chart, series, false)?;
+    for (k, (label, lines)) in groups.iter().enumerate() {
+        let c = PALETTE[k % PALETTE.len()];
+        for (n, points) in lines.iter().enumerate() {
+            let drawn = chart
+                .draw_series(LineSeries::new(points.iter().copied(), c))
+                .map_err(|e| e.to_string())?;
+            if n == 0 {
+                drawn
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            }
+        }
+    }
     legend(&mut chart, SeriesLabelPosition::LowerRight)
 }
 

@@ -69,7 +69,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 pub(super) use super::report::{
-    PALETTE, Table, canvas, cell, chart, histories, legend, read_columns, save_plot, stats,
+    PALETTE, Table, canvas, cell, chart, grouped_histories, histories, legend, read_columns,
+    save_plot, stats,
 };
 use super::sweep::point::{Folder, folder_state, run_in_folder};
 use crate::prelude::*;

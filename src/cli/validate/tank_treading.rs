@@ -36,7 +36,9 @@
 //! are not this validation's. The plot draws the implicit runs as
 //! triangles in their case's colour, the explicit ones at 2e-5 ms as dots,
 //! the seed-Δt run as a cross and the Δt ladder's other runs as cyan
-//! triangles. Under the table: the Δt check and, for each s* that case II
+//! triangles; below, ψ over time, one colour per s* (the runs at one s*,
+//! whatever their case, coupling or Δt, lie on one line). Under the
+//! table: the Δt check and, for each s* that case II
 //! and another case have both finished, how closely the other case follows
 //! case II ([`case_agreement`]).
 //! `--quick` is `tank_treading_quick.ron`, the coarse tier of
@@ -550,25 +552,44 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
         }
         super::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     }
-    let series: Vec<(String, Vec<(f64, f64)>)> = rows
+    // one colour per s*: its runs (every case, coupling and Δt) lie on one line
+    let mut by_s: Vec<(f64, Vec<&Row>)> = Vec::new();
+    for r in rows {
+        match by_s.iter_mut().find(|g| g.0 == r.s) {
+            Some(g) => g.1.push(r),
+            None => by_s.push((r.s, vec![r])),
+        }
+    }
+    by_s.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let groups: Vec<(String, Vec<&[(f64, f64)]>)> = by_s
         .iter()
-        .map(|r| {
+        .map(|(s, runs)| {
+            let mut cases: Vec<&str> = runs.iter().map(|r| r.case).collect();
+            cases.sort_unstable();
+            cases.dedup();
+            let mut dts: Vec<f64> = runs.iter().map(|r| r.dt).collect();
+            dts.sort_by(f64::total_cmp);
+            dts.dedup();
+            let dts: Vec<String> = dts.iter().map(|d| format!("{d:e}")).collect();
+            let plural = |n: usize| if n == 1 { "" } else { "s" };
             let label = format!(
-                "case {}, s* = {}, Δt = {:e} ms{}",
-                r.case,
-                r.s,
-                r.dt,
-                if r.implicit { ", implicit" } else { "" }
+                "s* = {s}: {} run{} (case{} {}; Δt {} ms)",
+                runs.len(),
+                plural(runs.len()),
+                plural(cases.len()),
+                cases.join(", "),
+                dts.join(", ")
             );
-            (label, r.settled.history.clone())
+            let lines = runs.iter().map(|r| r.settled.history.as_slice()).collect();
+            (label, lines)
         })
         .collect();
-    super::histories(
+    super::grouped_histories(
         &bottom,
-        "ψ over time (the boundary cases at one s* lie on one line)",
+        "ψ over time, one colour per s* (its runs, every case and Δt, lie on one line)",
         0.0..40.0,
         ("strain γ̇t", "ψ [deg]"),
-        &series,
+        &groups,
     )?;
     root.present().map_err(|e| e.to_string())
 }
