@@ -15,6 +15,10 @@
 //!   `Uzawa` solver, and the elliptic solve of both components on the same
 //!   grid (`elliptic`), the unit the step is measured in. The Direct
 //!   factorisation's set-up time and memory are printed.
+//! - `dense/cholesky/<n>`: the packed Cholesky factor of a rigid body's
+//!   exact multiplier block (n = 2 × its points; 1034 is the disk of
+//!   radius 0.2 H at h = 1/64), built for every new snapped pose, on the
+//!   Kac–Murdock–Szegő matrix ρ^|i−j|, positive definite.
 
 use std::time::Duration;
 
@@ -37,7 +41,7 @@ const GRIDS: [(usize, usize, f64); 6] = [
 ];
 
 /// Whether the `Direct` step is benched on a grid: the channels (the
-/// capacitance matrix of non-periodic ends has rank about 20 N_y, dense).
+/// capacitance matrix of non-periodic ends has rank about 5 N_y, dense).
 fn channel_grid(nx: usize, ny: usize) -> bool {
     ny <= 128 && nx > ny
 }
@@ -344,9 +348,33 @@ fn seconds_of(sim: &Simulation, name: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// The dense factor of a rigid body's block.
+fn dense(c: &mut Criterion) {
+    use cellflow::linalg::{cholesky, packed_index, packed_len};
+    let mut g = c.benchmark_group("dense");
+    g.sample_size(10);
+    for n in [258, 1034] {
+        let rho = (-1.0_f64 / 8.0).exp();
+        let mut a = vec![0.0; packed_len(n)];
+        for i in 0..n {
+            for j in 0..=i {
+                a[packed_index(i, j)] = rho.powi((i - j) as i32);
+            }
+        }
+        g.bench_function(BenchmarkId::new("cholesky", n), |bn| {
+            bn.iter(|| {
+                let mut f = a.clone();
+                cholesky(&mut f, n).unwrap();
+                f
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = common::criterion();
-    targets = elliptic, operators, fluid_step, particle_step, periodic_step
+    targets = elliptic, operators, fluid_step, particle_step, periodic_step, dense
 }
 criterion_main!(benches);
