@@ -552,9 +552,16 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             .flat_map(|s| s.1.iter().map(|p| p.1))
             .filter(|v| v.is_finite())
             .fold(1.0_f64, f64::max);
+        // ν_eff/ν = 1/(1 − φ/φm)² spikes as a strip nears φm: the axis
+        // stops at 100, and the caption says where a curve goes above it
+        let caption = if 1.1 * top > 100.0 {
+            format!("{}: ν_eff/ν (axis cut at 100, peak {top:.0})", r.name)
+        } else {
+            format!("{}: effective viscosity", r.name)
+        };
         super::histories(
             &left,
-            &format!("{}: effective viscosity", r.name),
+            &caption,
             0.0..(1.1 * top).min(100.0),
             ("t [ms]", "ν_eff / ν"),
             &nu,
@@ -568,7 +575,7 @@ fn plot(path: &Path, rows: &[Row]) -> Result<(), String> {
             .fold(0.0_f64, f64::max);
         super::histories(
             &right,
-            &format!("{}: advancing velocity u = K/√t", r.name),
+            &format!("{}: u = K/√t (the axis for t ≥ 0.1 ms)", r.name),
             0.0..(1.1 * top).max(1e-6),
             ("t [ms]", "u [cm/s]"),
             &u,
