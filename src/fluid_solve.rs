@@ -95,7 +95,7 @@ impl FluidSolve {
     /// The bytes a `Direct` factorisation of `setup`'s grid will hold
     /// (0 without a fluid solve): the transforms' tables, the Schur
     /// blocks, and for non-periodic ends the embedding's solver and the
-    /// capacitance matrix (rank about 12 N_y).
+    /// capacitance matrix (rank about 5 N_y).
     pub fn factor_estimate(setup: &crate::setup::Setup) -> u64 {
         use crate::fluid::direct::SchurFactor;
         use crate::fluid::fourier::FourierSaddle;
@@ -110,7 +110,7 @@ impl FluidSolve {
             }
             ([true, false], _) => SchurFactor::memory_estimate([cx / 2, cy / 2 + 1], [true, false]),
             (_, false) => {
-                let rank = 12 * (cy + 1) + 16;
+                let rank = 5 * (cy + 1) + 16;
                 let embedding = (cx + 3) * (cy + 1) * EMBEDDING_BYTES_PER_NODE;
                 SchurFactor::memory_estimate([cx / 2 + 1, cy / 2 + 1], [true, false])
                     + embedding
