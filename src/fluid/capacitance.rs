@@ -519,3 +519,44 @@ fn probe_rows(probe: &Pair, big: &Pair) -> Result<Vec<SparseRow>, String> {
     }
     Ok(rows.into_iter().collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Appendix B.1's rank: the window's system differs from its periodic
+    /// embedding only in the end columns' momentum rows, 2 (N_y − 1) each,
+    /// and the end pressure nodes' continuity rows, N_y / 2 + 1 each; the
+    /// rows of D are exactly those. (With the padding closed off from the
+    /// window, as the first embedding had it, D had 17.5 N_y rows.)
+    #[test]
+    fn the_correction_is_the_end_columns_rows_alone() {
+        let ny = 16;
+        for x in [XBoundary::Dirichlet, XBoundary::DoNothingLeft] {
+            let window = Mesh::new(
+                0.1,
+                [40, ny],
+                Boundary {
+                    x,
+                    ..Boundary::at_rest([false, false])
+                },
+            );
+            let probe = Pair::new(&window, PROBE_CELLS, 8, 1e-2, 1.0);
+            let big = Pair::new(&window, 40, 8, 1e-2, 1.0);
+            let rows = probe_rows(&probe, &big).expect("the probe");
+            assert_eq!(rows.len(), 2 * (2 * (ny - 1) + ny / 2 + 1), "{x:?}");
+            let e = &big.e;
+            for (at, _) in &rows {
+                let column = if *at < 2 * e.len() {
+                    (at / 2) % e.nodes[0]
+                } else {
+                    2 * ((at - 2 * e.len()) % e.coarse[0])
+                };
+                assert!(
+                    column == 0 || column == 40,
+                    "{x:?}: a row of column {column}"
+                );
+            }
+        }
+    }
+}
