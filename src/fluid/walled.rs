@@ -44,10 +44,6 @@ use super::mesh::Mesh;
 
 type C64 = Complex<f64>;
 
-/// One coarse mode solved: p̂ over the coarse rows, and û over the rows
-/// between the walls per alias (K, K + N₀/2) and component.
-type Mode = (Vec<C64>, [[Vec<C64>; 2]; 2]);
-
 /// B's stencil at one kind of coarse row: β[c][m_y + 2][m_x + 2].
 type Stencil = [[[f64; 5]; 5]; 2];
 
@@ -121,6 +117,8 @@ pub struct WalledSaddle {
     spec: [Vec<C64>; 2],
     rows: [Vec<C64>; 2],
     coarse: Vec<C64>,
+    /// Scratch: each coarse mode's solution (see [`Self::mode`]).
+    out: Vec<C64>,
 }
 
 impl WalledSaddle {
@@ -184,13 +182,15 @@ impl WalledSaddle {
             spec: [Vec::new(), Vec::new()],
             rows: [Vec::new(), Vec::new()],
             coarse: Vec::new(),
+            out: Vec::new(),
         })
     }
 
     /// Bytes held (tables and scratch).
     pub fn memory(&self) -> usize {
         let nk = self.n0 / 2 + 1;
-        nk * (30 * 16 + 8) + 4 * nk * (self.cy + 1) * 16
+        let out = (self.n0 / 4 + 1) * (self.cy / 2 + 1 + 8 * (self.cy - 1)) * 16;
+        nk * (30 * 16 + 8) + 4 * nk * (self.cy + 1) * 16 + out
     }
 
     /// K̃⁻¹ in place with the Schur blocks `schur` of the same mesh: on
@@ -212,25 +212,32 @@ impl WalledSaddle {
         forward_rows(&self.coarse_forward, p, nc0, &mut self.rows[0]);
         self.coarse.resize(nkc * nc1, C64::default());
         transpose_into(&self.rows[0], nc1, nkc, &mut self.coarse);
-        // each coarse mode: its pressure and its two aliases' velocities
+        // each coarse mode: its pressure and its two aliases' velocities,
+        // written to its own chunk of `out` (p̂, then û per alias and
+        // component, then the scratch of T⁻¹ Ĝ p̂)
+        let width = nc1 + 8 * rows;
+        let mut out = std::mem::take(&mut self.out);
+        out.resize(nkc * width, C64::default());
         let this = &*self;
-        let solved: Vec<Mode> = (0..nkc)
-            .into_par_iter()
-            .map(|k| this.mode(schur, k))
-            .collect();
-        for (k, (pk, [a0, a1])) in solved.into_iter().enumerate() {
-            self.coarse[k * nc1..(k + 1) * nc1].copy_from_slice(&pk);
+        out.par_chunks_mut(width)
+            .enumerate()
+            .for_each(|(k, chunk)| this.mode(schur, k, chunk));
+        for (k, chunk) in out.chunks(width).enumerate() {
+            let (pk, w) = chunk.split_at(nc1);
+            self.coarse[k * nc1..(k + 1) * nc1].copy_from_slice(pk);
             let k1 = nc0 - k;
             for c in 0..2 {
                 let spec = &mut self.spec[c];
-                spec[k * rows..(k + 1) * rows].copy_from_slice(&a0[c]);
+                spec[k * rows..(k + 1) * rows].copy_from_slice(&w[c * rows..(c + 1) * rows]);
                 if k1 != k {
-                    for (o, v) in spec[k1 * rows..(k1 + 1) * rows].iter_mut().zip(&a1[c]) {
+                    let a1 = &w[(2 + c) * rows..(3 + c) * rows];
+                    for (o, v) in spec[k1 * rows..(k1 + 1) * rows].iter_mut().zip(a1) {
                         *o = v.conj();
                     }
                 }
             }
         }
+        self.out = out;
         // back to the grid
         let [rx, ry] = &mut self.rows;
         rx.resize(nk * rows, C64::default());
@@ -246,25 +253,19 @@ impl WalledSaddle {
         inverse_rows(&self.coarse_inverse, coarse_rows, nc0, scale, p);
     }
 
-    /// Coarse mode `k`: p̂ and (alias K, alias K + N₀/2) × component û.
-    fn mode(&self, schur: &SchurFactor, k: usize) -> Mode {
+    /// Coarse mode `k` into `out` (`nc1 + 8 (cy − 1)` long): p̂, then û
+    /// over the rows between the walls for (alias K, component x), (K, y),
+    /// (K + N₀/2, x), (K + N₀/2, y), then scratch.
+    fn mode(&self, schur: &SchurFactor, k: usize, out: &mut [C64]) {
         let (n0, cy) = (self.n0, self.cy);
         let rows = cy - 1;
         let nc1 = cy / 2 + 1;
         // the aliases: stored mode and whether it is conjugated
         let aliases = [(k, false), (n0 / 2 - k, true)];
-        let fetch = |c: usize, (kx, conj): (usize, bool)| -> Vec<C64> {
-            let s = &self.spec[c][kx * rows..(kx + 1) * rows];
-            if conj {
-                s.iter().map(|z| z.conj()).collect()
-            } else {
-                s.to_vec()
-            }
-        };
-        let symbol = |kind: usize, c: usize, my: usize, (kx, conj): (usize, bool)| {
-            let b = self.symbols[kx][kind][c][my];
-            if conj { b.conj() } else { b }
-        };
+        // B̂'s symbols per alias, row kind, component and m_y + 2
+        let sym: [[[[C64; 5]; 2]; 3]; 2] = aliases.map(|(kx, conj)| {
+            self.symbols[kx].map(|kind| kind.map(|c| c.map(|b| if conj { b.conj() } else { b })))
+        });
         let kind = |j: usize| {
             if j == 0 {
                 0
@@ -274,79 +275,89 @@ impl WalledSaddle {
                 1
             }
         };
-        let mut w = aliases.map(|al| [fetch(0, al), fetch(1, al)]);
-        self.thomas4(aliases.map(|al| al.0), &mut w);
+        let (r, rest) = out.split_at_mut(nc1);
+        let (w, gp) = rest.split_at_mut(4 * rows);
+        for (a, &(kx, conj)) in aliases.iter().enumerate() {
+            for c in 0..2 {
+                let s = &self.spec[c][kx * rows..(kx + 1) * rows];
+                let o = &mut w[(2 * a + c) * rows..(2 * a + c + 1) * rows];
+                if conj {
+                    o.iter_mut().zip(s).for_each(|(o, z)| *o = z.conj());
+                } else {
+                    o.copy_from_slice(s);
+                }
+            }
+        }
+        let kxs = aliases.map(|al| al.0);
+        self.thomas4(kxs, w);
         // r = ĝ − ½ Σ B̂ w
-        let mut r: Vec<C64> = self.coarse[k * nc1..(k + 1) * nc1].to_vec();
+        r.copy_from_slice(&self.coarse[k * nc1..(k + 1) * nc1]);
         for (jc, rj) in r.iter_mut().enumerate() {
-            for (a, &al) in aliases.iter().enumerate() {
+            let t = kind(jc);
+            for (a, sa) in sym.iter().enumerate() {
                 for c in 0..2 {
+                    let wc = &w[(2 * a + c) * rows..(2 * a + c + 1) * rows];
                     for my in 0..5 {
                         let j = 2 * jc as i64 + my as i64 - 2;
                         if (1..cy as i64).contains(&j) {
-                            *rj -= symbol(kind(jc), c, my, al) * w[a][c][(j - 1) as usize] * 0.5;
+                            *rj -= sa[t][c][my] * wc[(j - 1) as usize] * 0.5;
                         }
                     }
                 }
             }
         }
-        schur.block_solve(k, &mut r);
+        schur.block_solve(k, r);
         // û = w + T⁻¹ Ĝ p̂, Ĝ = s B̂ᴴ
-        let mut gp = aliases.map(|al| {
-            [0, 1].map(|c| {
-                let mut gp = vec![C64::default(); rows];
+        gp.iter_mut().for_each(|z| *z = C64::default());
+        for (a, sa) in sym.iter().enumerate() {
+            for c in 0..2 {
+                let g = &mut gp[(2 * a + c) * rows..(2 * a + c + 1) * rows];
                 for (jc, pj) in r.iter().enumerate() {
+                    let t = kind(jc);
                     for my in 0..5 {
                         let j = 2 * jc as i64 + my as i64 - 2;
                         if (1..cy as i64).contains(&j) {
-                            gp[(j - 1) as usize] +=
-                                symbol(kind(jc), c, my, al).conj() * *pj * self.s;
+                            g[(j - 1) as usize] += sa[t][c][my].conj() * *pj * self.s;
                         }
                     }
                 }
-                gp
-            })
-        });
-        self.thomas4(aliases.map(|al| al.0), &mut gp);
-        for (wa, ga) in w.iter_mut().zip(&gp) {
-            for (wc, gc) in wa.iter_mut().zip(ga) {
-                for (x, g) in wc.iter_mut().zip(gc) {
-                    *x += *g;
-                }
             }
         }
-        (r, w)
+        self.thomas4(kxs, gp);
+        for (x, g) in w.iter_mut().zip(gp.iter()) {
+            *x += *g;
+        }
     }
 
     /// x ← T(k)⁻¹ x by its Thomas factors (T: the constant tridiagonal
     /// (d_k, −ν) over the rows between the walls), for both components of
-    /// both aliases at once: four independent recurrences side by side, so
-    /// that each waits on its own previous row only (one alone is bound by
-    /// the latency of its multiply-adds). Each is the same sequence of
-    /// operations as on its own.
-    fn thomas4(&self, kx: [usize; 2], x: &mut [[Vec<C64>; 2]; 2]) {
+    /// both aliases at once (`x`: four runs of the rows, (alias, component)
+    /// in order, alias a of mode `kx[a]`): four independent recurrences side
+    /// by side, so that each waits on its own previous row only (one alone
+    /// is bound by the latency of its multiply-adds). Each is the same
+    /// sequence of operations as on its own.
+    fn thomas4(&self, kx: [usize; 2], x: &mut [C64]) {
         let f = kx.map(|k| &self.thomas[k]);
         let off = -self.nu;
-        let n = x[0][0].len();
-        for (a, xa) in x.iter_mut().enumerate() {
-            for xc in xa.iter_mut() {
-                xc[0] *= f[a][0].1;
-            }
+        let n = x.len() / 4;
+        let (x0, rest) = x.split_at_mut(n);
+        let (x1, rest) = rest.split_at_mut(n);
+        let (x2, x3) = rest.split_at_mut(n);
+        let mut runs: [(&mut [C64], &[(f64, f64)]); 4] =
+            [(x0, f[0]), (x1, f[0]), (x2, f[1]), (x3, f[1])];
+        for (xc, fa) in runs.iter_mut() {
+            xc[0] *= fa[0].1;
         }
         for i in 1..n {
-            for (a, xa) in x.iter_mut().enumerate() {
-                for xc in xa.iter_mut() {
-                    let prev = xc[i - 1];
-                    xc[i] = (xc[i] - prev * off) * f[a][i].1;
-                }
+            for (xc, fa) in runs.iter_mut() {
+                let prev = xc[i - 1];
+                xc[i] = (xc[i] - prev * off) * fa[i].1;
             }
         }
         for i in (0..n - 1).rev() {
-            for (a, xa) in x.iter_mut().enumerate() {
-                for xc in xa.iter_mut() {
-                    let next = xc[i + 1];
-                    xc[i] -= next * f[a][i + 1].0;
-                }
+            for (xc, fa) in runs.iter_mut() {
+                let next = xc[i + 1];
+                xc[i] -= next * fa[i + 1].0;
             }
         }
     }
