@@ -485,10 +485,27 @@ pub(super) fn forward_rows(
         || (vec![0.0; n], vec![C64::default(); f.get_scratch_len()]),
         |(row, scratch), (spec, x)| {
             row.copy_from_slice(x);
-            f.process_with_scratch(row, spec, scratch)
-                .expect("the row has the length the plan was made for");
+            transform_row(f, row, spec, scratch);
         },
     );
+}
+
+/// The real DFT of `row` into `spec`; a row of zeros (the rows a body's
+/// multipliers do not reach, in a product of `Direct`'s multiplier CG)
+/// is not transformed, its spectrum being zero.
+#[inline]
+fn transform_row(
+    f: &Arc<dyn RealToComplex<f64>>,
+    row: &mut [f64],
+    spec: &mut [C64],
+    scratch: &mut [C64],
+) {
+    if row.iter().all(|r| *r == 0.0) {
+        spec.iter_mut().for_each(|z| *z = C64::default());
+    } else {
+        f.process_with_scratch(row, spec, scratch)
+            .expect("the row has the length the plan was made for");
+    }
 }
 
 /// The real DFT of both components of each length-`n` row of `x` into
@@ -517,8 +534,7 @@ pub(super) fn forward_components(
                     } else {
                         row.iter_mut().zip(x).for_each(|(r, v)| *r = v.y);
                     }
-                    f.process_with_scratch(row, spec, scratch)
-                        .expect("the row has the length the plan was made for");
+                    transform_row(f, row, spec, scratch);
                 }
             },
         );
