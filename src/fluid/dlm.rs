@@ -58,7 +58,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use super::mesh::Mesh;
-use crate::linalg::{cholesky, cholesky_solve, packed_index, packed_len};
+use crate::linalg::{cholesky, cholesky_solve, lu_factor, lu_solve, packed_index, packed_len};
 use crate::rigid::RigidParticle;
 
 /// `Green` serves bodies of at most this many collocation points (`Local`
@@ -362,11 +362,13 @@ impl RigidBody {
                 }
             })
             .collect();
+        let unused = Unused::new(&factor, &index, n_ref);
         let base = Base::Tensor {
             factor,
             index,
             jacobi,
             n_ref,
+            unused,
         };
         self.woodbury(base, dt)
     }
@@ -605,7 +607,71 @@ enum Base {
         index: Vec<Option<usize>>,
         jacobi: Vec<[[f64; 2]; 2]>,
         n_ref: usize,
+        unused: Option<Unused>,
     },
+}
+
+/// The reference points a body has no point for, taken out of a
+/// reference factor's inverse: with S₀⁻¹ = B and N their unknowns,
+/// (S₀)_UU⁻¹ = B_UU − B_UN (B_NN)⁻¹ B_NU, the exact inverse of the block of
+/// the points the body does use (applying B alone leaves the unused
+/// points' multipliers free, and they take up part of the answer).
+#[derive(Clone, Debug)]
+struct Unused {
+    /// N's unknowns in the reference's numbering.
+    at: Vec<usize>,
+    /// B's columns at N, one after another.
+    columns: Vec<f64>,
+    /// B_NN, LU-factored, and its pivots.
+    lu: Vec<f64>,
+    pivots: Vec<usize>,
+}
+
+impl Unused {
+    /// The unknowns of the reference points no point of `index` maps to,
+    /// and B's columns there (`None` when every reference point is used).
+    fn new(factor: &[f64], index: &[Option<usize>], n_ref: usize) -> Option<Unused> {
+        let mut used = vec![false; n_ref];
+        index.iter().flatten().for_each(|p| used[*p] = true);
+        let at: Vec<usize> = (0..n_ref)
+            .filter(|p| !used[*p])
+            .flat_map(|p| [2 * p, 2 * p + 1])
+            .collect();
+        if at.is_empty() {
+            return None;
+        }
+        let m = 2 * n_ref;
+        let mut columns = vec![0.0; at.len() * m];
+        for (c, col) in at.iter().zip(columns.chunks_mut(m)) {
+            col[*c] = 1.0;
+            cholesky_solve(factor, m, col);
+        }
+        let q = at.len();
+        let mut lu = vec![0.0; q * q];
+        for (r, i) in at.iter().enumerate() {
+            for c in 0..q {
+                lu[r * q + c] = columns[c * m + i];
+            }
+        }
+        let pivots = lu_factor(&mut lu, q).ok()?;
+        Some(Unused {
+            at,
+            columns,
+            lu,
+            pivots,
+        })
+    }
+
+    /// y ← y − B_·N (B_NN)⁻¹ y_N, for y = B x with x zero on N.
+    fn apply(&self, y: &mut [f64]) {
+        let mut t: Vec<f64> = self.at.iter().map(|i| y[*i]).collect();
+        lu_solve(&self.lu, &self.pivots, &mut t);
+        for (col, tc) in self.columns.chunks(y.len()).zip(&t) {
+            for (yi, ci) in y.iter_mut().zip(col) {
+                *yi -= ci * tc;
+            }
+        }
+    }
 }
 
 impl Base {
@@ -618,6 +684,7 @@ impl Base {
                 index,
                 jacobi,
                 n_ref,
+                unused,
             } => {
                 let mut flat = vec![0.0; 2 * n_ref];
                 for (x, p) in v.iter().zip(index) {
@@ -627,6 +694,9 @@ impl Base {
                     }
                 }
                 cholesky_solve(factor, 2 * n_ref, &mut flat);
+                if let Some(unused) = unused {
+                    unused.apply(&mut flat);
+                }
                 for ((x, p), j) in v.iter_mut().zip(index).zip(jacobi) {
                     *x = match p {
                         Some(p) => DVec2::new(flat[2 * p], flat[2 * p + 1]),
@@ -1023,4 +1093,74 @@ fn gram_rows(
             row.into_iter().collect()
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reference point the body does not use is taken out exactly: the
+    /// base then applies the inverse of the block of the points in use
+    /// (the principal submatrix), not a restriction of the whole block's
+    /// inverse. Checked against a dense solve of that submatrix, to
+    /// round-off (1e-12 relative; the matrix's condition is about 10).
+    #[test]
+    fn an_unused_reference_point_is_taken_out_of_the_inverse() {
+        let n_ref = 5;
+        let m = 2 * n_ref;
+        // a well-conditioned SPD matrix with every entry coupled
+        let a = |i: usize, j: usize| {
+            let d = (i as f64 - j as f64).abs();
+            if i == j {
+                4.0 + 0.1 * i as f64
+            } else {
+                0.9 / (1.0 + d * d)
+            }
+        };
+        let mut factor = vec![0.0; packed_len(m)];
+        for i in 0..m {
+            for j in 0..=i {
+                factor[packed_index(i, j)] = a(i, j);
+            }
+        }
+        cholesky(&mut factor, m).expect("positive definite");
+        // the body's four points are reference points 3, 0, 4, 1; 2 is unused
+        let index = vec![Some(3), Some(0), Some(4), Some(1)];
+        let used: Vec<usize> = index
+            .iter()
+            .flatten()
+            .flat_map(|p| [2 * p, 2 * p + 1])
+            .collect();
+        let base = Base::Tensor {
+            factor: std::sync::Arc::new(factor.clone()),
+            index: index.clone(),
+            jacobi: vec![[[0.0; 2]; 2]; index.len()],
+            n_ref,
+            unused: Unused::new(&factor, &index, n_ref),
+        };
+        let x: Vec<DVec2> = (0..index.len())
+            .map(|k| DVec2::new(1.0 + k as f64, (k as f64).sin() - 0.5))
+            .collect();
+        let mut got = x.clone();
+        base.apply(&mut got);
+        // the submatrix's solve, by LU of the dense block
+        let q = used.len();
+        let mut sub: Vec<f64> = used
+            .iter()
+            .flat_map(|i| used.iter().map(move |j| a(*i, *j)))
+            .collect();
+        let pivots = lu_factor(&mut sub, q).expect("regular");
+        let mut want: Vec<f64> = x.iter().flat_map(|v| [v.x, v.y]).collect();
+        lu_solve(&sub, &pivots, &mut want);
+        let size = want.iter().fold(0.0_f64, |s, w| s.max(w.abs()));
+        for (k, v) in got.iter().enumerate() {
+            for (c, g) in [v.x, v.y].into_iter().enumerate() {
+                let w = want[2 * k + c];
+                assert!(
+                    (g - w).abs() <= 1e-12 * size,
+                    "point {k}, component {c}: {g} against the submatrix's {w}"
+                );
+            }
+        }
+    }
 }

@@ -30,7 +30,15 @@
 //!   then factors nothing more. Each of the body's points is taken to the
 //!   reference point it corresponds to (an interior node by its offset
 //!   from the anchor, a boundary point by index); a point without one is
-//!   preconditioned by the inverse of its own 2 × 2 block.
+//!   preconditioned by the inverse of its own 2 × 2 block. A reference
+//!   point the body has no point for (an interior node the snapped pose
+//!   has and the true one lacks) is taken out of the factor's inverse
+//!   exactly: the base is the inverse of the block of the reference points
+//!   in use, B_UU − B_UN (B_NN)⁻¹ B_NU with B the whole block's inverse and
+//!   N the unused points' unknowns (one triangular solve pair each, per
+//!   step). Left in, its multiplier is free and takes up part of the
+//!   answer, and the CG needs more iterations where the two sets differ
+//!   (docs/solver-measurements.md).
 //! - **The null space.** Multipliers whose Cᵀλ is a discrete gradient inside
 //!   the body move no fluid, so C S Cᵀ is singular; the factor is of the
 //!   block shifted by 1e-8 of its largest diagonal entry, which leaves the
