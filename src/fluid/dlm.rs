@@ -600,8 +600,9 @@ enum Base {
     /// The Cholesky factor of the n × n block both components share.
     Shared(std::sync::Arc<Vec<f64>>),
     /// The Cholesky factor of a reference geometry's 2n × 2n block, the
-    /// reference point of each point (`index`), and the inverse 2 × 2 block
-    /// of each point without one.
+    /// reference point of each point (`index`), the inverse 2 × 2 block
+    /// of each point without one, and the reference points without a
+    /// point taken out ([`Unused`]).
     Tensor {
         factor: std::sync::Arc<Vec<f64>>,
         index: Vec<Option<usize>>,
